@@ -1,0 +1,1 @@
+"""CLI command groups; each module defines typer commands registered by swarmcap.cli."""
