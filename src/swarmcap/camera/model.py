@@ -24,8 +24,15 @@ class CalibrationError(InputError):
     """A calibration value is malformed; the message names the file, camera and field."""
 
 
+def _to_float(value: object, what: str) -> FloatArray:
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise CalibrationError(f"{what}: expected numbers, got {value!r}") from exc
+
+
 def _as_float_array(value: object, shape: tuple[int, ...], what: str) -> FloatArray:
-    arr = np.asarray(value, dtype=np.float64)
+    arr = _to_float(value, what)
     if arr.shape != shape:
         raise CalibrationError(f"{what}: expected shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -92,15 +99,19 @@ class Camera:
     def __post_init__(self) -> None:
         where = f"camera {self.name!r}"
         try:
-            w, h = (int(v) for v in self.size)
-        except (TypeError, ValueError) as exc:
-            raise CalibrationError(f"{where}: size must be (width, height), got {self.size!r}") from exc
+            fw, fh = (float(v) for v in self.size)
+            w, h = int(fw), int(fh)
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise CalibrationError(
+                f"{where}: size must be (width, height), got {self.size!r}") from exc
+        if (w, h) != (fw, fh):
+            raise CalibrationError(f"{where}: size must be whole pixels, got {self.size!r}")
         if w <= 0 or h <= 0:
             raise CalibrationError(f"{where}: size must be positive, got {(w, h)}")
         K = _as_float_array(self.K, (3, 3), f"{where}: matrix K")
         if K[0, 0] <= 0 or K[1, 1] <= 0 or not np.allclose(K[2], [0, 0, 1]):
             raise CalibrationError(f"{where}: matrix K is not an intrinsic matrix: {K.tolist()}")
-        d = np.asarray(self.dist, dtype=np.float64).ravel()
+        d = _to_float(self.dist, f"{where}: distortion").ravel()
         if d.size > 5:
             if np.any(d[5:] != 0):
                 raise CalibrationError(
@@ -115,7 +126,8 @@ class Camera:
             raise CalibrationError(
                 f"{where}: rotation is not a rotation matrix (R R^T != I or det != 1): {R.tolist()}"
             )
-        t = _as_float_array(np.asarray(self.t, dtype=np.float64).ravel(), (3,), f"{where}: translation t")
+        t = _as_float_array(_to_float(self.t, f"{where}: translation t").ravel(), (3,),
+                            f"{where}: translation t")
         for key, val in (("K", K), ("dist", dist), ("R", R), ("t", t)):
             val.setflags(write=False)
             object.__setattr__(self, key, val)
@@ -159,22 +171,34 @@ class Camera:
     def project(self, points: FloatArray) -> FloatArray:
         """Project world points ``(..., 3)`` [m] to distorted pixels ``(..., 2)``.
 
-        Points behind the camera give NaN.  Equal to ``cv2.projectPoints``.
+        Points behind the camera give NaN.  Equal to ``cv2.projectPoints`` for zero skew;
+        a skew ``K[0, 1]`` (Bouguet's ``alpha_c * fx``) is applied as ``u += K[0, 1] * yd``,
+        which ``cv2.projectPoints`` ignores.
         """
         return distort_and_project(self.to_camera(points), self.K, self.dist)
 
     def rays(self, pixels: FloatArray) -> FloatArray:
-        """Unit viewing rays ``(..., 3)`` in the world frame through distorted pixels ``(..., 2)``."""
+        """Unit viewing rays ``(..., 3)`` in the world frame through distorted pixels ``(..., 2)``.
+
+        Inverse of :meth:`project` (skew included): OpenCV's iterative undistortion, up to 100
+        iterations or a 1e-14 step in normalised coordinates (moderate distortion: ~1e-8 rad).
+        """
         import cv2
 
         px = np.asarray(pixels, dtype=np.float64)
         if px.shape[-1] != 2:
             raise ValueError(f"pixels must have shape (..., 2), got {px.shape}")
-        flat = px.reshape(-1, 1, 2)
-        und = cv2.undistortPointsIter(
-            flat, self.K, self.dist, None, None,
-            (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12),
-        ).reshape(-1, 2)
+        flat = px.reshape(-1, 2)
+        # normalised distorted coordinates, skew included (OpenCV's undistort ignores K[0, 1])
+        yd = (flat[:, 1] - self.K[1, 2]) / self.K[1, 1]
+        xd = (flat[:, 0] - self.K[0, 2] - self.K[0, 1] * yd) / self.K[0, 0]
+        nd = np.ascontiguousarray(np.column_stack([xd, yd]).reshape(-1, 1, 2))
+        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)
+        if hasattr(cv2, "undistortPointsIter"):  # OpenCV 4
+            und = cv2.undistortPointsIter(nd, np.eye(3), self.dist, None, None, crit)
+        else:  # OpenCV 5: criteria is an argument of undistortPoints
+            und = cv2.undistortPoints(nd, np.eye(3), self.dist, None, None, None, crit)
+        und = np.asarray(und, dtype=np.float64).reshape(-1, 2)
         d = np.concatenate([und, np.ones((und.shape[0], 1))], axis=1) @ self.R
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         return d.reshape(px.shape[:-1] + (3,))

@@ -1,19 +1,30 @@
 """Calibration files → :class:`~swarmcap.camera.Rig` and back.
 
-The one place where calibration units and conventions are converted.  Supported:
+The one place where calibration units and conventions are converted.  Supported
+(:func:`load_rig` picks the reader from the path's extension and content):
 
-- Pose2Sim / anipose / FreeMoCap ``Calib.toml`` (read, write; units: m; ``size`` is
-  [width, height]; ``rotation`` a Rodrigues vector world → camera) — this module;
-- further formats live beside this module and are registered in :data:`READERS`.
+- Pose2Sim / anipose / FreeMoCap ``Calib.toml`` (read, write; ``size`` is [width, height];
+  ``rotation`` a Rodrigues vector world → camera; ``translation`` in metres for Pose2Sim, but
+  anipose/FreeMoCap write the unit of their calibration board, often mm — ``units="auto"``
+  detects it, see :func:`length_scale`) — this module;
+- EasyMocap ``intri.yml``/``extri.yml`` (read, write; m), Qualisys ``.qca.txt`` (read; mm),
+  Bouguet ``.cal`` files of HumanEva / PARSEC bodytrack (read; mm) — in
+  :mod:`swarmcap.io.calib_formats`, registered in :data:`READERS`.
+
+Every error in a file raises :class:`~swarmcap.camera.CalibrationError` (an
+:class:`~swarmcap.errors.InputError`) with a one-line message naming the file, the camera and
+the field.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 import os
 import tempfile
 import tomllib
-from collections.abc import Callable
+import warnings
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +32,10 @@ import numpy as np
 import tomli_w
 
 from swarmcap.camera import CalibrationError, Camera, Rig, rodrigues_to_matrix
+
+
+class CalibrationWarning(UserWarning):
+    """A calibration was accepted with an assumption worth knowing (units guessed, size off)."""
 
 
 def _err(path: Path | str, camera: str | None, field: str, msg: str) -> CalibrationError:
@@ -35,7 +50,8 @@ def _numbers(path: Path | str, camera: str | None, field: str, value: Any,
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise _err(path, camera, field, f"expected numbers of shape {shape}, got {value!r}") from exc
+        raise _err(path, camera, field,
+                   f"expected numbers of shape {shape}, got {value!r}") from exc
     if arr.shape != shape:
         raise _err(path, camera, field, f"expected {int(np.prod(shape))} values of shape {shape}, "
                    f"got shape {arr.shape}")
@@ -53,12 +69,22 @@ def make_camera(path: Path | str, name: str, size: Any, K: Any, dist: Any, R: An
         raise CalibrationError(f"{path}: {exc}") from exc
 
 
-def read_toml(path: str | os.PathLike[str]) -> Rig:
-    """Read a Pose2Sim/anipose ``Calib.toml``.
+def read_toml(path: str | os.PathLike[str], *, units: str = "auto", **_: Any) -> Rig:
+    """Read a Pose2Sim/anipose/FreeMoCap ``Calib.toml``.
 
     Each table other than ``[metadata]`` is a camera with ``name``, ``size`` ([w, h] px),
-    ``matrix`` (3×3), ``distortions`` (4 or 5 OpenCV coefficients), ``rotation`` (Rodrigues,
-    world → camera) and ``translation`` (m).  Fisheye cameras are refused.
+    ``matrix`` (3×3), ``distortions`` (4, 5 or 8 OpenCV coefficients; 8 only with zero
+    rational terms), ``rotation`` (Rodrigues, world → camera) and ``translation``.  Fisheye
+    cameras are refused.
+
+    Parameters
+    ----------
+    path : path
+    units : {"auto", "m", "mm"}
+        Unit of ``translation``.  Pose2Sim writes metres; anipose and FreeMoCap write the unit of
+        the board's square length (usually mm).  ``"auto"`` takes metres unless the rig is
+        implausibly large for metres, then mm (with a :class:`CalibrationWarning`); see
+        :func:`length_scale`.
     """
     path = Path(path)
     try:
@@ -91,7 +117,111 @@ def read_toml(path: str | os.PathLike[str]) -> Rig:
                                 rodrigues_to_matrix(rvec), t))
     if not cams:
         raise CalibrationError(f"{path}: no camera tables found")
-    return Rig(tuple(cams), str(path))
+    rig = Rig(tuple(cams), str(path))
+    return scale_rig_translation(rig, length_scale(rig, units, str(path)))
+
+
+MM_SPREAD_THRESHOLD = 50.0
+"""Rig size (largest distance between camera centres, or of the one centre from the origin)
+above which ``units="auto"`` reads translations as mm: no capture volume is 50 m across, and no
+rig in mm is as small as 50 mm."""
+
+
+def length_scale(rig: Rig, units: str, source: str = "") -> float:
+    """Factor that turns the rig's translations into metres.
+
+    Parameters
+    ----------
+    rig : Rig
+        As read from the file, translations in the file's unit.
+    units : {"auto", "m", "mm"}
+        ``"m"`` → 1, ``"mm"`` → 0.001; ``"auto"`` → 0.001 when the rig spans more than
+        :data:`MM_SPREAD_THRESHOLD` (then a :class:`CalibrationWarning` says so), else 1.
+    source : str
+        File name for messages.
+    """
+    if units == "m":
+        return 1.0
+    if units == "mm":
+        return 1e-3
+    if units != "auto":
+        raise _err(source or rig.source, None, "units",
+                   f"expected 'auto', 'm' or 'mm', got {units!r}")
+    c = rig.centers
+    if len(c) > 1:
+        spread = float(np.max(np.linalg.norm(c[:, None, :] - c[None, :, :], axis=-1)))
+    else:
+        spread = float(np.linalg.norm(c[0]))
+    if spread > MM_SPREAD_THRESHOLD:
+        warnings.warn(f"{source or rig.source}: cameras span {spread:.0f} units; reading the "
+                      "translations as mm (pass units='m' to override)", CalibrationWarning,
+                      stacklevel=3)
+        return 1e-3
+    return 1.0
+
+
+def scale_rig_translation(rig: Rig, scale: float) -> Rig:
+    """The rig with every translation ``t`` multiplied by ``scale`` (unit change)."""
+    if scale == 1.0:
+        return rig
+    return Rig(tuple(Camera(c.name, c.size, c.K, c.dist, c.R, c.t * scale) for c in rig),
+               rig.source)
+
+
+SIZE_TOLERANCE = 0.01
+"""Relative footage/calibration size difference accepted with a warning by
+:func:`check_image_size` (Pose2Sim's demo: 1080-wide videos, 1088-wide calibration)."""
+
+
+def check_image_size(rig: Rig, camera_name: str, size: Sequence[int], source: str = "") -> Camera:
+    """Check that footage of ``size`` (width, height) px fits the calibration of a camera.
+
+    Equal sizes pass.  A difference of at most :data:`SIZE_TOLERANCE` (1 %) of the width and of
+    the height passes with a :class:`CalibrationWarning` and the calibration used as it is: this
+    is the Pose2Sim demo's case, where cam01/cam02 videos are 1080 wide while the calibration is
+    for a 1088-wide sensor window and the 1080-wide videos reproject correctly unchanged (the
+    encoder crops columns on the right).  Anything else raises.
+
+    Parameters
+    ----------
+    rig : Rig
+    camera_name : str
+    size : (int, int)
+        Footage ``(width, height)`` in pixels.
+    source : str
+        The footage file, for messages.
+
+    Returns
+    -------
+    Camera
+        The rig's camera (unchanged).
+
+    Raises
+    ------
+    CalibrationError
+        Unknown camera, or a size that disagrees by more than 1 %.
+    """
+    where = source or rig.source or "footage"
+    try:
+        cam = rig[camera_name]
+    except KeyError as exc:
+        raise _err(where, camera_name, "name", f"not in the calibration {rig.source or ''} "
+                   f"(cameras: {rig.names})") from exc
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError) as exc:
+        raise _err(where, camera_name, "size", f"expected (width, height), got {size!r}") from exc
+    if (w, h) == cam.size:
+        return cam
+    ok = (abs(w - cam.width) <= SIZE_TOLERANCE * cam.width
+          and abs(h - cam.height) <= SIZE_TOLERANCE * cam.height)
+    msg = (f"footage is {w}×{h} px but the calibration ({rig.source or 'rig'}) is for "
+           f"{cam.width}×{cam.height}")
+    if not ok:
+        raise _err(where, camera_name, "image size", msg)
+    warnings.warn(f"{where}: camera {camera_name!r}: {msg}; within 1 %, calibration used as is",
+                  CalibrationWarning, stacklevel=2)
+    return cam
 
 
 def _fmt(x: float) -> float:
@@ -139,9 +269,10 @@ def write_toml(rig: Rig, path: str | os.PathLike[str]) -> None:
     atomic_write_bytes(path, tomli_w.dumps(rig_to_toml_dict(rig)).encode("utf-8"))
 
 
-Reader = Callable[[Path], Rig]
+Reader = Callable[..., Rig]
 READERS: dict[str, Reader] = {}
-"""Extra readers by format name; each takes a path and returns a Rig (see :func:`load_rig`)."""
+"""Extra readers by format name; each takes a path (and optionally the keyword options of
+:func:`load_rig`, which it may ignore with ``**_``) and returns a Rig."""
 
 SNIFFERS: list[tuple[str, Callable[[Path], bool]]] = []
 """(format name, predicate on the path) in order; the first that matches picks the reader."""
@@ -180,12 +311,45 @@ def _load_plugins() -> None:
                 raise
 
 
-def load_rig(path: str | os.PathLike[str]) -> Rig:
-    """Read any supported calibration file → Rig (format picked from the file)."""
+def _call_reader(reader: Reader, path: Path, options: dict[str, Any]) -> Rig:
+    params = inspect.signature(reader).parameters.values()
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+        return reader(path, **options)
+    names = {p.name for p in params}
+    return reader(path, **{k: v for k, v in options.items() if k in names})
+
+
+def load_rig(path: str | os.PathLike[str], *, size: Sequence[int] | None = None,
+             qca_distortion: str = "raw", units: str = "auto") -> Rig:
+    """Read any supported calibration file → Rig (format picked from the path).
+
+    Sniffing: ``*.toml`` → Calib.toml; ``*.qca.txt`` or XML with ``<calibration>`` → Qualisys;
+    ``intri.yml``/``extri.yml`` (or their folder, or OpenCV YAML with ``K_``/``Rot_`` keys) →
+    EasyMocap; ``*.cal`` or a folder of them (or holding ``CALIB/``) → Bouguet.
+
+    Parameters
+    ----------
+    path : path
+        Calibration file or folder.
+    size : (int, int), optional
+        Image (width, height) px for formats that do not store it (Bouguet ``.cal``: default
+        640×480; EasyMocap without ``W_``/``H_``: default ``2c + 1``); ignored otherwise.
+    qca_distortion : {"raw", "div64"}
+        Qualisys distortion reading (see :func:`swarmcap.io.calib_formats.read_qca`).
+    units : {"auto", "m", "mm"}
+        Translation unit of the metre formats (toml, EasyMocap); see :func:`length_scale`.
+        Qualisys and Bouguet files are always mm.
+
+    Returns
+    -------
+    Rig
+        Translations in metres, OpenCV cameras, world as in the file (Z up expected).
+    """
     path = Path(path)
     if not path.exists():
         raise CalibrationError(f"{path}: calibration file not found")
     fmt = detect_format(path)
+    options: dict[str, Any] = {"size": size, "qca_distortion": qca_distortion, "units": units}
     if fmt == "toml":
-        return read_toml(path)
-    return READERS[fmt](path)
+        return read_toml(path, units=units)
+    return _call_reader(READERS[fmt], path, options)

@@ -1,1 +1,50 @@
-"""swarmcap.optim."""
+"""swarmcap.optim: ask/tell PSO, the per-frame PSO/GLPSO schedules, the annealed particle filter.
+
+Everything works on an objective callable ``objective(poses (P, 26), mode) -> (P,)`` (larger
+is better, ``-inf`` invalid; modes ``"full"``, ``"legs"``, ``"arms"``), so no image is needed.
+"""
+
+from swarmcap.optim.apf import (
+    APFState,
+    apf_frame,
+    apf_initial_state,
+    apf_particles_for_budget,
+    beta_for_survival,
+    layer_stds,
+    survival_rate,
+)
+from swarmcap.optim.config import APFConfig, GLPSOConfig, PSOConfig, SigmaConfig
+from swarmcap.optim.glpso import (
+    PELVIS_POSITION,
+    glpso_frame,
+    initial_swarm,
+    paper_budgets,
+    predict_pelvis,
+    pso_frame,
+    rediversify,
+)
+from swarmcap.optim.pso import PSO, Objective, reflect_into
+
+__all__ = [
+    "APFConfig",
+    "APFState",
+    "GLPSOConfig",
+    "Objective",
+    "PELVIS_POSITION",
+    "PSO",
+    "PSOConfig",
+    "SigmaConfig",
+    "apf_frame",
+    "apf_initial_state",
+    "apf_particles_for_budget",
+    "beta_for_survival",
+    "glpso_frame",
+    "initial_swarm",
+    "layer_stds",
+    "paper_budgets",
+    "predict_pelvis",
+    "pso_frame",
+    "rediversify",
+    "reflect_into",
+    "survival_rate",
+]

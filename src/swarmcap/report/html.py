@@ -1,0 +1,112 @@
+"""A self-contained HTML report of one tracking run (error tables, plots, overlays, config).
+
+Images are referenced by relative path (they live in the run folder), so the report folder can
+be zipped and opened anywhere.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from swarmcap.io.calibration import atomic_write_bytes
+
+_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em auto;
+max-width:1100px;color:#222;padding:0 1em}
+h1{font-size:1.6em}h2{border-bottom:1px solid #ddd;padding-bottom:.2em;margin-top:1.6em}
+table{border-collapse:collapse;margin:.6em 0}td,th{border:1px solid #ccc;padding:.25em .6em;
+text-align:right}th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}
+img{max-width:100%;border:1px solid #ddd;margin:.3em 0}.small{color:#666;font-size:.9em}
+pre{background:#f7f7f7;padding:.8em;overflow:auto;font-size:.85em}
+"""
+
+
+def _num(x: Any, nd: int = 1) -> str:
+    if x is None:
+        return "–"
+    try:
+        return f"{float(x):.{nd}f}"
+    except (TypeError, ValueError):
+        return html.escape(str(x))
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    th = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><tr>{th}</tr>{body}</table>"
+
+
+def write_run_report(run_dir: Path) -> Path:
+    """Write ``run_dir/report.html`` from the files of a run folder.
+
+    Uses ``run.toml`` (config, timings), ``evaluation.json`` (if evaluated), ``fitness.csv``,
+    ``plots/*.png`` and ``overlays/*.png``.  Missing pieces are left out with a note.
+    """
+    run_dir = Path(run_dir)
+    parts: list[str] = []
+    run: dict[str, Any] = {}
+    if (run_dir / "run.toml").exists():
+        run = tomllib.loads((run_dir / "run.toml").read_text())
+    title = f"swarmcap run — {run_dir.name}"
+    parts.append(f"<h1>{html.escape(title)}</h1>")
+    tr = run.get("tracker", {})
+    cap = run.get("capture", {})
+    tim = run.get("timing", {})
+    parts.append("<p class=small>" + html.escape(
+        f"capture {cap.get('path', '?')} · method {tr.get('method', '?')} · particles "
+        f"{tr.get('particles', '?')} · iterations {tr.get('iterations', '?')} · seed "
+        f"{tr.get('seed', '?')} · {tim.get('frames', '?')} frames in "
+        f"{_num(tim.get('total_s'), 1)} s ({_num(tim.get('s_per_frame'), 3)} s/frame)") + "</p>")
+
+    ev_path = run_dir / "evaluation.json"
+    if ev_path.exists():
+        ev = json.loads(ev_path.read_text())
+        parts.append("<h2>Accuracy (paper eq. 2 and 3)</h2>")
+        rows = [["all 39 markers", _num(ev.get("mean_error_mm")), _num(ev.get("sigma_mm")),
+                 _num(ev.get("rms_mm")), _num(ev.get("max_frame_mean_mm"))]]
+        for g, v in ev.get("groups", {}).items():
+            rows.append([html.escape(g), _num(v.get("mean_error_mm")), _num(v.get("sigma_mm")),
+                         _num(v.get("rms_mm")), _num(v.get("max_frame_mean_mm"))])
+        parts.append(_table(["markers", "d̄ [mm]", "σ̄ [mm]", "RMS [mm]", "worst frame [mm]"],
+                            rows))
+        if "leg_swaps" in ev:
+            ls = ev["leg_swaps"]
+            parts.append(f"<p>Leg swaps (≥ 3 frames): <b>{ls.get('swaps')}</b>"
+                         f" (frames swapped: {ls.get('swapped_frames')})</p>")
+        pm = ev.get("per_marker", {})
+        if pm:
+            parts.append("<details><summary>Per-marker errors</summary>" + _table(
+                ["marker", "d̄_i [mm]", "σ_i [mm]"],
+                [[html.escape(k), _num(v.get("mean_error_mm")), _num(v.get("sigma_mm"))]
+                 for k, v in pm.items()]) + "</details>")
+    else:
+        parts.append("<h2>Accuracy</h2><p>No ground truth evaluated for this run "
+                     "(<code>swarmcap evaluate RUN --truth ...</code>).</p>")
+
+    plots = sorted((run_dir / "plots").glob("*.png")) if (run_dir / "plots").exists() else []
+    if plots:
+        parts.append("<h2>Plots</h2>")
+        for p in plots:
+            parts.append(f'<img src="{html.escape(str(p.relative_to(run_dir)))}" '
+                         f'alt="{html.escape(p.stem)}">')
+    ov = sorted((run_dir / "overlays").glob("*.png")) if (run_dir / "overlays").exists() else []
+    if ov:
+        parts.append("<h2>Overlays (fitted model on every view)</h2>")
+        for p in ov[:12]:
+            parts.append(f'<p class=small>{html.escape(p.stem)}</p><img src="'
+                         f'{html.escape(str(p.relative_to(run_dir)))}" alt="{p.stem}">')
+    if tim:
+        parts.append("<h2>Timing</h2>" + _table(
+            ["stage", "seconds"], [[html.escape(k), _num(v, 3)] for k, v in tim.items()]))
+    if run:
+        parts.append("<h2>Configuration</h2><pre>" + html.escape(
+            json.dumps(run, indent=2, default=str)) + "</pre>")
+    doc = (f"<!doctype html><html><head><meta charset=utf-8><title>{html.escape(title)}"
+           f"</title><style>{_CSS}</style></head><body>{''.join(parts)}</body></html>")
+    out = run_dir / "report.html"
+    atomic_write_bytes(out, doc.encode("utf-8"))
+    return out

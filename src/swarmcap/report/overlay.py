@@ -1,0 +1,78 @@
+"""Overlays of the fitted cuboid model on every camera view (like the paper's Fig. 2)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from swarmcap.body import BodyShape, cuboid_corners
+from swarmcap.body.shape import CUBOID_EDGES
+from swarmcap.body.skeleton import SEGMENTS
+from swarmcap.camera import Rig
+
+# BGR colours: left side cyan-ish, right side yellow-ish, trunk magenta (PARSEC/paper style)
+_COLOURS = {
+    "pelvis": (200, 60, 200), "torso": (200, 60, 200), "head": (200, 60, 200),
+    "upper_arm_l": (230, 200, 40), "forearm_l": (230, 200, 40),
+    "thigh_l": (230, 200, 40), "shin_l": (230, 200, 40),
+    "upper_arm_r": (40, 210, 240), "forearm_r": (40, 210, 240),
+    "thigh_r": (40, 210, 240), "shin_r": (40, 210, 240),
+}
+
+
+def draw_model(image: NDArray[np.uint8], corners_px: NDArray[np.float64],
+               thickness: int = 2, colour: tuple[int, int, int] | None = None) -> NDArray[np.uint8]:
+    """Draw the 12 edges of each projected cuboid on a copy of ``image``.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3) uint8 BGR
+    corners_px : ndarray, shape (11, 8, 2)
+        Projected cuboid corners [px]; NaN corners (behind the camera) are skipped.
+    """
+    out = image.copy()
+    for s, name in enumerate(SEGMENTS):
+        col = colour or _COLOURS[name]
+        for a, b in CUBOID_EDGES:
+            p, q = corners_px[s, a], corners_px[s, b]
+            if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
+                continue
+            if np.max(np.abs(np.concatenate([p, q]))) > 1e5:
+                continue
+            cv2.line(out, (int(round(p[0] * 4)), int(round(p[1] * 4))),
+                     (int(round(q[0] * 4)), int(round(q[1] * 4))), col, thickness,
+                     cv2.LINE_AA, shift=2)
+    return out
+
+
+def overlay_views(images: Sequence[NDArray[np.uint8]], rig: Rig, shape: BodyShape,
+                  pose: NDArray[np.float64], truth_pose: NDArray[np.float64] | None = None,
+                  tile_width: int = 480, label: str = "") -> NDArray[np.uint8]:
+    """A mosaic (2 columns) of every view with the model at ``pose`` drawn on it.
+
+    ``truth_pose``, when given, is drawn thin in white underneath.
+    """
+    C = cuboid_corners(pose[None], shape)[0]
+    Ct = cuboid_corners(truth_pose[None], shape)[0] if truth_pose is not None else None
+    tiles = []
+    for cam, img in zip(rig, images, strict=True):
+        if img.ndim == 2:
+            img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+        if Ct is not None:
+            img = draw_model(img, cam.project(Ct), thickness=1, colour=(255, 255, 255))
+        img = draw_model(img, cam.project(C), thickness=2)
+        s = tile_width / img.shape[1]
+        tile = cv2.resize(img, (tile_width, int(round(img.shape[0] * s))),
+                          interpolation=cv2.INTER_AREA)
+        cv2.putText(tile, cam.name + (f"  {label}" if label else ""), (8, 22),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 2, cv2.LINE_AA)
+        tiles.append(tile)
+    h = max(t.shape[0] for t in tiles)
+    tiles = [np.pad(t, ((0, h - t.shape[0]), (0, 0), (0, 0))) for t in tiles]
+    if len(tiles) % 2:
+        tiles.append(np.zeros_like(tiles[0]))
+    rows = [np.concatenate(tiles[i:i + 2], axis=1) for i in range(0, len(tiles), 2)]
+    return np.concatenate(rows, axis=0)
