@@ -36,9 +36,13 @@ def _root(
 
 
 def _register() -> None:
-    from swarmcap.commands import calib
+    from swarmcap.commands import calib, cues, ik, synth, track
 
     app.add_typer(calib.app, name="calib")
+    synth.register(app)
+    ik.register(app)
+    cues.register(app)
+    track.register(app)
 
 
 _register()

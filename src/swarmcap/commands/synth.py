@@ -1,0 +1,129 @@
+"""``swarmcap synth``: make a synthetic capture with exact ground truth."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``synth`` command to the top-level app."""
+    app.command("synth")(synth)
+
+
+def synth(
+    motion: str = typer.Option("gait", "--motion", help="'gait' (procedural walking) or a "
+                               "motion file: .bvh, .c3d or .trc (markers, solved by IK)."),
+    rig: str = typer.Option("paper", "--rig", help="'paper' (4 lab cameras), 'ring-N' or a "
+                            "calibration file."),
+    frames: int = typer.Option(48, "--frames", min=1, help="Number of frames."),
+    fps: float = typer.Option(24.0, "--fps", help="Frame rate [Hz] (the paper's cameras: 24)."),
+    seed: int = typer.Option(0, "--seed", help="Random seed (appearance, scene, noise, gait)."),
+    size: str = typer.Option("", "--size", help="Image size WxH, e.g. 960x540 (default: "
+                             "960x540, or the calibration file's own)."),
+    out: Path = typer.Option(..., "--out", help="Capture folder to write."),
+    shadows: bool = typer.Option(True, "--shadows/--no-shadows", help="Cast the body's shadow."),
+    noise: float = typer.Option(2.0, "--noise", help="Sensor noise sigma [grey levels]."),
+    blur: float = typer.Option(0.6, "--blur", help="Optical blur sigma [px]."),
+    video: bool = typer.Option(False, "--video", help="Write videos/<cam>.mp4 (lossy mp4v) "
+                               "instead of lossless images/<cam>/NNNNNN.png."),
+    height: float = typer.Option(0.0, "--height", help="Subject stature [m] (gait default "
+                                 "1.75; motion files: their own unless given)."),
+    speed: float = typer.Option(1.3, "--speed", help="Gait walking speed [m/s]."),
+    turn: float = typer.Option(0.0, "--turn", help="Gait total heading change [deg]."),
+    backgrounds: str = typer.Option("none", "--backgrounds", help="Folder of background photos "
+                                    "to composite, or 'none' for the procedural room."),
+    force: bool = typer.Option(False, "--force", help="Overwrite an existing capture in --out."),
+    threads: int = typer.Option(2, "--threads", min=1, help="PNG writer threads."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
+) -> None:
+    """Render a motion into calibrated views and write a capture folder with ground truth
+    (truth/poses.csv, markers.trc/.c3d, masks, parts, shadow, visibility)."""
+    import numpy as np
+    from rich.console import Console
+
+    from swarmcap.errors import InputError
+    from swarmcap.synth.capture_writer import in_view, write_capture
+    from swarmcap.synth.motion import build_motion
+    from swarmcap.synth.render import RenderSettings
+    from swarmcap.synth.rigs import parse_size, rig_from_spec
+
+    console = Console(stderr=True)
+    if not fps > 0:
+        raise InputError(f"--fps must be positive, got {fps}")
+    if not 0 <= noise <= 100 or not 0 <= blur <= 20:
+        raise InputError(f"--noise must be 0..100 and --blur 0..20, got {noise}, {blur}")
+    wh = parse_size(size) if size else None
+    the_rig = rig_from_spec(rig, wh)
+    bg_dir: Path | None = None
+    if backgrounds.strip().lower() not in ("", "none"):
+        bg_dir = Path(backgrounds)
+        if not bg_dir.is_dir():
+            raise InputError(f"--backgrounds {backgrounds!r}: not a folder")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        mot = build_motion(motion, frames, fps, height=height if height > 0 else None,
+                           speed=speed, turn=turn, seed=seed)
+    for w in caught:
+        console.print(f"[yellow]warning:[/yellow] {w.message}")
+    # early warning: where the person leaves the view (also recorded in truth/visibility.csv)
+    vis = np.array([in_view(the_rig, mot, None, i) for i in range(mot.n_frames)])
+    for ci, name in enumerate(the_rig.names):
+        bad = np.flatnonzero(~vis[:, ci])
+        if bad.size:
+            console.print(f"[yellow]warning:[/yellow] camera {name!r}: the person is not fully "
+                          f"in view in {bad.size} of {mot.n_frames} frames "
+                          f"({_ranges(bad)}); see truth/visibility.csv")
+    settings = RenderSettings(shadows=shadows, noise_sigma=noise, blur_sigma=blur)
+    if progress:
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        cols = (TextColumn("synth"), BarColumn(), MofNCompleteColumn(),
+                TextColumn("{task.fields[rate]} frames/s"), TimeElapsedColumn(),
+                TextColumn("ETA"), TimeRemainingColumn())
+        with Progress(*cols, console=console, transient=False) as bar:
+            task = bar.add_task("synth", total=mot.n_frames, rate="-")
+            import time
+
+            t0 = time.perf_counter()
+
+            def tick(done: int, total: int) -> None:
+                dt = time.perf_counter() - t0
+                bar.update(task, completed=done, rate=f"{done / dt:.1f}" if dt > 0 else "-")
+
+            summary = write_capture(out, mot, the_rig, seed=seed, settings=settings,
+                                    backgrounds_dir=bg_dir, video=video,
+                                    requested_frames=frames, overwrite=force, threads=threads,
+                                    progress=tick)
+    else:
+        summary = write_capture(out, mot, the_rig, seed=seed, settings=settings,
+                                backgrounds_dir=bg_dir, video=video, requested_frames=frames,
+                                overwrite=force, threads=threads)
+    console.print(f"wrote {summary.root}: {summary.n_frames} frames × {len(summary.cameras)} "
+                  f"cameras in {summary.seconds:.1f} s ({summary.frames_per_second:.1f} frames/s)")
+
+
+def _ranges(idx: object) -> str:
+    """'3-7, 12' style text of sorted frame indices."""
+    import numpy as np
+
+    a = np.asarray(idx, dtype=np.int64)
+    parts: list[str] = []
+    start = prev = int(a[0])
+    for v in [int(x) for x in a[1:]] + [None]:  # type: ignore[list-item]
+        if v is not None and v == prev + 1:
+            prev = v
+            continue
+        parts.append(f"{start}" if start == prev else f"{start}-{prev}")
+        if v is not None:
+            start = prev = v
+    return ", ".join(parts[:6]) + (" …" if len(parts) > 6 else "")

@@ -1,0 +1,130 @@
+"""``swarmcap track``, ``evaluate``, ``report`` and ``demo``."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+import typer
+
+from swarmcap.errors import InputError
+
+
+def _print_errors(res: dict, title: str) -> None:  # type: ignore[type-arg]
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title=title)
+    for col in ("markers", "d̄ \\[mm] (eq. 2)", "σ̄ \\[mm] (eq. 3)", "RMS \\[mm]", "worst frame \\[mm]"):
+        t.add_column(col, justify="right")
+    t.add_row("all 39", f"{res['mean_error_mm']:.1f}", f"{res['sigma_mm']:.1f}",
+              f"{res['rms_mm']:.1f}", f"{res['max_frame_mean_mm']:.1f}")
+    for g, v in res.get("groups", {}).items():
+        t.add_row(g, f"{v['mean_error_mm']:.1f}", f"{v['sigma_mm']:.1f}", f"{v['rms_mm']:.1f}",
+                  f"{v['max_frame_mean_mm']:.1f}")
+    Console().print(t)
+    if "leg_swaps" in res:
+        Console().print(f"leg swaps (≥ 3 frames): {res['leg_swaps']['swaps']}; frames over "
+                        f"150 mm: {res['frames_over_150mm']}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add the tracking commands to the top-level app."""
+
+    @app.command("track")
+    def track_cmd(
+        capture: Path = typer.Argument(..., help="Capture folder (see README: file formats)."),
+        method: str = typer.Option("glpso", help="glpso (the paper's), pso or apf."),
+        particles: int = typer.Option(300, help="PSO particles; GLPSO total of the paper's "
+                                      "split (100→60+20+20, 200→100+50+50, 300→200+50+50)."),
+        iterations: int = typer.Option(20, help="Iterations per stage."),
+        global_particles: int | None = typer.Option(None, help="GLPSO global stage budget."),
+        legs_particles: int | None = typer.Option(None, help="GLPSO legs stage budget."),
+        arms_particles: int | None = typer.Option(None, help="GLPSO arms stage budget."),
+        apf_layers: int = typer.Option(5, help="APF annealing layers."),
+        seed: int = typer.Option(0, help="Random seed (same seed → identical poses)."),
+        threads: int | None = typer.Option(None, help="numba threads (default: all cores)."),
+        frames: str | None = typer.Option(None, help="Frame range A:B (B exclusive)."),
+        overlay_every: int = typer.Option(10, help="Overlay every Nth frame (0: none)."),
+        config: Path | None = typer.Option(None, help="TOML with a [tracker] table "
+                                           "(overrides defaults; CLI options override it)."),
+        out: Path = typer.Option(..., help="Run folder to write."),
+        resume: bool = typer.Option(False, help="Continue from the run folder's checkpoint."),
+        progress: bool = typer.Option(True, help="Show a progress bar."),
+    ) -> None:
+        """Track a capture frame by frame; write poses, markers, joints, fitness, overlays."""
+        from dataclasses import replace
+
+        from swarmcap.io.capture import open_capture
+        from swarmcap.track import TrackerConfig, track
+
+        cap = open_capture(capture)
+        base = TrackerConfig()
+        if config is not None:
+            try:
+                doc = tomllib.loads(config.read_text())
+            except (OSError, tomllib.TOMLDecodeError) as exc:
+                raise InputError(f"{config}: cannot read tracker config: {exc}") from exc
+            base = TrackerConfig.from_dict(doc.get("tracker", doc))
+        start, stop = 0, None
+        if frames:
+            try:
+                a, b = frames.split(":")
+                start, stop = int(a or 0), (int(b) if b else None)
+            except ValueError as exc:
+                raise InputError(f"--frames must look like A:B, got {frames!r}") from exc
+        cfg = replace(base, method=method, particles=particles, iterations=iterations,
+                      global_particles=global_particles, legs_particles=legs_particles,
+                      arms_particles=arms_particles, apf_layers=apf_layers, seed=seed,
+                      threads=threads, overlay_every=overlay_every, start=start, stop=stop)
+        res = track(cap, cfg, out, progress=progress, resume=resume)
+        typer.echo(f"wrote {out}: {len(res.frames)} frames, "
+                   f"{res.timing['s_per_frame']:.3f} s/frame")
+        if cap.truth_markers() is not None:
+            from swarmcap.evaluate.run_eval import evaluate_run
+            from swarmcap.report.html import write_run_report
+
+            ev = evaluate_run(out)
+            _print_errors(ev, f"{cfg.label()} vs truth")
+            write_run_report(out)
+
+    @app.command("evaluate")
+    def evaluate_cmd(
+        run: Path = typer.Argument(..., help="Run folder written by swarmcap track."),
+        truth: Path | None = typer.Option(None, help="Reference markers (.trc/.c3d) or a "
+                                          "capture folder (default: the run's capture truth)."),
+        json_out: Path | None = typer.Option(None, "--json", help="Also write the JSON here."),
+    ) -> None:
+        """Marker errors of a run (paper eq. 2 and 3) in mm; writes evaluation.json, plots."""
+        from swarmcap.evaluate.run_eval import evaluate_run
+
+        res = evaluate_run(run, truth, json_out)
+        _print_errors(res, f"{run}")
+
+    @app.command("report")
+    def report_cmd(run: Path = typer.Argument(..., help="Run folder.")) -> None:
+        """Write RUN/report.html (tables, plots, overlays, config)."""
+        from swarmcap.report.html import write_run_report
+
+        if not (run / "run.toml").exists():
+            raise InputError(f"{run}: not a run folder (no run.toml)")
+        typer.echo(f"wrote {write_run_report(run)}")
+
+    @app.command("demo")
+    def demo_cmd(
+        out: Path = typer.Option(Path("swarmcap-demo"), help="Folder for the capture and run."),
+        frames: int = typer.Option(48, help="Frames of procedural walking (24 fps)."),
+        particles: int = typer.Option(300, help="GLPSO particles (paper split)."),
+        iterations: int = typer.Option(20, help="Iterations per stage."),
+        size: str = typer.Option("960x540", help="Image size WxH."),
+        seed: int = typer.Option(0, help="Random seed."),
+    ) -> None:
+        """Generate a 4-camera walking scene, track it with GLPSO, print errors, write a report."""
+        from swarmcap.demo import run_demo
+
+        res = run_demo(out, frames=frames, particles=particles, iterations=iterations,
+                       size=size, seed=seed)
+        _print_errors(res["evaluation"], f"demo: GLPSO {particles}×{iterations} vs truth")
+        typer.echo(f"report: {res['report']}")
+        typer.echo(json.dumps(res["timing"], indent=None))

@@ -1,0 +1,154 @@
+"""Camera rigs for synthetic captures: the paper's 4-camera lab, rings of N cameras, files.
+
+All cameras are built by :func:`look_at`, which gives proper OpenCV rotations (x right,
+y down, z forward; ``x_cam = R @ X + t``) for a world with Z up.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarmcap.camera import Camera, Rig
+from swarmcap.errors import InputError
+
+FloatArray = NDArray[np.float64]
+
+CAPTURE_CENTRE: tuple[float, float, float] = (0.0, 0.0, 1.0)
+"""The point every generated rig looks at [m]: 1 m above the floor at the origin."""
+
+PAPER_ROOM: tuple[float, float] = (7.0, 5.0)
+"""Floor size (x, y) [m] of the lab room of :func:`paper_rig`."""
+
+
+def look_at(name: str, center: FloatArray, target: FloatArray, size: tuple[int, int],
+            f_px: float, dist: FloatArray | None = None, roll: float = 0.0) -> Camera:
+    """A camera at ``center`` looking at ``target`` with the image's up towards world +Z.
+
+    Parameters
+    ----------
+    name : str
+    center, target : array_like, shape (3,)
+        Camera centre and aim point in the world [m].
+    size : (int, int)
+        Image (width, height) [px]; the principal point is the image centre.
+    f_px : float
+        Focal length [px] (square pixels).
+    dist : array_like, shape (5,), optional
+        OpenCV distortion (k1, k2, p1, p2, k3).
+    roll : float
+        Rotation about the optical axis [rad] (positive turns the image clockwise).
+    """
+    C = np.asarray(center, dtype=np.float64)
+    z = np.asarray(target, dtype=np.float64) - C
+    nz = float(np.linalg.norm(z))
+    if nz < 1e-9:
+        raise ValueError(f"camera {name!r}: target equals the camera centre {C.tolist()}")
+    z /= nz
+    up = np.array([0.0, 0.0, 1.0])
+    x = np.cross(z, up)
+    if np.linalg.norm(x) < 1e-9:            # looking straight up or down
+        x = np.array([1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    R = np.stack([x, y, z])
+    if roll:
+        c, s = np.cos(roll), np.sin(roll)
+        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ R
+    w, h = int(size[0]), int(size[1])
+    K = np.array([[f_px, 0.0, (w - 1) / 2.0], [0.0, f_px, (h - 1) / 2.0], [0.0, 0.0, 1.0]])
+    return Camera(name, (w, h), K, np.zeros(5) if dist is None else np.asarray(dist), R, -R @ C)
+
+
+def paper_rig(size: tuple[int, int] = (960, 540)) -> Rig:
+    """Four cameras near the corners of a 7 × 5 m lab, like the paper's (Fig. 2).
+
+    Cameras ``cam01``-``cam04`` hang about 2.5 m high, 0.3-0.5 m in from the walls, each
+    aimed at :data:`CAPTURE_CENTRE`; f = 0.7 × width px (≈ 71° horizontal, 44° vertical field of
+    view: a walking subject stays fully in view from every corner),
+    mild barrel distortion (k1 ≈ -0.1, k2 ≈ 0.05), 16:9 images.  The paper's cameras ran at
+    24 fps, which the capture's fps (not the rig) records.
+    """
+    w, h = int(size[0]), int(size[1])
+    hx, hy = PAPER_ROOM[0] / 2.0, PAPER_ROOM[1] / 2.0
+    spots = [  # (x, y, z, small aim offset) — slightly irregular, like a real lab
+        (hx - 0.35, -(hy - 0.30), 2.55, (0.00, 0.05)),
+        (hx - 0.45, hy - 0.35, 2.45, (0.05, -0.05)),
+        (-(hx - 0.40), hy - 0.30, 2.50, (-0.05, 0.00)),
+        (-(hx - 0.30), -(hy - 0.40), 2.60, (0.00, -0.05)),
+    ]
+    k1s = (-0.10, -0.095, -0.105, -0.10)
+    cams = []
+    for i, ((x, y, z, (ax, ay)), k1) in enumerate(zip(spots, k1s, strict=True)):
+        target = np.array(CAPTURE_CENTRE) + np.array([ax, ay, 0.0])
+        cams.append(look_at(f"cam{i + 1:02d}", np.array([x, y, z]), target, (w, h), 0.7 * w,
+                            dist=np.array([k1, 0.05, 0.0, 0.0, 0.0])))
+    return Rig(tuple(cams), "paper")
+
+
+def ring_rig(n: int, radius: float = 4.0, height: float = 2.2,
+             size: tuple[int, int] = (960, 540), f_factor: float = 1.1) -> Rig:
+    """``n`` cameras evenly on a horizontal circle around the origin, aimed at its centre.
+
+    Parameters
+    ----------
+    n : int
+        Number of cameras, 1 to 64.
+    radius, height : float
+        Circle radius and camera height [m].
+    size : (int, int)
+        Image (width, height) [px].
+    f_factor : float
+        Focal length as a multiple of the image width.
+    """
+    if not (1 <= int(n) <= 64):
+        raise InputError(f"ring rig: number of cameras must be 1 to 64, got {n}")
+    if not (radius > 0.5 and height > 0.0):
+        raise InputError(f"ring rig: radius must be > 0.5 m and height > 0, got {radius}, {height}")
+    w = int(size[0])
+    cams = []
+    for i in range(int(n)):
+        a = 2.0 * np.pi * i / int(n) + np.pi / 4.0
+        C = np.array([radius * np.cos(a), radius * np.sin(a), height])
+        cams.append(look_at(f"cam{i + 1:02d}", C, np.array(CAPTURE_CENTRE), size,
+                            f_factor * w))
+    return Rig(tuple(cams), f"ring-{int(n)}")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"960x540"`` → ``(960, 540)``; raises InputError otherwise."""
+    m = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", text)
+    if not m or int(m.group(1)) < 8 or int(m.group(2)) < 8:
+        raise InputError(f"--size: expected WIDTHxHEIGHT with both ≥ 8, e.g. 960x540, got {text!r}")
+    return int(m.group(1)), int(m.group(2))
+
+
+def rig_from_spec(spec: str, size: tuple[int, int] | None = None) -> Rig:
+    """A rig from a command-line spec.
+
+    Parameters
+    ----------
+    spec : str
+        ``"paper"``, ``"ring-N"`` (N cameras) or the path of a calibration file (any format
+        :func:`swarmcap.io.calibration.load_rig` reads).
+    size : (int, int), optional
+        Image size; generated rigs default to 960 × 540, a file's rig is rescaled
+        (:meth:`Rig.with_size`) only when given.
+    """
+    s = spec.strip()
+    if s.lower() == "paper":
+        return paper_rig(size or (960, 540))
+    m = re.fullmatch(r"ring-(\d+)", s.lower())
+    if m:
+        return ring_rig(int(m.group(1)), size=size or (960, 540))
+    p = Path(s)
+    if not p.exists():
+        raise InputError(f"--rig {spec!r}: neither 'paper', 'ring-N' nor an existing "
+                         "calibration file")
+    from swarmcap.io.calibration import load_rig
+
+    rig = load_rig(p)
+    return rig.with_size(size) if size is not None else rig

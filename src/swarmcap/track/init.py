@@ -1,0 +1,123 @@
+"""Automatic initial pose for the first frame (beyond the paper, which assumes it is given).
+
+1. Pelvis position from the silhouettes' visual hull: world points on a grid over the capture
+   volume that project into the foreground of every valid view; the pelvis goes to the hull's
+   median x, y at standing height.
+2. Heading search: for 12 headings (30° apart) a short PSO over the torso/head DOF and the
+   legs, started from a neutral standing pose at that heading; the best few headings survive.
+3. The survivors are refined with several GLPSO steps each; the fittest is the initial pose.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarmcap.body import DOF, LOWER, UPPER, BodyShape, zero_pose
+from swarmcap.camera import Rig
+from swarmcap.errors import InputError
+from swarmcap.optim import PSO, SigmaConfig, glpso_frame, paper_budgets
+
+FloatArray = NDArray[np.float64]
+
+
+def visual_hull_centre(rig: Rig, cues: Any, extent: float = 6.0, step: float = 0.08,
+                       min_views: int | None = None) -> tuple[FloatArray, int]:
+    """Median (x, y) [m] of grid points at 0.6-1.4 m height inside every valid silhouette.
+
+    Returns the centre (2,) and the number of hull points; raises InputError when there is
+    no hull (nobody in view).
+    """
+    xs = np.arange(-extent, extent + 1e-9, step)
+    zs = np.array([0.6, 0.9, 1.2, 1.4])
+    X, Y, Z = np.meshgrid(xs, xs, zs, indexing="ij")
+    pts = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
+    valid = np.flatnonzero(np.asarray(cues.valid))
+    if valid.size == 0:
+        raise InputError("automatic initial pose: no camera has a usable foreground")
+    need = valid.size if min_views is None else min_views
+    votes = np.zeros(pts.shape[0], np.int64)
+    for c in valid:
+        cam = rig[int(c)]
+        uv = cam.project(pts)
+        w, h = cam.size
+        ok = np.isfinite(uv).all(axis=1)
+        u = np.where(ok, np.round(uv[:, 0]), -1).astype(np.int64)
+        v = np.where(ok, np.round(uv[:, 1]), -1).astype(np.int64)
+        ok &= (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        fg = np.asarray(cues.fg[c])
+        inside = np.zeros(pts.shape[0], bool)
+        inside[ok] = fg[v[ok], u[ok]]
+        votes += inside
+    hull = pts[votes >= need]
+    if hull.shape[0] == 0:
+        raise InputError("automatic initial pose: the silhouettes do not intersect (nobody "
+                         "in view of every camera?); give initial_pose.toml")
+    return np.median(hull[:, :2], axis=0), int(hull.shape[0])
+
+
+def find_initial_pose(objective: Any, rig: Rig, shape: BodyShape, cues: Any,
+                      rng: np.random.Generator, headings: int = 12, keep: int = 3,
+                      particles: int = 300, iterations: int = 20,
+                      refine_steps: int = 4) -> tuple[FloatArray, dict[str, Any]]:
+    """Initial pose (26,) for a frame whose cues are loaded in the objective's engine.
+
+    Parameters
+    ----------
+    objective : callable
+        ``objective(poses (P, 26), mode) -> (P,)``, already set to this frame.
+    rig, shape, cues
+        The capture's rig, body shape and this frame's FrameCues.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    pose : ndarray, shape (26,)
+    info : dict
+        ``fitness``, ``hull_points``, ``heading_scores`` (rad → fitness).
+    """
+    centre, n_hull = visual_hull_centre(rig, cues)
+    base = zero_pose(shape.standing_pelvis_height())
+    base[DOF["pelvis_tx"]], base[DOF["pelvis_ty"]] = centre
+    sigma = SigmaConfig().vector(24.0)
+    free = np.zeros(26, bool)
+    for name in ("pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_yaw", "hip_l_flexion",
+                 "hip_r_flexion", "knee_l_flexion", "knee_r_flexion", "shoulder_l_flexion",
+                 "shoulder_r_flexion", "torso_flexion"):
+        free[DOF[name]] = True
+    spread = np.zeros(26)
+    spread[[DOF["pelvis_tx"], DOF["pelvis_ty"]]] = 0.15
+    spread[DOF["pelvis_tz"]] = 0.05
+    spread[DOF["pelvis_yaw"]] = np.deg2rad(15)
+    for n in ("hip_l_flexion", "hip_r_flexion", "shoulder_l_flexion", "shoulder_r_flexion"):
+        spread[DOF[n]] = np.deg2rad(20)
+    for n in ("knee_l_flexion", "knee_r_flexion"):
+        spread[DOF[n]] = np.deg2rad(20)
+    spread[DOF["torso_flexion"]] = np.deg2rad(5)
+    lo, hi = np.array(LOWER), np.array(UPPER)
+    scores: list[tuple[float, FloatArray, float]] = []
+    n_coarse = max(20, particles // 5)
+    for k in range(headings):
+        yaw = -np.pi + 2 * np.pi * k / headings
+        x = base.copy()
+        x[DOF["pelvis_yaw"]] = yaw
+        x0 = np.clip(x + rng.standard_normal((n_coarse, 26)) * spread, lo, hi)
+        x0[0] = np.clip(x, lo, hi)
+        pso = PSO(x0, lo, hi, mask=free, rng=rng)
+        pso.run(objective, max(5, iterations // 2))
+        scores.append((float(pso.best_f), pso.best_x, float(yaw)))
+    scores.sort(key=lambda s: -s[0])
+    best_f, best_x = -np.inf, base
+    budgets = paper_budgets(particles)
+    for f0, x, _ in scores[:keep]:
+        prev = x
+        f = f0
+        for _ in range(refine_steps):
+            prev, info = glpso_frame(objective, prev, None, budgets, iterations, sigma, rng)
+            f = float(info["fitness"].get("final", f))
+        if f > best_f:
+            best_f, best_x = f, prev
+    return best_x, {"fitness": best_f, "hull_points": n_hull,
+                    "heading_scores": {f"{s[2]:.3f}": s[0] for s in scores}}

@@ -1,0 +1,334 @@
+"""The frame loop: cues → optimiser (GLPSO | PSO | APF) → pose, with checkpoints and outputs.
+
+For every frame t the loop
+
+1. predicts the pose (x̂_{t−1} plus the pelvis's linear motion) and extracts the cues with that
+   prediction as prior (the cue extractor uses it for the leg split and the foreground prior);
+2. hands the cues to the fitness engine (row bitsets packed once per frame);
+3. runs one frame of the chosen optimiser (:func:`swarmcap.optim.glpso_frame`,
+   :func:`~swarmcap.optim.pso_frame` or :func:`~swarmcap.optim.apf_frame`) with the run's one
+   ``numpy.random.Generator``;
+4. records the pose, per-stage fitness and timing, and every ``checkpoint_every`` frames writes a
+   checkpoint (poses so far, fitness rows, the generator's state, the APF particle set) by
+   temp-file-and-rename, so Ctrl-C or a kill leaves a consistent state and ``resume=True``
+   continues to the bit-identical result.
+
+The same seed, capture and settings give identical poses for any number of threads: the
+fitness of each particle is computed independently of the others.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomli_w
+from numpy.typing import NDArray
+
+from swarmcap import __version__
+from swarmcap.body import LOWER, UPPER, N_DOF
+from swarmcap.errors import InputError
+from swarmcap.io.calibration import atomic_write_bytes
+from swarmcap.optim import (
+    APFState,
+    apf_frame,
+    apf_initial_state,
+    apf_particles_for_budget,
+    glpso_frame,
+    predict_pelvis,
+    pso_frame,
+)
+from swarmcap.track.config import TrackerConfig
+from swarmcap.track.outputs import write_fitness_csv, write_marker_files, write_poses_csv
+
+FloatArray = NDArray[np.float64]
+CHECKPOINT = "checkpoint.npz"
+
+
+@dataclass
+class TrackResult:
+    """What a run produced (also written to the run folder)."""
+
+    frames: list[int]
+    poses: FloatArray  # (T, 26)
+    fitness_rows: list[dict[str, float]]
+    timing: dict[str, float]
+    out_dir: Path
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def _rng_state_json(rng: np.random.Generator) -> str:
+    return json.dumps(rng.bit_generator.state)
+
+
+def _rng_from_json(text: str) -> np.random.Generator:
+    state = json.loads(text)
+    bg = getattr(np.random, state["bit_generator"])()
+    bg.state = state
+    return np.random.Generator(bg)
+
+
+def _save_checkpoint(out: Path, frames: list[int], poses: list[FloatArray],
+                     rows: list[dict[str, float]], rng: np.random.Generator,
+                     apf: APFState | None, fingerprint: str) -> None:
+    import io
+
+    buf = io.BytesIO()
+    np.savez(buf, frames=np.array(frames, np.int64),
+             poses=np.array(poses, np.float64).reshape(-1, N_DOF),
+             rows=np.array(json.dumps(rows)), rng=np.array(_rng_state_json(rng)),
+             apf_particles=apf.particles if apf is not None else np.zeros((0, N_DOF)),
+             apf_weights=apf.weights if apf is not None else np.zeros(0),
+             fingerprint=np.array(fingerprint))
+    atomic_write_bytes(out / CHECKPOINT, buf.getvalue())
+
+
+def _fingerprint(capture: Any, cfg: TrackerConfig) -> str:
+    return json.dumps({"capture": str(Path(capture.root).resolve()), "config": cfg.to_dict()},
+                      sort_keys=True, default=str)
+
+
+class _Objective:
+    """Adapter: the fitness engine as the optimisers' ``objective(poses, mode)``, counting calls."""
+
+    def __init__(self, engine: Any) -> None:
+        self.engine = engine
+        self.evaluations = 0
+        self.seconds = 0.0
+
+    def __call__(self, poses: FloatArray, mode: str) -> FloatArray:
+        t0 = time.perf_counter()
+        f = self.engine.evaluate(poses, mode)
+        self.seconds += time.perf_counter() - t0
+        self.evaluations += int(poses.shape[0])
+        return np.asarray(f, dtype=np.float64)
+
+
+def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
+          initial_pose: FloatArray | None = None, progress: bool = True,
+          resume: bool = False, cue_config: Any = None, fitness_config: Any = None,
+          on_frame: Callable[[int, FloatArray], None] | None = None) -> TrackResult:
+    """Track a capture; write the run folder.
+
+    Parameters
+    ----------
+    capture : swarmcap.io.capture.Capture
+    config : TrackerConfig
+    out_dir : Path
+        The run folder (created).
+    initial_pose : ndarray (26,), optional
+        Pose at the first frame; default the capture's ``initial_pose.toml``, else found
+        automatically (:func:`swarmcap.track.init.find_initial_pose`).
+    progress : bool
+        Show a rich progress bar.
+    resume : bool
+        Continue from ``out_dir/checkpoint.npz`` (must have been made with the same capture and
+        settings).
+
+    Returns
+    -------
+    TrackResult
+    """
+    import numba
+
+    from swarmcap.cues import CueConfig, CueExtractor
+    from swarmcap.fitness import FitnessConfig, FitnessEngine
+    from swarmcap.report.overlay import overlay_views
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    if config.threads is not None:
+        numba.set_num_threads(max(1, min(int(config.threads), numba.config.NUMBA_NUM_THREADS)))
+    n_total = int(capture.n_frames)
+    start = int(config.start)
+    stop = n_total if config.stop is None else min(int(config.stop), n_total)
+    if not (0 <= start < stop):
+        raise InputError(f"{capture.root}: frame range {start}:{stop} is empty "
+                         f"(the capture has {n_total} frames)")
+    fps = float(capture.info.fps)
+    shape = capture.shape
+    rig = capture.rig
+    sigma = config.sigma.vector(fps)
+
+    t0 = time.perf_counter()
+    extractor = CueExtractor.from_capture(capture, cue_config or CueConfig())
+    t_cue_setup = time.perf_counter() - t0
+    engine = FitnessEngine(rig, shape, fitness_config or FitnessConfig(), threads=config.threads)
+    objective = _Objective(engine)
+
+    fingerprint = _fingerprint(capture, config)
+    frames: list[int] = []
+    poses: list[FloatArray] = []
+    rows: list[dict[str, float]] = []
+    rng = np.random.default_rng(config.seed)
+    apf: APFState | None = None
+    if resume and (out / CHECKPOINT).exists():
+        ck = np.load(out / CHECKPOINT, allow_pickle=False)
+        if str(ck["fingerprint"]) != fingerprint:
+            raise InputError(f"{out / CHECKPOINT}: checkpoint was made with another capture or "
+                             "other settings; run without --resume or use a new --out")
+        frames = [int(f) for f in ck["frames"]]
+        poses = [p.copy() for p in ck["poses"]]
+        rows = json.loads(str(ck["rows"]))
+        rng = _rng_from_json(str(ck["rng"]))
+        if ck["apf_particles"].shape[0]:
+            apf = APFState(ck["apf_particles"].copy(), ck["apf_weights"].copy())
+
+    t_init = 0.0
+    if not poses:
+        if initial_pose is None:
+            initial_pose = capture.initial_pose
+        if initial_pose is None:
+            from swarmcap.track.init import find_initial_pose
+
+            t0 = time.perf_counter()
+            cues0 = extractor(start, extractor.read_images(capture, start))
+            engine.set_frame(cues0)
+            initial_pose, init_info = find_initial_pose(objective, rig, shape, cues0, rng)
+            t_init = time.perf_counter() - t0
+            rows_info = {"auto_init_fitness": float(init_info["fitness"])}
+        else:
+            rows_info = {}
+        x0 = np.clip(np.asarray(initial_pose, np.float64).reshape(N_DOF), LOWER, UPPER)
+        prev, prev2 = x0, None
+        first = start
+        if config.method == "apf":
+            n_apf = apf_particles_for_budget(config.particles, config.iterations,
+                                             config.apf_layers)
+            apf = apf_initial_state(x0, n_apf, sigma, rng)
+    else:
+        rows_info = {}
+        prev = poses[-1]
+        prev2 = poses[-2] if len(poses) > 1 else None
+        first = frames[-1] + 1
+
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    columns = (TextColumn("[bold]track[/] {task.description}"), BarColumn(),
+               MofNCompleteColumn(), TextColumn("{task.fields[fps]:.2f} frames/s"),
+               TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
+    budgets = config.budgets()
+    loop_t0 = time.perf_counter()
+    done_here = 0
+    try:
+        with Progress(*columns, disable=not progress, transient=False) as bar:
+            task = bar.add_task(config.label(), total=stop - start, completed=first - start,
+                                fps=0.0)
+            for t in range(first, stop):
+                ft0 = time.perf_counter()
+                predicted = predict_pelvis(prev, prev2)
+                cues = extractor(t, extractor.read_images(capture, t), predicted)
+                engine.set_frame(cues)
+                ft_cues = time.perf_counter() - ft0
+                e0, s0 = objective.evaluations, objective.seconds
+                refine_first = (t == start and config.init_refine) or t > start
+                if not refine_first:
+                    est, info = prev.copy(), {"fitness": {"final": float(
+                        objective(prev[None], "full")[0])}}
+                elif config.method == "glpso":
+                    est, info = glpso_frame(objective, prev, prev2, budgets, config.iterations,
+                                            sigma, rng, config.glpso)
+                elif config.method == "pso":
+                    est, info = pso_frame(objective, prev, prev2, config.particles,
+                                          config.iterations, sigma, rng, config.glpso)
+                else:
+                    assert apf is not None
+                    est, apf, info = apf_frame(objective, apf.particles, apf.weights,
+                                               config.apf_layers, config.apf.alpha, sigma, rng,
+                                               config.apf)
+                row: dict[str, float] = {"frame": float(t)}
+                for k, v in (info.get("fitness") or {}).items():
+                    row[f"fitness_{k}"] = float(v)
+                if "best_fitness" in info:
+                    row["fitness_final"] = float(info["best_fitness"])
+                if "fitness_final" not in row:
+                    row["fitness_final"] = float(objective(est[None], "full")[0])
+                row["evaluations"] = float(objective.evaluations - e0)
+                row["fitness_s"] = objective.seconds - s0
+                row["cues_s"] = ft_cues
+                row["frame_s"] = time.perf_counter() - ft0
+                row["valid"] = float(bool(info.get("valid", True)))
+                if t == start:
+                    row.update(rows_info)
+                frames.append(t)
+                poses.append(np.asarray(est, np.float64))
+                rows.append(row)
+                prev2, prev = prev, poses[-1]
+                if t == start:
+                    prev2 = None
+                if config.overlay_every and (t - start) % config.overlay_every == 0:
+                    import cv2
+
+                    imgs = [capture.frame(c, t) for c in range(len(rig))]
+                    tp = capture.truth_poses()
+                    truth = tp[t] if tp is not None and t < len(tp) else None
+                    mosaic = overlay_views(imgs, rig, shape, poses[-1], truth, label=f"#{t}")
+                    ok, enc = cv2.imencode(".png", mosaic)
+                    if ok:
+                        atomic_write_bytes(out / "overlays" / f"{t:06d}.png", enc.tobytes())
+                if on_frame is not None:
+                    on_frame(t, poses[-1])
+                done_here += 1
+                if config.checkpoint_every and (len(poses) % config.checkpoint_every == 0):
+                    _save_checkpoint(out, frames, poses, rows, rng, apf, fingerprint)
+                el = time.perf_counter() - loop_t0
+                bar.update(task, advance=1, fps=done_here / el if el > 0 else 0.0)
+    except KeyboardInterrupt:
+        _save_checkpoint(out, frames, poses, rows, rng, apf, fingerprint)
+        raise
+    _save_checkpoint(out, frames, poses, rows, rng, apf, fingerprint)
+
+    P = np.array(poses, np.float64).reshape(-1, N_DOF)
+    total = time.perf_counter() - t_start
+    loop_s = time.perf_counter() - loop_t0
+    timing = {
+        "frames": float(len(frames)),
+        "total_s": total,
+        "cue_setup_s": t_cue_setup,
+        "auto_init_s": t_init,
+        "s_per_frame": loop_s / max(done_here, 1),
+        "fitness_s_per_frame": float(np.mean([r["fitness_s"] for r in rows[-done_here:]]))
+        if done_here else 0.0,
+        "cues_s_per_frame": float(np.mean([r["cues_s"] for r in rows[-done_here:]]))
+        if done_here else 0.0,
+    }
+    write_poses_csv(out / "poses.csv", frames, P)
+    write_marker_files(out, P, shape, fps)
+    write_fitness_csv(out / "fitness.csv", rows)
+    write_run_toml(out, capture, config, timing, rng_seed=config.seed)
+    return TrackResult(frames, P, rows, timing, out, {"budgets": budgets})
+
+
+def write_run_toml(out: Path, capture: Any, config: TrackerConfig, timing: dict[str, float],
+                   rng_seed: int) -> None:
+    """``run.toml``: full config, versions, seed, timings, capture."""
+    import cv2
+    import numba
+    import scipy
+
+    doc = {
+        "swarmcap": {"version": __version__},
+        "capture": {"path": str(Path(capture.root).resolve()), "n_frames": int(capture.n_frames),
+                    "fps": float(capture.info.fps), "cameras": list(capture.rig.names)},
+        "tracker": config.to_dict(),
+        "seed": int(rng_seed),
+        "timing": {k: float(v) for k, v in timing.items()},
+        "versions": {"python": platform.python_version(), "numpy": np.__version__,
+                     "scipy": scipy.__version__, "numba": numba.__version__,
+                     "opencv": cv2.__version__, "platform": platform.platform()},
+    }
+    atomic_write_bytes(out / "run.toml", tomli_w.dumps(doc).encode())
