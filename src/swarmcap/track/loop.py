@@ -248,13 +248,15 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
                 else:
                     assert apf is not None
                     est, apf, info = apf_frame(objective, apf.particles, apf.weights,
-                                               config.apf_layers, config.apf.alpha, sigma, rng,
+                                               config.apf_layers, config.apf.survival, sigma, rng,
                                                config.apf)
                 row: dict[str, float] = {"frame": float(t)}
-                for k, v in (info.get("fitness") or {}).items():
-                    row[f"fitness_{k}"] = float(v)
-                if "best_fitness" in info:
-                    row["fitness_final"] = float(info["best_fitness"])
+                fit = info.get("fitness")
+                if isinstance(fit, dict):
+                    for k, v in fit.items():
+                        row[f"fitness_{k}"] = float(v)
+                elif fit is not None:  # APF: best particle of the last layer
+                    row["fitness_best_particle"] = float(fit)
                 if "fitness_final" not in row:
                     row["fitness_final"] = float(objective(est[None], "full")[0])
                 row["evaluations"] = float(objective.evaluations - e0)

@@ -1,0 +1,147 @@
+"""``swarmcap cues CAPTURE``: compute and write the image cues of a capture.
+
+Writes ``DIR/<cam>/{foreground,skin,parts,edges}/NNNNNN.png`` (foreground and skin 0/255,
+parts the label values 0..3, edges the uint8 distance map), ``DIR/<cam>/preview.png``
+(image, mask, parts in colour and distance map side by side, of the first frame written)
+and ``DIR/timing.json`` (mean milliseconds per camera and stage, per frame in total).
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import warnings
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from swarmcap.errors import InputError
+
+
+def parse_frames(text: str | None, n: int) -> range:
+    """``"A:B"`` (B exclusive, either may be empty) or ``"A"`` → a range within ``[0, n)``."""
+    if not text:
+        return range(n)
+    try:
+        if ":" in text:
+            a, b = text.split(":", 1)
+            lo = int(a) if a.strip() else 0
+            hi = int(b) if b.strip() else n
+        else:
+            lo = int(text)
+            hi = lo + 1
+    except ValueError as exc:
+        raise InputError(f"--frames: expected A:B, got {text!r}") from exc
+    lo, hi = max(0, lo), min(n, hi)
+    if hi <= lo:
+        raise InputError(f"--frames {text!r}: no frame in 0..{n - 1}")
+    return range(lo, hi)
+
+
+def preview(image: np.ndarray, fg: np.ndarray, parts: np.ndarray,
+            dist: np.ndarray, max_width: int = 1600) -> np.ndarray:
+    """Side-by-side BGR preview: image, mask over the image, parts in colour, distance map."""
+    import cv2
+
+    from swarmcap.cues import PART_COLOURS
+    from swarmcap.cues.background import as_bgr
+
+    img = as_bgr(image)
+    over = img.copy()
+    over[~fg] = (over[~fg] * 0.3).astype(np.uint8)
+    col = PART_COLOURS[parts]
+    d = cv2.applyColorMap(255 - dist, cv2.COLORMAP_INFERNO)
+    tile = np.hstack([img, over, col, d])
+    if tile.shape[1] > max_width:
+        s = max_width / tile.shape[1]
+        tile = cv2.resize(tile, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+    return tile
+
+
+def _png(path: Path, img: np.ndarray) -> None:
+    import cv2
+
+    from swarmcap.io.calibration import atomic_write_bytes
+
+    ok, buf = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    if not ok:
+        raise OSError(f"cannot encode {path}")
+    atomic_write_bytes(path, buf.tobytes())
+
+
+def cues_command(
+    capture: Path = typer.Argument(..., help="Capture folder."),
+    frames: str = typer.Option(None, "--frames", help="Frames A:B (B exclusive), default all."),
+    method: str = typer.Option("plate", "--method",
+                               help="Background model: plate|median|mog2|knn (plate falls back "
+                                    "to median where a camera has no clean plate)."),
+    out: Path = typer.Option(None, "--out", help="Output folder (default CAPTURE/cues)."),
+    grabcut: bool = typer.Option(False, "--grabcut/--no-grabcut",
+                                 help="Graph-cut refinement of the foreground (slow)."),
+    threads: int = typer.Option(2, "--threads", help="Cameras processed concurrently."),
+    no_cache: bool = typer.Option(False, "--no-cache", help="Do not read/write the cue cache."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Progress bar."),
+) -> None:
+    """Foreground, skin, part labels and edge distance maps of every camera and frame."""
+    from dataclasses import replace
+
+    from rich.progress import Progress
+
+    from swarmcap.cues import METHODS, CueConfig, CueExtractor, CueWarning
+    from swarmcap.io.capture import open_capture
+
+    if method not in METHODS:
+        raise InputError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
+    cap = open_capture(capture)
+    cfg = CueConfig()
+    cfg = replace(cfg, fg=replace(cfg.fg, method=method, grabcut=grabcut))
+    rng = parse_frames(frames, int(cap.n_frames))
+    out = Path(out) if out is not None else Path(capture) / "cues"
+    n_warn = 0
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CueWarning)
+        ext = CueExtractor.from_capture(cap, cfg, cache=not no_cache and method in
+                                        ("plate", "median"))
+        ext.threads = max(1, threads)
+        names = ext.names
+        first: dict[int, bool] = {}
+        with Progress(disable=not progress, transient=True) as bar:
+            task = bar.add_task("cues", total=len(rng))
+            for i in rng:
+                c_images = ext.read_images(cap, i)
+                cues = ext(i, c_images)
+                for c, name in enumerate(names):
+                    w, h = (int(v) for v in cues.sizes[c])
+                    fg = cues.fg[c, :h, :w]
+                    parts = cues.parts[c, :h, :w]
+                    dist = cues.edge_dist[c, :h, :w]
+                    skin = cues.skin[c, :h, :w] if cues.skin is not None else fg & False
+                    base = out / name
+                    _png(base / "foreground" / f"{i:06d}.png", fg.astype(np.uint8) * 255)
+                    _png(base / "skin" / f"{i:06d}.png", skin.astype(np.uint8) * 255)
+                    _png(base / "parts" / f"{i:06d}.png", parts)
+                    _png(base / "edges" / f"{i:06d}.png", dist)
+                    img = c_images[c]
+                    if c not in first and img is not None and cues.valid[c]:
+                        first[c] = True
+                        _png(base / "preview.png", preview(img, fg, parts, dist))
+                bar.advance(task)
+        for wm in caught:
+            n_warn += 1
+            typer.echo(f"warning: {wm.message}", err=True)
+    timing = {"ms_per_camera": {k: v for k, v in ext.timing_summary().items() if k != "total"},
+              "ms_per_frame": ext.timing_summary().get("total", float("nan")),
+              "frames": [rng.start, rng.stop], "cameras": names, "method": method,
+              "threads": ext.threads, "warnings": n_warn, "machine": platform.processor()
+              or platform.machine(), "cache_key": ext.key()}
+    from swarmcap.io.calibration import atomic_write_bytes
+
+    atomic_write_bytes(out / "timing.json", json.dumps(timing, indent=1).encode())
+    typer.echo(f"wrote cues of {len(rng)} frames × {len(names)} cameras to {out} "
+               f"({timing['ms_per_frame']:.1f} ms/frame, {n_warn} warnings)")
+
+
+def register(app: typer.Typer) -> None:
+    """Add the top-level ``cues`` command to ``app``."""
+    app.command("cues")(cues_command)

@@ -1,0 +1,568 @@
+"""Foreground extraction: background models, shadow-robust colour tests, blob cleaning.
+
+Background models (``method``)
+------------------------------
+``"plate"``
+    The expected colour of each pixel is a clean plate (an image of the empty scene).
+``"median"``
+    The expected colour is the per-pixel temporal median of a sample of the footage itself
+    (:func:`median_background`); pixels can be excluded per frame (e.g. where the person is
+    known to be), so that only frames in which a pixel is *not* covered vote for it.
+``"mog2"``, ``"knn"``
+    OpenCV's adaptive Gaussian-mixture (Zivkovic 2004) and KNN subtractors, as baselines.
+    They are warmed up on the training frames and then updated with every frame they see,
+    so their output depends on the order of the calls (documented; use them as baselines).
+
+Colour test (plate and median): Horprasert, Harwood & Davis (1999), with one noise level
+``sigma`` per model instead of per-pixel normalisers.  For a pixel ``I`` with expected colour
+``E`` (both BGR vectors):
+
+- brightness distortion ``alpha = (I . E) / (E . E)`` (1 = same brightness, < 1 darker);
+- chromaticity distortion ``CD = |I - alpha E|`` (grey levels), the distance of ``I`` from the
+  line through the origin and ``E``.
+
+A pixel is *foreground* if ``CD > k_cd sigma + tan_cd |alpha E|`` (a colour change beyond
+noise and beyond a small hue tolerance), or if it is much darker (``alpha < shadow_lo``) or
+brighter (``alpha > 1 + k_br sigma / |E| + bright_tol``) than expected.  A darker pixel with
+the same chromaticity (``shadow_lo <= alpha < 1``) is *shadow*, not foreground.  Only pixels
+whose largest channel difference exceeds ``min(k_cd, k_br) sigma / sqrt(3)`` are tested
+at all (a lossless pre-test), which keeps the
+test cheap (usually < 20 % of the image).
+
+Cleaning (:func:`clean_mask`): opening (removes specks), closing (joins gaps), connected
+components, then hole filling.  Component selection:
+
+- with a *prior* mask (the projected predicted or initial person, dilated): keep every
+  component that overlaps the prior by at least ``min_prior_overlap`` of its area or
+  ``min_prior_px`` pixels;
+- without one: keep the largest component and every component of at least ``min_blob_frac``
+  of its area whose bounding box lies within ``near_frac`` × (height of the largest box) of the
+  largest box (a detached hand or foot is kept, a distant stranger usually is not).
+
+Holes (background components not touching the image border) smaller than ``hole_frac`` of
+the kept area are filled.  Optional graph-cut refinement (:func:`grabcut_refine`, the
+paper's ref. [7] family) runs OpenCV ``grabCut`` initialised from the mask; off by default.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import cv2
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+BoolImage = NDArray[np.bool_]
+U8Image = NDArray[np.uint8]
+
+METHODS = ("plate", "median", "mog2", "knn")
+
+
+@dataclass(frozen=True)
+class ForegroundConfig:
+    """Settings of the foreground extraction (all thresholds in grey levels or ratios).
+
+    Attributes
+    ----------
+    method : {"plate", "median", "mog2", "knn"}
+        Background model (see module docstring).
+    k_cand : float
+        Candidate test: max over channels of |I - E| > ``k_cand * sigma`` (raised to the
+        lossless ``min(k_cd, k_br) / sqrt(3)`` when lower).
+    k_cd : float
+        Chromaticity distortion threshold in units of ``sigma``.
+    tan_cd : float
+        Hue tolerance: CD allowed per grey level of ``|alpha E|`` (≈ angle in rad).
+    k_br : float
+        Brightness threshold in units of ``sigma / |E|``.
+    bright_tol : float
+        Extra relative brightening tolerated as background.
+    shadow_lo : float
+        Darkest brightness ratio still taken for a shadow (darker = foreground).
+    sigma_min : float
+        Floor of the noise level [grey levels].
+    open_px, close_px : int
+        Opening / closing kernel sizes [px] at 540 image rows (scaled with image height).
+    min_area_frac : float
+        A mask with fewer pixels than this fraction of the image means "no person".
+    min_blob_frac, near_frac : float
+        Component selection without prior (see module docstring).
+    min_prior_overlap : float
+        Component selection with prior: fraction of the component inside the prior.
+    min_prior_px : int
+        Or at least this many of its pixels inside the prior.
+    hole_frac : float
+        Fill enclosed holes smaller than this fraction of the kept area.
+    grabcut : bool
+        Refine with graph cut (slow: about 0.1–0.5 s per view).
+    grabcut_iters : int
+        grabCut iterations.
+    median_frames : int
+        Frames sampled (evenly) for the ``"median"`` model.
+    mog_history : int
+        History length of the MOG2/KNN baselines.
+    """
+
+    method: str = "plate"
+    k_cand: float = 2.0
+    k_cd: float = 4.5
+    tan_cd: float = 0.06
+    k_br: float = 4.5
+    bright_tol: float = 0.06
+    shadow_lo: float = 0.5
+    sigma_min: float = 1.5
+    open_px: int = 3
+    close_px: int = 7
+    min_area_frac: float = 0.0005
+    min_blob_frac: float = 0.01
+    near_frac: float = 0.3
+    min_prior_overlap: float = 0.3
+    min_prior_px: int = 50
+    hole_frac: float = 0.02
+    grabcut: bool = False
+    grabcut_iters: int = 3
+    median_frames: int = 25
+    mog_history: int = 200
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"foreground method must be one of {METHODS}, got {self.method!r}")
+
+
+@dataclass
+class BackgroundModel:
+    """Expected background colour of one camera and its noise level.
+
+    Attributes
+    ----------
+    mean : ndarray, shape (H, W, 3), uint8
+        Expected BGR colour (plate or median); unused by MOG2/KNN.
+    sigma : float
+        Image noise level [grey levels] (robust estimate, see :func:`estimate_noise`).
+    method : str
+        Which model built it.
+    subtractor : object or None
+        The OpenCV subtractor for ``"mog2"``/``"knn"``.
+    """
+
+    mean: U8Image
+    sigma: float
+    method: str = "plate"
+    subtractor: object | None = None
+    _inv: tuple[NDArray[np.float32], NDArray[np.float32]] | None = field(default=None,
+                                                                          repr=False)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Image ``(height, width)``."""
+        return int(self.mean.shape[0]), int(self.mean.shape[1])
+
+    def norms(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """``1 / |E|^2`` and ``1 / |E|`` per pixel, ``(H, W)`` float32 (|E| ≥ 1; cached)."""
+        if self._inv is None:
+            f = self.mean.astype(np.float32)
+            n2 = np.maximum(np.einsum("ijk,ijk->ij", f, f), np.float32(1.0))
+            self._inv = ((1.0 / n2).astype(np.float32), (1.0 / np.sqrt(n2)).astype(np.float32))
+        return self._inv
+
+    def fingerprint(self) -> str:
+        """Short hash of the model (for cache keys)."""
+        h = hashlib.sha1(self.method.encode())
+        h.update(np.ascontiguousarray(self.mean[::7, ::7]).tobytes())
+        h.update(f"{self.sigma:.4f}".encode())
+        return h.hexdigest()[:16]
+
+
+def as_bgr(image: np.ndarray) -> U8Image:
+    """Any uint8 image (H, W), (H, W, 1), (H, W, 3) or (H, W, 4) → contiguous BGR (H, W, 3)."""
+    img = np.asarray(image)
+    if img.dtype != np.uint8:
+        raise ValueError(f"image must be uint8, got {img.dtype}")
+    if img.ndim == 2:
+        return np.asarray(cv2.cvtColor(img, cv2.COLOR_GRAY2BGR), np.uint8)
+    if img.ndim == 3 and img.shape[2] == 1:
+        return np.asarray(cv2.cvtColor(img[:, :, 0], cv2.COLOR_GRAY2BGR), np.uint8)
+    if img.ndim == 3 and img.shape[2] == 4:
+        return np.asarray(cv2.cvtColor(img, cv2.COLOR_BGRA2BGR), np.uint8)
+    if img.ndim == 3 and img.shape[2] == 3:
+        return np.ascontiguousarray(img)
+    raise ValueError(f"image must be (H, W) or (H, W, 3) uint8, got shape {img.shape}")
+
+
+def estimate_noise(images: Iterable[np.ndarray], mean: U8Image, sigma_min: float = 1.5) -> float:
+    """Robust image-noise level [grey levels] of frames against an expected background.
+
+    ``sigma = 1.4826 * median |I - E|`` over every 3rd pixel and channel of each frame; the
+    person (a minority of pixels) does not move the median much.
+
+    Parameters
+    ----------
+    images : iterable of ndarray (H, W, 3) uint8
+    mean : ndarray (H, W, 3) uint8
+    sigma_min : float
+        Lower bound of the result.
+
+    Returns
+    -------
+    float
+    """
+    vals = []
+    ref = mean[::3, ::3].astype(np.int16)
+    for img in images:
+        d = np.abs(as_bgr(img)[::3, ::3].astype(np.int16) - ref)
+        vals.append(float(np.median(d)))
+    if not vals:
+        return float(sigma_min)
+    return max(float(sigma_min), 1.4826 * float(np.median(vals)))
+
+
+def median_background(frames: Sequence[np.ndarray],
+                      exclude: Sequence[np.ndarray | None] | None = None,
+                      strip: int = 64) -> tuple[U8Image, NDArray[np.int32]]:
+    """Per-pixel temporal median of frames, ignoring excluded pixels.
+
+    Parameters
+    ----------
+    frames : sequence of ndarray (H, W, 3) uint8
+        Frames of one static camera.
+    exclude : sequence of (H, W) bool or None, optional
+        Per frame, pixels that must not vote (e.g. where the person is known to be).
+    strip : int
+        Rows processed at a time (bounds memory).
+
+    Returns
+    -------
+    plate : ndarray (H, W, 3) uint8
+        Median of the votes; where no frame votes, the median of all frames.
+    votes : ndarray (H, W) int32
+        Number of frames that voted for each pixel.
+    """
+    if len(frames) == 0:
+        raise ValueError("median_background: no frames")
+    imgs = [as_bgr(f) for f in frames]
+    H, W = imgs[0].shape[:2]
+    for k, f in enumerate(imgs):
+        if f.shape[:2] != (H, W):
+            raise ValueError(f"median_background: frame {k} has shape {f.shape}, expected "
+                             f"{(H, W, 3)}")
+    plate = np.empty((H, W, 3), np.uint8)
+    votes = np.zeros((H, W), np.int32)
+    n = len(imgs)
+    for r0 in range(0, H, strip):
+        r1 = min(H, r0 + strip)
+        stack = np.stack([f[r0:r1] for f in imgs]).astype(np.uint16)      # (n, h, W, 3)
+        full = np.sort(stack, axis=0)[n // 2].astype(np.uint8)
+        if exclude is None:
+            plate[r0:r1] = full
+            votes[r0:r1] = n
+            continue
+        ex = np.zeros(stack.shape[:3], bool)
+        for k, m in enumerate(exclude):
+            if m is not None:
+                ex[k] = np.asarray(m, bool)[r0:r1]
+        stack[ex] = 1000                               # sorts after every real value
+        cnt = (~ex).sum(axis=0)                        # (h, W)
+        srt = np.sort(stack, axis=0)
+        idx = np.clip(cnt // 2, 0, n - 1)
+        med = np.take_along_axis(srt, idx[None, :, :, None].repeat(3, axis=3), axis=0)[0]
+        blk = np.where((cnt > 0)[:, :, None], med, full).astype(np.uint8)
+        plate[r0:r1] = blk
+        votes[r0:r1] = cnt
+    return plate, votes
+
+
+def plate_model(plate: np.ndarray, noise_frames: Iterable[np.ndarray] = (),
+                sigma: float | None = None, sigma_min: float = 1.5,
+                method: str = "plate") -> BackgroundModel:
+    """A background model from a clean plate (or a median image).
+
+    Parameters
+    ----------
+    plate : ndarray (H, W, 3) or (H, W) uint8
+    noise_frames : iterable of frames
+        Used to estimate the noise level when ``sigma`` is not given.
+    sigma : float, optional
+        Noise level [grey levels].
+    """
+    mean = as_bgr(plate)
+    if sigma is None:
+        sigma = estimate_noise(noise_frames, mean, sigma_min)
+    return BackgroundModel(mean=mean, sigma=max(float(sigma), sigma_min), method=method)
+
+
+def subtractor_model(method: str, frames: Sequence[np.ndarray], history: int = 200,
+                     shape: tuple[int, int] | None = None) -> BackgroundModel:
+    """OpenCV MOG2 / KNN baseline, warmed up on ``frames`` (shadow detection on)."""
+    if method == "mog2":
+        sub: object = cv2.createBackgroundSubtractorMOG2(history=history, detectShadows=True)
+    elif method == "knn":
+        sub = cv2.createBackgroundSubtractorKNN(history=history, detectShadows=True)
+    else:
+        raise ValueError(f"not a subtractor method: {method!r}")
+    imgs = [as_bgr(f) for f in frames]
+    for f in imgs:
+        sub.apply(f)  # type: ignore[attr-defined]
+    if imgs:
+        mean = as_bgr(sub.getBackgroundImage())  # type: ignore[attr-defined]
+    elif shape is not None:
+        mean = np.zeros((*shape, 3), np.uint8)
+    else:
+        raise ValueError("subtractor_model: need frames or a shape")
+    return BackgroundModel(mean=mean, sigma=0.0, method=method, subtractor=sub)
+
+
+def classify(image: np.ndarray, model: BackgroundModel, cfg: ForegroundConfig,
+             roi: tuple[int, int, int, int] | None = None) -> tuple[BoolImage, BoolImage]:
+    """Raw per-pixel foreground and shadow masks (no cleaning).
+
+    Parameters
+    ----------
+    image : ndarray (H, W, 3) uint8
+        BGR frame of the model's size.
+    model : BackgroundModel
+    cfg : ForegroundConfig
+    roi : (x0, y0, x1, y1), optional
+        Unused for plate/median (the whole image is tested); kept for subclasses.
+
+    Returns
+    -------
+    fg, shadow : ndarray (H, W) bool
+    """
+    img = as_bgr(image)
+    H, W = img.shape[:2]
+    if model.subtractor is not None:
+        out = model.subtractor.apply(img)  # type: ignore[attr-defined]
+        return out == 255, out == 127
+    sigma = max(model.sigma, cfg.sigma_min)
+    inv_n2, inv_n = model.norms()
+    thr = max(cfg.k_cand, min(cfg.k_cd, cfg.k_br) / np.sqrt(3.0)) * sigma
+    fg = np.zeros((H, W), np.uint8)
+    sh = np.zeros((H, W), np.uint8)
+    f32: Any = np.float32
+    _horprasert(img, model.mean, inv_n2, inv_n, f32(thr), f32(cfg.k_cd * sigma),
+                f32(cfg.tan_cd), f32(cfg.k_br * sigma), f32(cfg.bright_tol),
+                f32(cfg.shadow_lo), fg, sh)
+    return fg.view(bool), sh.view(bool)
+
+
+@njit(cache=True, nogil=True, fastmath=True)
+def _horprasert(img: np.ndarray, mean: np.ndarray, inv_n2: np.ndarray, inv_n: np.ndarray,
+                thr: float, cd_abs: float, tan_cd: float, br_abs: float, bright_tol: float,
+                shadow_lo: float, fg: np.ndarray, sh: np.ndarray) -> None:
+    """Numba kernel of :func:`classify` (one pass; releases the GIL, so cameras can run in
+    threads)."""
+    H, W = fg.shape
+    for y in range(H):
+        for x in range(W):
+            i0 = np.float32(img[y, x, 0])
+            i1 = np.float32(img[y, x, 1])
+            i2 = np.float32(img[y, x, 2])
+            e0 = np.float32(mean[y, x, 0])
+            e1 = np.float32(mean[y, x, 1])
+            e2 = np.float32(mean[y, x, 2])
+            d = max(abs(i0 - e0), abs(i1 - e1), abs(i2 - e2))
+            if d <= thr:
+                continue
+            alpha = (i0 * e0 + i1 * e1 + i2 * e2) * inv_n2[y, x]
+            r0 = i0 - alpha * e0
+            r1 = i1 - alpha * e1
+            r2 = i2 - alpha * e2
+            cd = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+            enorm = np.float32(1.0) / inv_n[y, x]
+            rel = br_abs * inv_n[y, x]
+            if (cd > cd_abs + tan_cd * abs(alpha) * enorm or alpha < shadow_lo
+                    or alpha > np.float32(1.0) + rel + bright_tol):
+                fg[y, x] = 1
+            elif alpha < np.float32(1.0) - rel:
+                sh[y, x] = 1
+
+
+def _kernel(px: int, rows: int) -> np.ndarray | None:
+    k = int(round(px * rows / 540.0))
+    if k < 2:
+        return None
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k | 1, k | 1))
+
+
+def clean_mask(raw: BoolImage, cfg: ForegroundConfig,
+               prior: BoolImage | None = None) -> BoolImage:
+    """Morphology, connected components and hole filling (see module docstring).
+
+    Parameters
+    ----------
+    raw : ndarray (H, W) bool
+        Raw foreground.
+    cfg : ForegroundConfig
+    prior : ndarray (H, W) bool, optional
+        Where the person is expected (projected prediction, dilated).
+
+    Returns
+    -------
+    ndarray (H, W) bool
+        The person's pixels; all False when nothing qualifies.
+    """
+    H, W = raw.shape
+    m: Any = raw.view(np.uint8) if raw.dtype == np.bool_ else (raw > 0).astype(np.uint8)
+    ko = _kernel(cfg.open_px, H)
+    if ko is not None:
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, ko)
+    kc = _kernel(cfg.close_px, H)
+    if kc is not None:
+        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, kc)
+    # components on a max-pooled copy (factor f ≈ rows / 135): 16x fewer pixels; a
+    # full-resolution component always lies inside one pooled component
+    f = max(1, H // 135)
+    if f > 1:
+        hs, ws = -(-H // f), -(-W // f)
+        small: Any = (cv2.resize(m * np.uint8(255), (ws, hs),
+                                 interpolation=cv2.INTER_AREA) > 0).view(np.uint8)
+    else:
+        small = m
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(small, connectivity=8)
+    if n <= 1:
+        return np.zeros((H, W), bool)
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    keep = np.zeros(n, bool)
+    if prior is not None:
+        pr = np.asarray(prior, bool)
+        if f > 1:
+            pr = cv2.resize(pr.view(np.uint8) * np.uint8(255), (ws, hs),
+                            interpolation=cv2.INTER_AREA) > 127
+        inside = np.bincount(lab[pr].ravel(), minlength=n)[1:]
+        ok = (inside >= cfg.min_prior_overlap * areas) | (inside * f * f >= cfg.min_prior_px)
+        keep[1:] = ok
+    else:
+        big = int(np.argmax(areas))
+        x, y, w, h = stats[1 + big, :4]
+        margin = cfg.near_frac * max(h, w)
+        bx0, by0, bx1, by1 = x - margin, y - margin, x + w + margin, y + h + margin
+        sx, sy, sw, sh = (stats[1:, i] for i in range(4))
+        near = (sx < bx1) & (sx + sw > bx0) & (sy < by1) & (sy + sh > by0)
+        keep[1:] = near & (areas >= cfg.min_blob_frac * areas[big])
+        keep[1 + big] = True
+    if not keep.any():
+        return np.zeros((H, W), bool)
+    ksmall: Any = keep.view(np.uint8)[lab]
+    if f > 1:
+        ksmall = cv2.dilate(ksmall, np.ones((3, 3), np.uint8))
+        up = cv2.resize(ksmall, (W, H), interpolation=cv2.INTER_NEAREST)
+        out = cv2.bitwise_and(m, up).view(bool)
+    else:
+        out = ksmall.view(bool) & (m > 0)
+    if cfg.hole_frac > 0:
+        out = fill_holes(out, cfg.hole_frac * float(np.count_nonzero(out)))
+    return out
+
+
+def fill_holes(mask: BoolImage, max_area: float) -> BoolImage:
+    """Fill background components that do not touch the border and are ≤ ``max_area`` px."""
+    box = bbox(mask)
+    if box is None or max_area <= 0:
+        return mask
+    x0, y0, x1, y1 = box
+    sub = mask[y0:y1, x0:x1]
+    inv = np.ascontiguousarray(~sub).view(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(inv, connectivity=4)
+    if n <= 1:
+        return mask
+    h, w = sub.shape
+    sx, sy, sw, sh, area = (stats[:, i] for i in range(5))
+    border = (sx == 0) | (sy == 0) | (sx + sw == w) | (sy + sh == h)
+    fill = (~border) & (area <= max_area)
+    fill[0] = False
+    if not fill.any():
+        return mask
+    out = mask.copy()
+    out[y0:y1, x0:x1] |= fill[lab]
+    return out
+
+
+def bbox(mask: BoolImage, pad: int = 0) -> tuple[int, int, int, int] | None:
+    """Bounding box ``(x0, y0, x1, y1)`` (exclusive ends) of a mask, padded and clipped."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(mask[rows[0]:rows[-1] + 1].any(axis=0))
+    H, W = mask.shape
+    return (max(0, int(cols[0]) - pad), max(0, int(rows[0]) - pad),
+            min(W, int(cols[-1]) + 1 + pad), min(H, int(rows[-1]) + 1 + pad))
+
+
+def grabcut_refine(image: np.ndarray, mask: BoolImage, iters: int = 3,
+                   band_px: int = 15, prior: BoolImage | None = None,
+                   sure_fg: BoolImage | None = None) -> BoolImage:
+    """Graph-cut refinement of a foreground mask (OpenCV ``grabCut`` with mask init).
+
+    Inside the eroded mask (and ``sure_fg``) the label is sure foreground, in the rest of the
+    mask probable foreground, in a band of ``band_px`` around it probable background (and in
+    ``prior`` probable foreground where not in the mask), beyond it sure background.  Runs
+    on the padded bounding box only.
+
+    Parameters
+    ----------
+    image : ndarray (H, W, 3) uint8
+    mask : ndarray (H, W) bool
+        Initial foreground.
+    iters : int
+    band_px : int
+        Width of the uncertain band [px].
+    prior : ndarray (H, W) bool, optional
+        Region where the person may be (probable foreground).
+    sure_fg : ndarray (H, W) bool, optional
+        Pixels known to be the person.
+
+    Returns
+    -------
+    ndarray (H, W) bool
+    """
+    img = as_bgr(image)
+    H, W = mask.shape
+    region = mask if prior is None else (mask | prior)
+    box = bbox(region, pad=2 * band_px)
+    if box is None:
+        return mask
+    x0, y0, x1, y1 = box
+    m = mask[y0:y1, x0:x1].astype(np.uint8)
+    k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * band_px + 1, 2 * band_px + 1))
+    gc = np.full(m.shape, cv2.GC_BGD, np.uint8)
+    gc[cv2.dilate(m, k) > 0] = cv2.GC_PR_BGD
+    if prior is not None:
+        gc[prior[y0:y1, x0:x1]] = cv2.GC_PR_FGD
+    gc[m > 0] = cv2.GC_PR_FGD
+    gc[cv2.erode(m, k) > 0] = cv2.GC_FGD
+    if sure_fg is not None:
+        gc[sure_fg[y0:y1, x0:x1]] = cv2.GC_FGD
+    if not (gc == cv2.GC_BGD).any() or not np.isin(gc, (cv2.GC_FGD, cv2.GC_PR_FGD)).any():
+        return mask
+    bgd = np.zeros((1, 65), np.float64)
+    fgd = np.zeros((1, 65), np.float64)
+    cv2.setRNGSeed(0)
+    try:
+        cv2.grabCut(np.ascontiguousarray(img[y0:y1, x0:x1]), gc, None,  # type: ignore[call-overload]
+                    bgd, fgd, iters, cv2.GC_INIT_WITH_MASK)
+    except cv2.error:
+        return mask
+    out = np.zeros((H, W), bool)
+    out[y0:y1, x0:x1] = (gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD)
+    return out
+
+
+def extract_foreground(image: np.ndarray, model: BackgroundModel, cfg: ForegroundConfig,
+                       prior: BoolImage | None = None) -> tuple[BoolImage, BoolImage]:
+    """Foreground of one frame: :func:`classify`, :func:`clean_mask`, optional grabCut.
+
+    Returns
+    -------
+    fg, shadow : ndarray (H, W) bool
+        Cleaned person mask and the raw shadow mask.
+    """
+    raw, shadow = classify(image, model, cfg)
+    fg = clean_mask(raw, cfg, prior)
+    if cfg.grabcut and fg.any():
+        fg = grabcut_refine(image, fg, cfg.grabcut_iters, prior=prior)
+        fg = clean_mask(fg, cfg, prior)
+    return fg, shadow

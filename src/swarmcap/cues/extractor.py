@@ -1,0 +1,575 @@
+"""All cues of one frame in every camera: :class:`FrameCues` and :class:`CueExtractor`.
+
+A :class:`CueExtractor` is built once per capture (background models, skin histogram) and
+called per frame with the camera images.  Per camera it runs
+
+1. foreground (:mod:`swarmcap.cues.background`), with a prior region when a pose is given;
+2. skin (:mod:`swarmcap.cues.skin`) inside the foreground's bounding box;
+3. part labels (:mod:`swarmcap.cues.parts`);
+4. Canny edges + truncated distance map (:mod:`swarmcap.cues.edges`).
+
+Bad input never raises: a missing camera model, a missing image, an image of the wrong
+size, a black or overexposed frame, or a frame without a person gives a :class:`CueWarning`
+naming the camera and the frame, and an empty cue for that camera (``valid`` False, all
+foreground False, edge distance 255).
+
+Cache: :meth:`CueExtractor.cached` stores each frame as ``<cache_dir>/NNNNNN.npz``
+(uncompressed; boolean images bit-packed), where ``cache_dir`` is
+``<capture>/cache/cues/<key>`` and ``key`` hashes the settings, the background models and the
+skin histogram (:meth:`CueExtractor.key`).  Frames computed with an explicit pose are not
+cached (they depend on it).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+import warnings
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from swarmcap.cues.background import (
+    BackgroundModel,
+    ForegroundConfig,
+    as_bgr,
+    bbox,
+    extract_foreground,
+    median_background,
+    plate_model,
+    subtractor_model,
+)
+from swarmcap.cues.edges import CAP, edge_distance
+from swarmcap.cues.parts import label_parts, leg_mask
+from swarmcap.cues.skin import (
+    SkinModel,
+    default_skin_model,
+    segment_masks,
+    skin_samples_from_pose,
+)
+
+
+class CueWarning(UserWarning):
+    """A camera's cue for a frame is empty (bad or missing input); names camera and frame."""
+
+
+@dataclass(frozen=True)
+class FrameCues:
+    """Cues of one frame, all cameras, padded to the largest image (top-left aligned).
+
+    Attributes
+    ----------
+    fg : ndarray (C, H, W) bool
+        Foreground (person) mask.
+    parts : ndarray (C, H, W) uint8
+        Part labels: 0 background, 1 legs, 2 skin, 3 rest.
+    edge_dist : ndarray (C, H, W) uint8
+        Distance [px] to the nearest edge pixel, capped at 255.
+    sizes : ndarray (C, 2) int64
+        ``(w, h)`` of each camera's image; pixels beyond it are padding.
+    valid : ndarray (C,) bool
+        False where the camera's cue is empty (bad or missing frame).
+    skin : ndarray (C, H, W) bool or None
+        Skin mask (inside the foreground).
+    edges : ndarray (C, H, W) bool or None
+        Canny edge pixels (inside the dilated foreground).
+    frame : int
+        Frame index (-1 when unknown).
+    """
+
+    fg: NDArray[np.bool_]
+    parts: NDArray[np.uint8]
+    edge_dist: NDArray[np.uint8]
+    sizes: NDArray[np.int64]
+    valid: NDArray[np.bool_]
+    skin: NDArray[np.bool_] | None = None
+    edges: NDArray[np.bool_] | None = None
+    frame: int = -1
+
+    def __post_init__(self) -> None:
+        C, H, W = self.fg.shape
+        for name in ("parts", "edge_dist", "skin", "edges"):
+            a = getattr(self, name)
+            if a is not None and a.shape != (C, H, W):
+                raise ValueError(f"FrameCues.{name} must be {(C, H, W)}, got {a.shape}")
+        if self.sizes.shape != (C, 2) or self.valid.shape != (C,):
+            raise ValueError(f"FrameCues: sizes {self.sizes.shape} / valid {self.valid.shape} "
+                             f"do not match {C} cameras")
+
+    @property
+    def n_cameras(self) -> int:
+        """Number of cameras C."""
+        return int(self.fg.shape[0])
+
+    def save(self, path: str | Path) -> None:
+        """Write as an uncompressed ``.npz`` (bool images bit-packed), atomically."""
+        import io
+
+        from swarmcap.io.calibration import atomic_write_bytes
+
+        arrs: dict[str, np.ndarray] = {
+            "fg": np.packbits(self.fg, axis=-1), "parts": self.parts,
+            "edge_dist": self.edge_dist, "sizes": self.sizes, "valid": self.valid,
+            "shape": np.array(self.fg.shape), "frame": np.array(self.frame)}
+        if self.skin is not None:
+            arrs["skin"] = np.packbits(self.skin, axis=-1)
+        if self.edges is not None:
+            arrs["edges"] = np.packbits(self.edges, axis=-1)
+        buf = io.BytesIO()
+        np.savez(buf, **arrs)  # type: ignore[arg-type]
+        atomic_write_bytes(path, buf.getvalue())
+
+    @classmethod
+    def load(cls, path: str | Path) -> FrameCues:
+        """Read a file written by :meth:`save`."""
+        with np.load(Path(path)) as z:
+            C, H, W = (int(v) for v in z["shape"])
+
+            def unpack(key: str) -> NDArray[np.bool_] | None:
+                if key not in z:
+                    return None
+                return np.unpackbits(z[key], axis=-1, count=W).astype(bool)
+
+            fg = unpack("fg")
+            assert fg is not None
+            return cls(fg=fg, parts=z["parts"], edge_dist=z["edge_dist"], sizes=z["sizes"],
+                       valid=z["valid"], skin=unpack("skin"), edges=unpack("edges"),
+                       frame=int(z["frame"]))
+
+
+@dataclass(frozen=True)
+class CueConfig:
+    """Settings of all cues.
+
+    Attributes
+    ----------
+    fg : ForegroundConfig
+    skin_threshold : float
+        Back-projected skin probability threshold.
+    skin_min_bin_frac : float
+        Skin bins with less of the sample are dropped (see :mod:`swarmcap.cues.skin`).
+    leg_frac : float
+        Legs' share of the silhouette's extent without a pose.
+    hip_offset : float
+        With a pose, the leg split is this far below the pelvis origin [m].
+    canny_low, canny_high : float
+        Canny thresholds.
+    edge_dilate_px : int
+        Silhouette dilation for the edge mask [px] at 540 rows (scaled).
+    prior_px : int
+        Dilation of the projected pose for the foreground prior [px] at 540 rows (scaled).
+    black_level : float
+        Mean grey below which a frame is "black".
+    saturated_frac : float
+        Fraction of saturated (all channels ≥ 250) pixels above which a frame is
+        "overexposed".
+    keep_edges : bool
+        Store the edge images in :class:`FrameCues`.
+    """
+
+    fg: ForegroundConfig = field(default_factory=ForegroundConfig)
+    skin_threshold: float = 0.5
+    skin_min_bin_frac: float = 0.01
+    leg_frac: float = 0.5
+    hip_offset: float = 0.03
+    canny_low: float = 40.0
+    canny_high: float = 100.0
+    edge_dilate_px: int = 6
+    prior_px: int = 25
+    black_level: float = 8.0
+    saturated_frac: float = 0.6
+    keep_edges: bool = True
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (JSON-able)."""
+        return asdict(self)
+
+
+def _scaled(px: int, rows: int) -> int:
+    return max(1, int(round(px * rows / 540.0)))
+
+
+class CueExtractor:
+    """Per-frame cue extraction for one capture (see module docstring).
+
+    Parameters
+    ----------
+    models : sequence of BackgroundModel or None
+        One per camera, rig order; None = camera without a model (always empty cues).
+    config : CueConfig, optional
+    skin : SkinModel, optional
+        Default: :func:`swarmcap.cues.skin.default_skin_model`.
+    rig : swarmcap.camera.Rig, optional
+        Needed for the view-dependent leg rule and pose priors.
+    shape : swarmcap.body.BodyShape, optional
+        Needed for pose priors.
+    names : sequence of str, optional
+        Camera names for messages (default: the rig's, else ``cam0``...).
+    sizes : sequence of (w, h), optional
+        Image sizes of cameras without a model (default: the rig's).
+    cache_dir : path, optional
+        Where :meth:`cached` keeps frames.
+    threads : int
+        Cameras processed concurrently (OpenCV and the numba kernels release the GIL);
+        results do not depend on it.
+    """
+
+    def __init__(self, models: Sequence[BackgroundModel | None],
+                 config: CueConfig | None = None, skin: SkinModel | None = None,
+                 rig: Any = None, shape: Any = None, names: Sequence[str] | None = None,
+                 sizes: Sequence[tuple[int, int]] | None = None,
+                 cache_dir: str | Path | None = None, threads: int = 1) -> None:
+        self.models = list(models)
+        self.threads = max(1, int(threads))
+        self._pool: Any = None
+        self.config = config or CueConfig()
+        self.skin = skin if skin is not None else default_skin_model()
+        self.skin.threshold = self.config.skin_threshold
+        self.rig = rig
+        self.shape = shape
+        C = len(self.models)
+        if rig is not None and len(rig) != C:
+            raise ValueError(f"CueExtractor: {C} models for a rig of {len(rig)} cameras")
+        self.names = list(names) if names is not None else (
+            list(rig.names) if rig is not None else [f"cam{c}" for c in range(C)])
+        sz: list[tuple[int, int]] = []
+        for c, m in enumerate(self.models):
+            if m is not None:
+                sz.append((m.shape[1], m.shape[0]))
+            elif sizes is not None:
+                sz.append((int(sizes[c][0]), int(sizes[c][1])))
+            elif rig is not None:
+                sz.append(tuple(rig[c].size))  # type: ignore[arg-type]
+            else:
+                raise ValueError(f"CueExtractor: camera {self.names[c]} has no model and no size")
+        self.sizes = np.array(sz, np.int64).reshape(C, 2)
+        self.H = int(self.sizes[:, 1].max()) if C else 0
+        self.W = int(self.sizes[:, 0].max()) if C else 0
+        self.cache_dir = Path(cache_dir) if cache_dir is not None else None
+        self.timings: dict[str, list[float]] = defaultdict(list)
+
+    # ------------------------------------------------------------------ building
+    @classmethod
+    def from_capture(cls, capture: Any, config: CueConfig | None = None,
+                     skin: SkinModel | None = None, train_frames: Sequence[int] | None = None,
+                     cache: bool = True) -> CueExtractor:
+        """Build background models and the skin model for a capture.
+
+        Parameters
+        ----------
+        capture : swarmcap.io.capture.Capture
+        config : CueConfig, optional
+        skin : SkinModel, optional
+            Default: loaded from the cache dir (``skin_histogram.npy``) when present, else
+            learned from the initial pose in frame 0, else the generic model (warning).
+        train_frames : sequence of int, optional
+            Frames for the median / MOG2 / KNN models (default: ``median_frames`` evenly
+            spaced over the capture).
+        cache : bool
+            Use ``<capture>/cache/cues/<key>/``.
+        """
+        cfg = config or CueConfig()
+        rig = capture.rig
+        n = int(capture.n_frames)
+        names = list(rig.names)
+        if train_frames is None:
+            k = max(1, min(cfg.fg.median_frames, n))
+            train_frames = sorted({int(round(v)) for v in np.linspace(0, max(n - 1, 0), k)})
+        models: list[BackgroundModel | None] = []
+        for c, name in enumerate(names):
+            models.append(build_model(capture, c, name, cfg.fg, train_frames))
+        ext = cls(models, cfg, None, rig, getattr(capture, "shape", None), names)
+        root = Path(getattr(capture, "root", "."))
+        skin_path = root / "cache" / "cues" / f"skin_{ext._base_key()}.npy"
+        if skin is None and cache and skin_path.exists():
+            skin = SkinModel.load(skin_path)
+        if skin is None:
+            skin = learn_skin_from_capture(ext, capture, cfg)
+            if skin is not None and cache:
+                try:
+                    skin.save(skin_path)
+                except OSError:
+                    pass
+        if skin is None:
+            warnings.warn(CueWarning(f"{root}: no initial pose or no skin visible in frame 0; "
+                                     "using the generic skin model"), stacklevel=2)
+            skin = default_skin_model()
+        ext.skin = skin
+        ext.skin.threshold = cfg.skin_threshold
+        if cache:
+            ext.cache_dir = root / "cache" / "cues" / ext.key()
+        return ext
+
+    def _base_key(self) -> str:
+        h = hashlib.sha1(json.dumps(self.config.to_dict(), sort_keys=True).encode())
+        for m in self.models:
+            h.update(b"none" if m is None else m.fingerprint().encode())
+        return h.hexdigest()[:12]
+
+    def key(self) -> str:
+        """Hash of settings, background models and skin histogram (the cache key)."""
+        h = hashlib.sha1(self._base_key().encode())
+        h.update(np.ascontiguousarray(self.skin.prob).tobytes())
+        return h.hexdigest()[:12]
+
+    # ------------------------------------------------------------------ per frame
+    def _warn(self, c: int, frame: int, msg: str) -> None:
+        warnings.warn(CueWarning(f"camera {self.names[c]!r} frame {frame}: {msg}; "
+                                 "empty cue"), stacklevel=3)
+
+    def check_image(self, c: int, frame: int, image: np.ndarray | None) -> np.ndarray | None:
+        """The image as BGR if usable, else None (after a :class:`CueWarning`)."""
+        m = self.models[c]
+        if m is None:
+            self._warn(c, frame, "no background model (no frames could be read)")
+            return None
+        if image is None:
+            self._warn(c, frame, "no image")
+            return None
+        try:
+            img = as_bgr(np.asarray(image))
+        except ValueError as exc:
+            self._warn(c, frame, f"unusable image ({exc})")
+            return None
+        if img.shape[:2] != m.shape:
+            self._warn(c, frame, f"image is {img.shape[1]}x{img.shape[0]}, expected "
+                       f"{m.shape[1]}x{m.shape[0]}")
+            return None
+        sub = img[::8, ::8]
+        if float(sub.mean()) < self.config.black_level:
+            self._warn(c, frame, f"black frame (mean {float(sub.mean()):.1f})")
+            return None
+        sat = float(np.mean(np.all(sub >= 250, axis=2)))
+        if sat > self.config.saturated_frac:
+            self._warn(c, frame, f"overexposed frame ({100 * sat:.0f}% saturated)")
+            return None
+        return img
+
+    def prior(self, c: int, pose: np.ndarray | None) -> NDArray[np.bool_] | None:
+        """Projected pose (all cuboids), dilated by ``prior_px``; None without pose/rig/shape."""
+        if pose is None or self.rig is None or self.shape is None:
+            return None
+        from swarmcap.body import SEGMENTS
+
+        m = segment_masks(self.rig[c], pose, self.shape, SEGMENTS)
+        h = int(self.sizes[c, 1])
+        r = _scaled(self.config.prior_px, h)
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+        return cv2.dilate(m.view(np.uint8), k) > 0
+
+    def camera_cues(self, c: int, frame: int, image: np.ndarray | None,
+                    pose: np.ndarray | None = None) -> dict[str, np.ndarray] | None:
+        """Cues of one camera: dict of ``fg, skin, parts, edges, edge_dist`` (H_c, W_c), or
+        None for an empty cue (a :class:`CueWarning` was issued)."""
+        cfg = self.config
+        img = self.check_image(c, frame, image)
+        if img is None:
+            return None
+        model = self.models[c]
+        assert model is not None
+        H, W = model.shape
+        t0 = time.perf_counter()
+        fg, _ = extract_foreground(img, model, cfg.fg, self.prior(c, pose))
+        box = bbox(fg)
+        t1 = time.perf_counter()
+        self.timings["foreground"].append(1e3 * (t1 - t0))
+        if box is None or int(np.count_nonzero(fg)) < cfg.fg.min_area_frac * H * W:
+            self._warn(c, frame, "no person in view (foreground empty)")
+            return None
+        skin = self.skin.detect(img, fg, box)
+        t2 = time.perf_counter()
+        cam = self.rig[c] if self.rig is not None else None
+        legs = leg_mask(fg, cam, pose, cfg.leg_frac, cfg.hip_offset, box)
+        parts = label_parts(fg, skin, legs, box)
+        t3 = time.perf_counter()
+        x0, y0, x1, y1 = box
+        pad = _scaled(cfg.edge_dilate_px, H) + 2
+        gx0, gy0, gx1, gy1 = max(0, x0 - pad), max(0, y0 - pad), min(W, x1 + pad), min(H, y1 + pad)
+        gray = np.zeros((H, W), np.uint8)
+        gray[gy0:gy1, gx0:gx1] = cv2.cvtColor(np.ascontiguousarray(img[gy0:gy1, gx0:gx1]),
+                                              cv2.COLOR_BGR2GRAY)
+        edges, dist = edge_distance(gray, fg, box, cfg.canny_low, cfg.canny_high,
+                                    _scaled(cfg.edge_dilate_px, H))
+        t4 = time.perf_counter()
+        self.timings["skin"].append(1e3 * (t2 - t1))
+        self.timings["parts"].append(1e3 * (t3 - t2))
+        self.timings["edges"].append(1e3 * (t4 - t3))
+        return {"fg": fg, "skin": skin, "parts": parts, "edges": edges, "edge_dist": dist}
+
+    def empty(self, frame: int = -1) -> FrameCues:
+        """All-empty cues (every camera invalid)."""
+        C = len(self.models)
+        return FrameCues(fg=np.zeros((C, self.H, self.W), bool),
+                         parts=np.zeros((C, self.H, self.W), np.uint8),
+                         edge_dist=np.full((C, self.H, self.W), CAP, np.uint8),
+                         sizes=self.sizes.copy(), valid=np.zeros(C, bool),
+                         skin=np.zeros((C, self.H, self.W), bool),
+                         edges=np.zeros((C, self.H, self.W), bool) if self.config.keep_edges
+                         else None, frame=frame)
+
+    def __call__(self, frame_index: int, images: Sequence[np.ndarray | None],
+                 pose: np.ndarray | None = None) -> FrameCues:
+        """Cues of one frame.
+
+        Parameters
+        ----------
+        frame_index : int
+            For messages and the result's ``frame``.
+        images : sequence of ndarray (H_c, W_c, 3) uint8 BGR, or None
+            One per camera, rig order (grey (H, W) accepted).
+        pose : ndarray (26,), optional
+            Predicted pose of this frame: seeds the foreground prior and the leg split.
+
+        Returns
+        -------
+        FrameCues
+        """
+        t0 = time.perf_counter()
+        out = self.empty(frame_index)
+        imgs = list(images)
+        if len(imgs) != len(self.models):
+            warnings.warn(CueWarning(f"frame {frame_index}: {len(imgs)} images for "
+                                     f"{len(self.models)} cameras; missing ones are empty"),
+                          stacklevel=2)
+            imgs = (imgs + [None] * len(self.models))[:len(self.models)]
+        if self.threads > 1 and len(imgs) > 1:
+            if self._pool is None:
+                from concurrent.futures import ThreadPoolExecutor
+
+                self._pool = ThreadPoolExecutor(self.threads)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", CueWarning)
+                results = list(self._pool.map(
+                    lambda ci: self.camera_cues(ci[0], frame_index, ci[1], pose),
+                    enumerate(imgs)))
+            for w in caught:
+                warnings.warn(w.message, stacklevel=2)
+        else:
+            results = [self.camera_cues(c, frame_index, img, pose) for c, img in enumerate(imgs)]
+        for c, res in enumerate(results):
+            if res is None:
+                continue
+            h, w = res["fg"].shape
+            out.fg[c, :h, :w] = res["fg"]
+            out.parts[c, :h, :w] = res["parts"]
+            out.edge_dist[c, :h, :w] = res["edge_dist"]
+            assert out.skin is not None
+            out.skin[c, :h, :w] = res["skin"]
+            if out.edges is not None:
+                out.edges[c, :h, :w] = res["edges"]
+            out.valid[c] = True
+        self.timings["total"].append(1e3 * (time.perf_counter() - t0))
+        return out
+
+    def read_images(self, capture: Any, i: int) -> list[np.ndarray | None]:
+        """Frame ``i`` of every camera of a capture; None (and a warning) where unreadable."""
+        imgs: list[np.ndarray | None] = []
+        for c in range(len(self.models)):
+            try:
+                imgs.append(capture.frame(c, i))
+            except Exception as exc:  # noqa: BLE001 - any reader failure → empty cue
+                warnings.warn(CueWarning(f"camera {self.names[c]!r} frame {i}: cannot read "
+                                         f"({exc}); empty cue"), stacklevel=2)
+                imgs.append(None)
+        return imgs
+
+    def cached(self, capture: Any, i: int, pose: np.ndarray | None = None) -> FrameCues:
+        """Cues of frame ``i`` of ``capture``, from the cache when there (see module doc)."""
+        path = None if (self.cache_dir is None or pose is not None) else (
+            self.cache_dir / f"{i:06d}.npz")
+        if path is not None and path.exists():
+            try:
+                return FrameCues.load(path)
+            except (OSError, ValueError, KeyError):
+                pass
+        cues = self(i, self.read_images(capture, i), pose)
+        if path is not None:
+            try:
+                cues.save(path)
+            except OSError:
+                pass
+        return cues
+
+    def timing_summary(self) -> dict[str, float]:
+        """Mean milliseconds per call of each stage (foreground/skin/parts/edges per camera,
+        total per frame)."""
+        return {k: float(np.mean(v)) for k, v in self.timings.items() if v}
+
+
+def build_model(capture: Any, c: int, name: str, cfg: ForegroundConfig,
+                train_frames: Sequence[int]) -> BackgroundModel | None:
+    """Background model of camera ``c`` of a capture (None when no frame can be read)."""
+    frames: list[np.ndarray] = []
+    for i in train_frames:
+        try:
+            f = capture.frame(c, int(i))
+        except Exception:  # noqa: BLE001 - unreadable frame: skip it
+            continue
+        if f is not None and np.asarray(f).size:
+            frames.append(as_bgr(np.asarray(f)))
+    shapes = {f.shape for f in frames}
+    if len(shapes) > 1:
+        common = max(shapes, key=lambda s: sum(f.shape == s for f in frames))
+        frames = [f for f in frames if f.shape == common]
+    method = cfg.method
+    plate = None
+    if method == "plate":
+        try:
+            plate = capture.background(c)
+        except Exception:  # noqa: BLE001
+            plate = None
+        if plate is None:
+            warnings.warn(CueWarning(f"camera {name!r}: no clean plate; using the temporal "
+                                     "median of the footage"), stacklevel=3)
+            method = "median"
+    if method == "plate":
+        assert plate is not None
+        return plate_model(plate, frames[:3], sigma_min=cfg.sigma_min)
+    if not frames:
+        warnings.warn(CueWarning(f"camera {name!r}: no frames could be read; its cues will be "
+                                 "empty"), stacklevel=3)
+        return None
+    if method == "median":
+        med, _ = median_background(frames)
+        return plate_model(med, frames[:3], sigma_min=cfg.sigma_min, method="median")
+    return subtractor_model(method, frames, cfg.mog_history)
+
+
+def learn_skin_from_capture(ext: CueExtractor, capture: Any,
+                            cfg: CueConfig) -> SkinModel | None:
+    """Skin model from the initial pose in frame 0 (None without pose, rig/shape or skin)."""
+    pose = getattr(capture, "initial_pose", None)
+    if pose is None or ext.rig is None or ext.shape is None:
+        return None
+    imgs, sk, ns = [], [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CueWarning)
+        for c in range(len(ext.models)):
+            m = ext.models[c]
+            if m is None:
+                continue
+            try:
+                img = ext.check_image(c, 0, capture.frame(c, 0))
+            except Exception:  # noqa: BLE001
+                continue
+            if img is None:
+                continue
+            if m.subtractor is not None:
+                fg = np.ones(m.shape, bool)      # MOG2/KNN: do not disturb their state
+            else:
+                fg, _ = extract_foreground(img, m, cfg.fg, ext.prior(c, pose))
+            s, n = skin_samples_from_pose(ext.rig[c], pose, ext.shape, fg)
+            imgs.append(img)
+            sk.append(s)
+            ns.append(n)
+    try:
+        return SkinModel.learn(imgs, sk, ns, cfg.skin_min_bin_frac, cfg.skin_threshold)
+    except ValueError:
+        return None

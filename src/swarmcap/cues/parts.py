@@ -1,0 +1,151 @@
+"""Rough body-part labels: legs from the person's height, skin, rest (paper §2.2).
+
+Labels (truth and cue part images alike): :data:`PART_BG` 0, :data:`PART_LEGS` 1 (thighs,
+shins, feet), :data:`PART_SKIN` 2 (face, hands, bare forearms), :data:`PART_REST` 3.
+
+The legs rule is view dependent.  In each camera we find the image direction ``d`` of world
+"down" (−Z) at the person, and a split point ``p``; a foreground pixel ``x`` is a leg pixel
+when ``(x − p) · d > 0`` — i.e. it lies below the straight image line through ``p`` that is
+perpendicular to ``d``.
+
+- With a pose (predicted or initial): ``p`` is the projection of the pelvis origin (the
+  midpoint of the hip joints, pose[0:3]) lowered by ``hip_offset`` metres, and ``d`` the image
+  direction from ``p`` to the projection of a point 0.3 m lower.
+- Without one: ``d`` is the image direction of world down at the point where the ray through
+  the silhouette's centroid meets the plane ``z = 1 m`` (``(0, 1)`` without a camera or when
+  the ray misses the plane), and ``p`` splits the silhouette's extent along ``d`` at
+  ``1 − leg_frac`` from the top (``leg_frac`` 0.5 ≈ hip height / stature, de Leva 1996).
+
+Skin pixels take label 2 wherever they are, also below the split (hands hang below the hips
+when walking); every other foreground pixel is 3.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+PART_BG = 0
+PART_LEGS = 1
+PART_SKIN = 2
+PART_REST = 3
+
+
+def down_direction(camera: object | None, point: np.ndarray | None = None,
+                   pixel: tuple[float, float] | None = None,
+                   plane_z: float = 1.0) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """Image direction of world down (−Z) at a world point or at the ray through a pixel.
+
+    Parameters
+    ----------
+    camera : swarmcap.camera.Camera or None
+    point : ndarray (3,), optional
+        World point [m].
+    pixel : (u, v), optional
+        Used when ``point`` is None: the point is where its ray meets ``z = plane_z``.
+    plane_z : float
+
+    Returns
+    -------
+    d : ndarray (2,)
+        Unit image vector; ``(0, 1)`` when it cannot be computed.
+    p : ndarray (2,) or None
+        The projected point (pixels), when known.
+    """
+    fallback = np.array([0.0, 1.0])
+    if camera is None:
+        return fallback, None
+    X = None if point is None else np.asarray(point, np.float64)
+    if X is None and pixel is not None:
+        ray = camera.rays(np.asarray(pixel, np.float64))  # type: ignore[attr-defined]
+        c = camera.center  # type: ignore[attr-defined]
+        if abs(ray[2]) > 1e-9:
+            lam = (plane_z - c[2]) / ray[2]
+            if lam > 0:
+                X = c + lam * ray
+    if X is None:
+        return fallback, None
+    pts = camera.project(np.stack([X, X - np.array([0.0, 0.0, 0.3])]))  # type: ignore[attr-defined]
+    if not np.all(np.isfinite(pts)):
+        return fallback, None
+    v = pts[1] - pts[0]
+    n = float(np.hypot(*v))
+    if n < 1e-9:
+        return fallback, pts[0]
+    return v / n, pts[0]
+
+
+def leg_mask(fg: NDArray[np.bool_], camera: object | None = None,
+             pose: np.ndarray | None = None, leg_frac: float = 0.5,
+             hip_offset: float = 0.0,
+             box: tuple[int, int, int, int] | None = None) -> NDArray[np.bool_]:
+    """Leg pixels ``(H, W)`` bool of a foreground mask (rule in the module docstring).
+
+    Parameters
+    ----------
+    fg : ndarray (H, W) bool
+    camera : Camera, optional
+    pose : ndarray (26,), optional
+        Tracker pose (m, rad) of this frame (prediction or estimate).
+    leg_frac : float
+        Without a pose: fraction of the silhouette's extent (from the bottom) that is legs.
+    hip_offset : float
+        With a pose: the split is this many metres below the pelvis origin.
+    box : (x0, y0, x1, y1), optional
+        Bounding box of ``fg`` (computed when absent).
+    """
+    H, W = fg.shape
+    out = np.zeros((H, W), bool)
+    if box is None:
+        ys, xs = np.nonzero(fg)
+        if ys.size == 0:
+            return out
+        box = (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)
+    x0, y0, x1, y1 = box
+    sub = fg[y0:y1, x0:x1]
+    if not sub.any():
+        return out
+    p = None
+    d = np.array([0.0, 1.0])
+    if pose is not None and camera is not None and np.all(np.isfinite(pose[:3])):
+        hip = np.asarray(pose[:3], np.float64) - np.array([0.0, 0.0, hip_offset])
+        d, p = down_direction(camera, point=hip)
+    if p is None:
+        ys, xs = np.nonzero(sub)
+        if camera is not None:
+            d, _ = down_direction(camera, pixel=(float(xs.mean() + x0), float(ys.mean() + y0)))
+        s = (xs + x0) * d[0] + (ys + y0) * d[1]
+        lo, hi = float(s.min()), float(s.max())
+        split = lo + (1.0 - leg_frac) * (hi - lo)
+    else:
+        split = float(p[0] * d[0] + p[1] * d[1])
+    cols = np.arange(x0, x1, dtype=np.float32) * np.float32(d[0])
+    rows = np.arange(y0, y1, dtype=np.float32) * np.float32(d[1])
+    below = (rows[:, None] + cols[None, :]) > np.float32(split)
+    out[y0:y1, x0:x1] = sub & below
+    return out
+
+
+def label_parts(fg: NDArray[np.bool_], skin: NDArray[np.bool_] | None,
+                legs: NDArray[np.bool_] | None,
+                box: tuple[int, int, int, int] | None = None) -> NDArray[np.uint8]:
+    """Part label image ``(H, W)`` uint8: 0 bg, 1 legs, 2 skin, 3 rest (skin wins).
+
+    ``box`` (x0, y0, x1, y1), when given, must contain every foreground pixel; only it is
+    labelled.
+    """
+    H, W = fg.shape
+    out = np.zeros((H, W), np.uint8)
+    x0, y0, x1, y1 = box if box is not None else (0, 0, W, H)
+    f = fg[y0:y1, x0:x1]
+    sub = f.astype(np.uint8) * np.uint8(PART_REST)
+    if legs is not None:
+        sub[legs[y0:y1, x0:x1] & f] = PART_LEGS
+    if skin is not None:
+        sub[skin[y0:y1, x0:x1] & f] = PART_SKIN
+    out[y0:y1, x0:x1] = sub
+    return out
+
+
+PART_COLOURS = np.array([[0, 0, 0], [255, 128, 0], [80, 160, 255], [60, 200, 60]], np.uint8)
+"""BGR preview colour of each part label (bg black, legs blue, skin orange, rest green)."""

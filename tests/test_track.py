@@ -1,0 +1,106 @@
+"""End-to-end at reduced size: synth → cues → GLPSO/PSO/APF → run files → evaluation → report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from swarmcap.cli import main
+from swarmcap.track import TrackerConfig, track
+from swarmcap.track.outputs import read_poses_csv
+
+FRAMES = 4
+
+
+@pytest.fixture(scope="module")
+def capture_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from swarmcap.synth.capture_writer import write_capture
+    from swarmcap.synth.motion import build_motion
+    from swarmcap.synth.render import RenderSettings
+    from swarmcap.synth.rigs import paper_rig
+
+    out = tmp_path_factory.mktemp("cap") / "capture"
+    motion = build_motion("gait", FRAMES, 24.0, seed=3)
+    write_capture(out, motion, paper_rig((240, 135)), seed=3, settings=RenderSettings())
+    return out
+
+
+def _cfg(**kw: object) -> TrackerConfig:
+    base = dict(method="glpso", particles=30, iterations=3, seed=7, overlay_every=2,
+                checkpoint_every=1)
+    base.update(kw)
+    return TrackerConfig(**base)  # type: ignore[arg-type]
+
+
+def test_track_end_to_end(capture_dir: Path, tmp_path: Path) -> None:
+    from swarmcap.evaluate.run_eval import evaluate_run
+    from swarmcap.io.capture import open_capture
+    from swarmcap.report.html import write_run_report
+
+    cap = open_capture(capture_dir)
+    run = tmp_path / "run"
+    res = track(cap, _cfg(), run, progress=False)
+    for name in ("poses.csv", "markers.trc", "markers.c3d", "joints.trc", "fitness.csv",
+                 "run.toml"):
+        assert (run / name).exists(), name
+    assert sorted(p.name for p in (run / "overlays").glob("*.png")) == ["000000.png",
+                                                                         "000002.png"]
+    frames, poses = read_poses_csv(run / "poses.csv")
+    assert frames.tolist() == list(range(FRAMES))
+    np.testing.assert_array_equal(poses, res.poses)
+    assert np.all(np.isfinite(poses))
+    ev = evaluate_run(run)
+    # a tiny swarm on tiny images still stays on the person (starts at the true pose)
+    assert ev["mean_error_mm"] < 150
+    assert set(ev["groups"]) >= {"pelvis", "leg_l", "leg_r"}
+    assert "leg_swaps" in ev
+    assert (run / "plots" / "error_vs_frame.png").exists()
+    html = write_run_report(run).read_text()
+    assert "Accuracy" in html and "overlays/000000.png" in html
+
+
+def test_same_seed_same_poses_and_resume(capture_dir: Path, tmp_path: Path) -> None:
+    from swarmcap.io.capture import open_capture
+
+    cap = open_capture(capture_dir)
+    a = track(cap, _cfg(overlay_every=0), tmp_path / "a", progress=False).poses
+    b = track(cap, _cfg(overlay_every=0, threads=1), tmp_path / "b", progress=False).poses
+    np.testing.assert_array_equal(a, b)
+    c = track(cap, _cfg(overlay_every=0, seed=8), tmp_path / "c", progress=False).poses
+    assert not np.array_equal(a, c)
+
+    def stop_at_2(t: int, pose: np.ndarray) -> None:
+        if t == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        track(cap, _cfg(overlay_every=0), tmp_path / "r", progress=False, on_frame=stop_at_2)
+    assert (tmp_path / "r" / "checkpoint.npz").exists()
+    r = track(cap, _cfg(overlay_every=0), tmp_path / "r", progress=False, resume=True).poses
+    np.testing.assert_array_equal(a, r)
+
+
+@pytest.mark.parametrize("method", ["pso", "apf"])
+def test_other_methods_run(capture_dir: Path, tmp_path: Path, method: str) -> None:
+    from swarmcap.io.capture import open_capture
+
+    cap = open_capture(capture_dir)
+    res = track(cap, _cfg(method=method, overlay_every=0, stop=2), tmp_path / method,
+                progress=False)
+    assert res.poses.shape == (2, 26) and np.all(np.isfinite(res.poses))
+
+
+def test_cli_track_and_bad_input(capture_dir: Path, tmp_path: Path) -> None:
+    run = tmp_path / "cli"
+    rc = main(["track", str(capture_dir), "--particles", "20", "--iterations", "2",
+               "--frames", "0:2", "--out", str(run), "--no-progress", "--overlay-every", "0"])
+    assert rc == 0
+    assert (run / "report.html").exists()
+    assert main(["evaluate", str(run), "--json", str(tmp_path / "e.json")]) == 0
+    assert (tmp_path / "e.json").exists()
+    assert main(["track", str(tmp_path / "nope"), "--out", str(run)]) == 2
+    assert main(["track", str(capture_dir), "--method", "sgd", "--out", str(run)]) == 2
+    assert main(["track", str(capture_dir), "--frames", "9:12", "--out", str(run)]) == 2
+    assert main(["evaluate", str(tmp_path)]) == 2
