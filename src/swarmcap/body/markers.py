@@ -1,8 +1,7 @@
 """Virtual markers: the 39 Vicon Plug-in Gait full-body markers, and named joint centres.
 
 Each marker is fixed in one segment's frame, placed where the Plug-in Gait guide (Vicon,
-"Plug-in Gait Reference Guide", 2017) puts it on the skin, on the surface of that segment's
-cuboid: 4 head, 5 torso, 4 pelvis, 7 per arm, 6 per leg — the set the paper counts.
+"Plug-in Gait Reference Guide", 2017) puts it on the skin: 4 head, 5 torso, 4 pelvis, 7 per arm, 6 per leg — the set the paper counts.
 """
 
 from __future__ import annotations
@@ -40,9 +39,18 @@ MARKER_GROUPS: dict[str, tuple[str, ...]] = {
 
 
 def marker_layout(shape: BodyShape) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Segment index ``(39,)`` and segment-frame offset ``(39, 3)`` [m] of every marker."""
+    """Segment index ``(39,)`` and segment-frame offset ``(39, 3)`` [m] of every marker.
+
+    Markers sit on the skin over their anatomical landmark, not on the cuboid faces (the
+    cuboids are a coarse volume; a real marker sits on the skin).  Landmark heights come from
+    the segment lengths of the shape; skin depths in front of/behind/beside the joint axis
+    are typical adult values as fractions of stature H (e.g. the ASIS ≈ 0.037 H in front of
+    and 0.064 H beside the hip-centre line, the lateral femoral epicondyle ≈ 0.03 H beside the
+    knee centre; after the anthropometric landmark tables of Bell et al. 1990 and the Plug-in
+    Gait guide's marker descriptions).
+    """
     L = shape.lengths
-    lo, hi = shape.box_lo, shape.box_hi
+    H = shape.height
     seg: list[int] = []
     off: list[tuple[float, float, float]] = []
 
@@ -51,48 +59,41 @@ def marker_layout(shape: BodyShape) -> tuple[NDArray[np.int64], NDArray[np.float
         seg.append(SEG[segment])
         off.append((x, y, z))
 
-    h = SEG["head"]
-    zf = 0.80 * L["head"]
-    put("LFHD", "head", hi[h, 0], 0.35 * hi[h, 1], zf)
-    put("RFHD", "head", hi[h, 0], 0.35 * lo[h, 1], zf)
-    put("LBHD", "head", lo[h, 0], 0.35 * hi[h, 1], zf)
-    put("RBHD", "head", lo[h, 0], 0.35 * lo[h, 1], zf)
-    t = SEG["torso"]
-    put("C7", "torso", lo[t, 0], 0.0, L["torso"])
-    put("T10", "torso", lo[t, 0], 0.0, 0.45 * L["torso"])
-    put("CLAV", "torso", hi[t, 0], 0.0, 0.93 * L["torso"])
-    put("STRN", "torso", hi[t, 0], 0.0, 0.55 * L["torso"])
-    put("RBAK", "torso", lo[t, 0], 0.55 * lo[t, 1], 0.70 * L["torso"])
-    p = SEG["pelvis"]
+    zf = 0.67 * L["head"]
+    put("LFHD", "head", 0.055 * H, 0.027 * H, zf)
+    put("RFHD", "head", 0.055 * H, -0.027 * H, zf)
+    put("LBHD", "head", -0.040 * H, 0.032 * H, zf)
+    put("RBHD", "head", -0.040 * H, -0.032 * H, zf)
+    Lt = L["torso"]
+    put("C7", "torso", -0.025 * H, 0.0, 1.02 * Lt)
+    put("T10", "torso", -0.045 * H, 0.0, 0.45 * Lt)
+    put("CLAV", "torso", 0.045 * H, 0.0, 0.93 * Lt)
+    put("STRN", "torso", 0.057 * H, 0.0, 0.55 * Lt)
+    put("RBAK", "torso", -0.053 * H, -0.050 * H, 0.70 * Lt)
     za = 0.45 * L["pelvis"]
-    put("LASI", "pelvis", hi[p, 0], 0.65 * hi[p, 1], za)
-    put("RASI", "pelvis", hi[p, 0], 0.65 * lo[p, 1], za)
-    put("LPSI", "pelvis", lo[p, 0], 0.25 * hi[p, 1], za)
-    put("RPSI", "pelvis", lo[p, 0], 0.25 * lo[p, 1], za)
-    for side, sgn in (("L", 1.0), ("R", -1.0)):
+    put("LASI", "pelvis", 0.037 * H, 0.064 * H, za)
+    put("RASI", "pelvis", 0.037 * H, -0.064 * H, za)
+    put("LPSI", "pelvis", -0.059 * H, 0.025 * H, za)
+    put("RPSI", "pelvis", -0.059 * H, -0.025 * H, za)
+    for side, sg in (("L", 1.0), ("R", -1.0)):
         s = side.lower()
-        ua, fa = SEG[f"upper_arm_{s}"], SEG[f"forearm_{s}"]
-        half_ua = hi[ua, 1] if sgn > 0 else lo[ua, 1]
-        half_fa = hi[fa, 1] if sgn > 0 else lo[fa, 1]
-        put(f"{side}SHO", f"upper_arm_{s}", 0.0, half_ua, hi[ua, 2])
-        put(f"{side}UPA", f"upper_arm_{s}", 0.0, half_ua, -0.5 * L["upper_arm"])
-        put(f"{side}ELB", f"upper_arm_{s}", 0.0, half_ua, -L["upper_arm"])
-        put(f"{side}FRM", f"forearm_{s}", 0.0, half_fa, -0.5 * L["forearm"])
-        put(f"{side}WRA", f"forearm_{s}", 0.0, half_fa, -L["forearm"])
-        put(f"{side}WRB", f"forearm_{s}", 0.0, -half_fa, -L["forearm"])
-        put(f"{side}FIN", f"forearm_{s}", 0.0, 0.0, lo[fa, 2])
-    for side, sgn in (("L", 1.0), ("R", -1.0)):
+        put(f"{side}SHO", f"upper_arm_{s}", 0.0, sg * 0.010 * H, 0.033 * H)
+        put(f"{side}UPA", f"upper_arm_{s}", 0.0, sg * 0.030 * H, -0.5 * L["upper_arm"])
+        put(f"{side}ELB", f"upper_arm_{s}", 0.0, sg * 0.027 * H, -L["upper_arm"])
+        put(f"{side}FRM", f"forearm_{s}", 0.0, sg * 0.022 * H, -0.5 * L["forearm"])
+        put(f"{side}WRA", f"forearm_{s}", 0.0, sg * 0.019 * H, -L["forearm"])
+        put(f"{side}WRB", f"forearm_{s}", 0.0, -sg * 0.019 * H, -L["forearm"])
+        put(f"{side}FIN", f"forearm_{s}", -0.012 * H, sg * 0.007 * H,
+            -(L["forearm"] + L["hand"]))
+    for side, sg in (("L", 1.0), ("R", -1.0)):
         s = side.lower()
-        th, sh = SEG[f"thigh_{s}"], SEG[f"shin_{s}"]
-        half_th = hi[th, 1] if sgn > 0 else lo[th, 1]
-        half_sh = hi[sh, 1] if sgn > 0 else lo[sh, 1]
-        put(f"{side}THI", f"thigh_{s}", 0.0, half_th, -0.55 * L["thigh"])
-        put(f"{side}KNE", f"thigh_{s}", 0.0, half_th, -L["thigh"])
-        put(f"{side}TIB", f"shin_{s}", 0.0, half_sh, -0.55 * L["shin"])
-        put(f"{side}ANK", f"shin_{s}", 0.0, half_sh, -L["shin"])
-        put(f"{side}HEE", f"shin_{s}", lo[sh, 0], 0.0, -(L["shin"] + 0.6 * L["ankle_height"]))
-        put(f"{side}TOE", f"shin_{s}", lo[sh, 0] + 0.75 * L["foot"], 0.25 * half_sh,
-            lo[sh, 2] + 0.3 * L["ankle_height"])
+        put(f"{side}THI", f"thigh_{s}", 0.0, sg * 0.038 * H, -0.55 * L["thigh"])
+        put(f"{side}KNE", f"thigh_{s}", 0.0, sg * 0.031 * H, -L["thigh"])
+        put(f"{side}TIB", f"shin_{s}", 0.0, sg * 0.025 * H, -0.55 * L["shin"])
+        put(f"{side}ANK", f"shin_{s}", 0.0, sg * 0.020 * H, -L["shin"])
+        put(f"{side}HEE", f"shin_{s}", -0.030 * H, 0.0, -(L["shin"] + 0.55 * L["ankle_height"]))
+        put(f"{side}TOE", f"shin_{s}", 0.52 * L["foot"] - 0.012 * H, 0.0,
+            -(L["shin"] + L["ankle_height"]) + 0.025 * H)
     return np.array(seg, dtype=np.int64), np.array(off, dtype=np.float64)
 
 

@@ -549,11 +549,18 @@ def _marker_specs(shape: BodyShape) -> list[tuple[str, str, FloatArray, FloatArr
             (-1.0, 0.0, 0.0), arm)
     for side, sg in (("L", 1.0), ("R", -1.0)):
         s = side.lower()
-        leg = (f"thigh_{s}", f"shin_{s}", f"instep_{s}", f"foot_{s}")
-        put(f"{side}THI", f"thigh_{s}", (0.0, 0.0, -0.55 * L["thigh"]), (0.0, sg, 0.0), leg)
-        put(f"{side}KNE", f"thigh_{s}", (0.0, 0.0, -L["thigh"]), (0.0, sg, 0.0), leg)
-        put(f"{side}TIB", f"shin_{s}", (0.0, 0.0, -0.55 * L["shin"]), (0.0, sg, 0.0), leg)
-        put(f"{side}ANK", f"shin_{s}", (0.0, 0.0, -L["shin"]), (0.0, sg, 0.0), leg)
+        # each ray meets only the pieces around its own landmark, so another limb that happens
+        # to lie on the ray (the thigh above the toes in mid-stance) is never hit
+        knee = (f"thigh_{s}", f"shin_{s}")
+        foot_pieces = (f"instep_{s}", f"foot_{s}")
+        put(f"{side}THI", f"thigh_{s}", (0.0, 0.0, -0.55 * L["thigh"]), (0.0, sg, 0.0),
+            (f"thigh_{s}",))
+        put(f"{side}KNE", f"thigh_{s}", (0.0, 0.0, -L["thigh"]), (0.0, sg, 0.0), knee)
+        put(f"{side}TIB", f"shin_{s}", (0.0, 0.0, -0.55 * L["shin"]), (0.0, sg, 0.0),
+            (f"shin_{s}",))
+        put(f"{side}ANK", f"shin_{s}", (0.0, 0.0, -L["shin"]), (0.0, sg, 0.0),
+            (f"shin_{s}",) + foot_pieces)
+        leg = foot_pieces
         r_heel = 0.021 * H * _thickness(shape)
         put(f"{side}HEE", f"foot_{s}", (-0.20 * foot + r_heel, 0.0, -ha + r_heel),
             (-1.0, 0.0, 0.15), leg)
