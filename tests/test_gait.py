@@ -147,7 +147,7 @@ def test_paper_rig_like_the_lab() -> None:
     assert rig.names == ["cam01", "cam02", "cam03", "cam04"]
     for cam in rig:
         assert cam.size == (960, 540)
-        assert abs(cam.K[0, 0] - 0.7 * 960) < 1
+        assert abs(cam.K[0, 0] - 0.6 * 960) < 1
         assert 2.3 < cam.center[2] < 2.7 and -0.12 < cam.dist[0] < -0.08
         assert abs(cam.center[0]) < 3.5 and abs(cam.center[1]) < 2.5
 

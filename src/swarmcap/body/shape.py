@@ -6,7 +6,8 @@ male and female).  Breadths and depths, which de Leva does not give, follow the 
 proportions of Drillis & Contini (1966) as reproduced in Winter, *Biomechanics and Motor
 Control of Human Movement* (4th ed., 2009), Fig. 4.1 (shoulder breadth 0.259 H, hip breadth
 0.191 H, ankle height 0.039 H, foot length 0.152 H) and, for limb girths, typical adult ratios of
-the ANSUR II survey (Gordon et al. 2014) divided by π.  Mass, when given, thickens the
+the ANSUR II survey (Gordon et al. 2014) divided by π.  These are body diameters; the cuboid
+sides are π/4 of them (equal mean projected width, see :func:`shape_from_height`).  Mass, when given, thickens the
 breadth and depth of every cuboid by sqrt(BMI / 22.5) (volume grows with mass at fixed height).
 
 All dimensions are in metres, in segment frames (see :mod:`swarmcap.body.skeleton`).
@@ -139,8 +140,12 @@ def shape_from_height(
         if not (10.0 <= float(mass) <= 300.0):
             raise ValueError(f"subject mass must be in kg between 10 and 300, got {mass}")
         thick = float(np.sqrt((float(mass) / H**2) / 22.5))
-    breadth = {k: v * H * thick for k, v in _BREADTH.items()}
-    depth = {k: v * H * thick for k, v in _DEPTH.items()}
+    # A cuboid stands for a rounded limb: by Cauchy's formula the mean projected width of a
+    # convex body is its perimeter / π, so a rectangle matches an ellipse of the same
+    # diameters (seen from all directions on average) when its sides are π/4 of them.
+    cube = np.pi / 4.0
+    breadth = {k: v * H * thick * cube for k, v in _BREADTH.items()}
+    depth = {k: v * H * thick * cube for k, v in _DEPTH.items()}
     for key, val in (overrides or {}).items():
         val = float(val)
         if not (0.0 < val < 2.5):

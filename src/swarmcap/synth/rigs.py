@@ -67,7 +67,7 @@ def paper_rig(size: tuple[int, int] = (960, 540)) -> Rig:
     """Four cameras near the corners of a 7 × 5 m lab, like the paper's (Fig. 2).
 
     Cameras ``cam01``-``cam04`` hang about 2.5 m high, 0.3-0.5 m in from the walls, each
-    aimed at :data:`CAPTURE_CENTRE`; f = 0.7 × width px (≈ 71° horizontal, 44° vertical field of
+    aimed at :data:`CAPTURE_CENTRE`; f = 0.6 × width px (≈ 80° horizontal, 49° vertical field of
     view: a walking subject stays fully in view from every corner),
     mild barrel distortion (k1 ≈ -0.1, k2 ≈ 0.05), 16:9 images.  The paper's cameras ran at
     24 fps, which the capture's fps (not the rig) records.
@@ -84,7 +84,7 @@ def paper_rig(size: tuple[int, int] = (960, 540)) -> Rig:
     cams = []
     for i, ((x, y, z, (ax, ay)), k1) in enumerate(zip(spots, k1s, strict=True)):
         target = np.array(CAPTURE_CENTRE) + np.array([ax, ay, 0.0])
-        cams.append(look_at(f"cam{i + 1:02d}", np.array([x, y, z]), target, (w, h), 0.7 * w,
+        cams.append(look_at(f"cam{i + 1:02d}", np.array([x, y, z]), target, (w, h), 0.6 * w,
                             dist=np.array([k1, 0.05, 0.0, 0.0, 0.0])))
     return Rig(tuple(cams), "paper")
 

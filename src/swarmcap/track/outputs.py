@@ -66,6 +66,9 @@ def read_poses_csv(path: Path) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     return np.array(frames, dtype=np.int64), np.array(poses, dtype=np.float64).reshape(-1, 26)
 
 
+_INT_COLUMNS = ("frame", "evaluations", "valid")
+
+
 def write_fitness_csv(path: Path, rows: Sequence[Mapping[str, float]]) -> None:
     """Per-frame fitness and timing by stage (columns are the union of the row keys)."""
     keys: list[str] = []
@@ -77,7 +80,8 @@ def write_fitness_csv(path: Path, rows: Sequence[Mapping[str, float]]) -> None:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(keys)
     for r in rows:
-        w.writerow([_fmt(float(r[k])) if k in r else "" for k in keys])
+        w.writerow([("" if k not in r else str(int(r[k])) if k in _INT_COLUMNS
+                     and np.isfinite(r[k]) else _fmt(float(r[k]))) for k in keys])
     atomic_write_bytes(path, buf.getvalue().encode())
 
 
