@@ -103,7 +103,7 @@ def main() -> None:
             results.setdefault(r["capture"], {}).setdefault(r["label"], {"per_seed": []})[
                 "per_seed"].append(r)
         for cap_res in results.values():
-            for lab, v in cap_res.items():
+            for v in cap_res.values():
                 ps = v["per_seed"]
                 for key in ("mean_error_mm", "sigma_mm", "rms_mm", "frames_over_150mm",
                             "max_frame_mean_mm", "s_per_frame"):

@@ -9,7 +9,10 @@ __version__ = "0.1.0"
 
 
 def load_rig(path):  # type: ignore[no-untyped-def]
-    """Read a calibration file of any supported format → :class:`Rig` (see swarmcap.io.calibration)."""
+    """Read a calibration file of any supported format → :class:`Rig`.
+
+    See :func:`swarmcap.io.calibration.load_rig` for the formats and options.
+    """
     from swarmcap.io.calibration import load_rig as _load
 
     return _load(path)

@@ -146,7 +146,10 @@ def _fk_batch(q: FloatArray, offsets: FloatArray, parents: NDArray[np.int64],
 
 def kinematic_tables() -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64],
                                 FloatArray]:
-    """Chain tables for numba kernels: parents (S,), seg_dof (S,3), seg_axis (S,3), seg_sign (S,3)."""
+    """Chain tables for numba kernels.
+
+    Returns parents (S,), seg_dof (S, 3), seg_axis (S, 3) and seg_sign (S, 3).
+    """
     return (np.ascontiguousarray(PARENTS), np.ascontiguousarray(SEG_DOF),
             np.ascontiguousarray(SEG_AXIS), np.ascontiguousarray(SEG_SIGN))
 

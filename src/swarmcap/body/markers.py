@@ -1,7 +1,8 @@
 """Virtual markers: the 39 Vicon Plug-in Gait full-body markers, and named joint centres.
 
 Each marker is fixed in one segment's frame, placed where the Plug-in Gait guide (Vicon,
-"Plug-in Gait Reference Guide", 2017) puts it on the skin: 4 head, 5 torso, 4 pelvis, 7 per arm, 6 per leg — the set the paper counts.
+"Plug-in Gait Reference Guide", 2017) puts it on the skin: 4 head, 5 torso, 4 pelvis,
+7 per arm, 6 per leg — the set the paper counts.
 """
 
 from __future__ import annotations

@@ -4,11 +4,12 @@ Lengths follow de Leva (1996), "Adjustments to Zatsiorsky-Seluyanov's segment in
 parameters", J. Biomech. 29(9):1223-1230, Table 1 (segment lengths as a fraction of stature,
 male and female).  Breadths and depths, which de Leva does not give, follow the body-segment
 proportions of Drillis & Contini (1966) as reproduced in Winter, *Biomechanics and Motor
-Control of Human Movement* (4th ed., 2009), Fig. 4.1 (shoulder breadth 0.259 H, hip breadth
-0.191 H, ankle height 0.039 H, foot length 0.152 H) and, for limb girths, typical adult ratios of
-the ANSUR II survey (Gordon et al. 2014) divided by π.  These are body diameters; the cuboid
-sides are π/4 of them (equal mean projected width, see :func:`shape_from_height`).  Mass, when given, thickens the
-breadth and depth of every cuboid by sqrt(BMI / 22.5) (volume grows with mass at fixed height).
+Control of Human Movement* (4th ed., 2009), Fig. 4.1 (shoulder breadth 0.259 H, hip
+breadth 0.191 H, ankle height 0.039 H, foot length 0.152 H) and, for limb girths, typical
+adult ratios of the ANSUR II survey (Gordon et al. 2014) divided by π.  These are body
+diameters; the cuboid sides are π/4 of them (equal mean projected width, see
+:func:`shape_from_height`).  Mass, when given, thickens the breadth and depth of every cuboid
+by sqrt(BMI / 22.5) (volume grows with mass at fixed height).
 
 All dimensions are in metres, in segment frames (see :mod:`swarmcap.body.skeleton`).
 """

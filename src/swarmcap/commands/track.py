@@ -16,7 +16,9 @@ def _print_errors(res: dict, title: str) -> None:  # type: ignore[type-arg]
     from rich.table import Table
 
     t = Table(title=title)
-    for col in ("markers", "d̄ \\[mm] (eq. 2)", "σ̄ \\[mm] (eq. 3)", "RMS \\[mm]", "worst frame \\[mm]"):
+    cols = ("markers", "d̄ \\[mm] (eq. 2)", "σ̄ \\[mm] (eq. 3)", "RMS \\[mm]",
+            "worst frame \\[mm]")
+    for col in cols:
         t.add_column(col, justify="right")
     t.add_row("all 39", f"{res['mean_error_mm']:.1f}", f"{res['sigma_mm']:.1f}",
               f"{res['rms_mm']:.1f}", f"{res['max_frame_mean_mm']:.1f}")

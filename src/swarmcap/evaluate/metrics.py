@@ -101,7 +101,8 @@ def marker_errors(estimated: FloatArray, reference: FloatArray,
     return MarkerErrors(tuple(names), d, np.asarray(mean), np.asarray(sigma))
 
 
-def leg_swaps(est_joints: FloatArray, true_joints: FloatArray, min_run: int = 3) -> dict[str, object]:
+def leg_swaps(est_joints: FloatArray, true_joints: FloatArray,
+              min_run: int = 3) -> dict[str, object]:
     """Count left/right leg swaps.
 
     A swap is a run of at least ``min_run`` consecutive frames in which the estimated left

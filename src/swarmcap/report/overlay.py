@@ -60,7 +60,7 @@ def overlay_views(images: Sequence[NDArray[np.uint8]], rig: Rig, shape: BodyShap
     tiles = []
     for cam, img in zip(rig, images, strict=True):
         if img.ndim == 2:
-            img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+            img = np.asarray(cv2.cvtColor(img, cv2.COLOR_GRAY2BGR), dtype=np.uint8)
         if Ct is not None:
             img = draw_model(img, cam.project(Ct), thickness=1, colour=(255, 255, 255))
         img = draw_model(img, cam.project(C), thickness=2)

@@ -43,9 +43,10 @@ def visual_hull_centre(rig: Rig, cues: Any, extent: float = 6.0, step: float = 0
         cam = rig[int(c)]
         uv = cam.project(pts)
         w, h = cam.size
-        ok = np.isfinite(uv).all(axis=1)
-        u = np.where(ok, np.round(uv[:, 0]), -1).astype(np.int64)
-        v = np.where(ok, np.round(uv[:, 1]), -1).astype(np.int64)
+        ok = np.asarray(np.isfinite(uv).all(axis=1) & (np.abs(uv) < 1e6).all(axis=1), bool)
+        uv = np.where(ok[:, None], uv, -1.0)
+        u = np.round(uv[:, 0]).astype(np.int64)
+        v = np.round(uv[:, 1]).astype(np.int64)
         ok &= (u >= 0) & (u < w) & (v >= 0) & (v < h)
         fg = np.asarray(cues.fg[c])
         inside = np.zeros(pts.shape[0], bool)

@@ -32,7 +32,7 @@ import tomli_w
 from numpy.typing import NDArray
 
 from swarmcap import __version__
-from swarmcap.body import LOWER, UPPER, N_DOF
+from swarmcap.body import LOWER, N_DOF, UPPER
 from swarmcap.errors import InputError
 from swarmcap.io.calibration import atomic_write_bytes
 from swarmcap.optim import (
@@ -145,7 +145,8 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     if config.threads is not None:
-        numba.set_num_threads(max(1, min(int(config.threads), numba.config.NUMBA_NUM_THREADS)))
+        numba.set_num_threads(max(1, min(int(config.threads),
+                                         int(numba.config.NUMBA_NUM_THREADS))))  # type: ignore[attr-defined]
     n_total = int(capture.n_frames)
     start = int(config.start)
     stop = n_total if config.stop is None else min(int(config.stop), n_total)

@@ -1,0 +1,80 @@
+"""Automatic initial pose: success rate over synthetic captures with random heading/position.
+
+Each trial renders a 2-frame 4-camera capture (paper rig, 960×540 or --size) of a walking
+subject with a random heading and start position and random appearance, runs
+:func:`swarmcap.track.init.find_initial_pose` on frame 0 and compares with the truth.  A trial
+succeeds when the mean error of the 39 virtual markers is below ``--threshold`` mm (default
+80) — i.e. a pose the tracker can start from.
+
+Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_init.py [--quick] --out FILE.json``
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine, write_json  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--trials", type=int, default=None)
+    ap.add_argument("--threshold", type=float, default=80.0)
+    ap.add_argument("--size", default="960x540")
+    args = ap.parse_args()
+    from swarmcap.body import virtual_markers
+    from swarmcap.cues import CueConfig, CueExtractor
+    from swarmcap.fitness import FitnessConfig, FitnessEngine
+    from swarmcap.io.capture import open_capture
+    from swarmcap.synth.capture_writer import write_capture
+    from swarmcap.synth.motion import procedural_gait
+    from swarmcap.synth.render import RenderSettings
+    from swarmcap.synth.rigs import paper_rig, parse_size
+    from swarmcap.track.init import find_initial_pose
+
+    trials = args.trials or (3 if args.quick else 12)
+    work = Path(tempfile.mkdtemp(prefix="bench_init_"))
+    rig = paper_rig(parse_size(args.size))
+    rows = []
+    for k in range(trials):
+        rng = np.random.default_rng(1000 + k)
+        heading = float(rng.uniform(-np.pi, np.pi))
+        start = tuple(rng.uniform(-0.8, 0.8, 2))
+        mot = procedural_gait(2, 24.0, heading=heading, start=start, rng=rng)
+        cap_dir = work / f"trial{k}"
+        write_capture(cap_dir, mot, rig, seed=1000 + k, settings=RenderSettings())
+        cap = open_capture(cap_dir)
+        truth = cap.truth_poses()
+        assert truth is not None
+        ext = CueExtractor.from_capture(cap, CueConfig())
+        eng = FitnessEngine(cap.rig, cap.shape, FitnessConfig())
+        cues = ext(0, ext.read_images(cap, 0))
+        eng.set_frame(cues)
+        t0 = time.perf_counter()
+        pose, info = find_initial_pose(eng.evaluate, cap.rig, cap.shape, cues,
+                                       np.random.default_rng(k))
+        dt = time.perf_counter() - t0
+        err = 1e3 * float(np.linalg.norm(virtual_markers(pose[None], cap.shape)
+                                         - virtual_markers(truth[:1], cap.shape), axis=-1).mean())
+        dyaw = float(np.rad2deg(np.angle(np.exp(1j * (pose[3] - truth[0, 3])))))
+        rows.append({"trial": k, "heading_deg": float(np.rad2deg(heading)),
+                     "mean_marker_error_mm": err, "yaw_error_deg": dyaw, "seconds": dt,
+                     "success": err < args.threshold})
+        print(rows[-1], flush=True)
+    ok = [r["success"] for r in rows]
+    write_json(args.out, {"machine": machine(), "size": args.size, "threshold_mm": args.threshold,
+                          "trials": rows, "success_rate": float(np.mean(ok)),
+                          "median_seconds": float(np.median([r["seconds"] for r in rows]))})
+
+
+if __name__ == "__main__":
+    main()
