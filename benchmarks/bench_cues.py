@@ -10,14 +10,17 @@ Sections (each skipped, with the reason in the JSON, when its data are absent):
   foreground IoU vs truth masks, share of cast-shadow pixels labelled foreground, skin
   precision/recall vs truth parts == 2, leg IoU vs truth parts == 1 (with the truth pose as
   the "prediction", and without a pose), per camera.
-- ``parsec``: PARSEC bodytrack sequenceB_2 vs PARSEC's FG maps, IoU per camera, for the
-  methods tried (2-frame median, projected-pelvis prior region, grabCut in that region).
+- ``parsec``: PARSEC bodytrack sequenceB_2 vs PARSEC's FG maps, IoU per camera and frame:
+  the model-guided ``method="prior"`` (PARSEC's cone body at the initial pose as the prior),
+  with and without grabCut, against the 2-frame median and the projected model alone; and
+  the sensitivity to the prior's hole radius.
 - ``vtest``: opencv_vtest.avi, median background vs MOG2 on the same frames: foreground
   fraction and agreement (IoU between the two); previews written beside the JSON.
-- ``pose2sim`` (not with ``--quick``): balancing trial, background = per-pixel median of
-  balancing + static-trial frames where the person (projected Pose2Sim keypoints, dilated)
-  is absent; pixels never free are taken as foreground when they touch the detected
-  person; share of projected keypoints inside the mask.
+- ``pose2sim`` (every 10th frame with ``--quick``, all 100 otherwise): balancing trial,
+  partial background = per-pixel median of balancing frames where the person (projected
+  Pose2Sim skeleton) is absent, the rest inpainted per frame by ``method="prior"`` with the
+  projected skeleton as the pose prior; share of projected keypoints inside the mask, mask
+  area fraction, IoU against the projected skeleton (limbs 0.10 m radius).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import os
 import platform
 import time
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -44,8 +48,6 @@ from swarmcap.cues import (
     plate_model,
     subtractor_model,
 )
-from swarmcap.cues.background import clean_mask, grabcut_refine
-from swarmcap.cues.skin import hull_mask
 
 DATA = Path(os.environ.get("SWARMCAP_DATA",
                            Path(__file__).resolve().parents[2] / "shared" / "data"))
@@ -149,33 +151,66 @@ def bench_synthetic(synth: Path, step: int) -> dict:
     return res
 
 
+def _largest(m: np.ndarray) -> np.ndarray:
+    n, lab, st, _ = cv2.connectedComponentsWithStats(m.astype(np.uint8), connectivity=8)
+    return m if n <= 1 else lab == 1 + int(np.argmax(st[1:, cv2.CC_STAT_AREA]))
+
+
 def bench_parsec() -> dict:
-    from swarmcap.io.calibration import load_rig
+    """PARSEC sequenceB_2: model-guided foreground (``method="prior"``) vs PARSEC's FG maps.
+
+    The prior is PARSEC's own 31-DOF cone body at ``InitialPose.txt`` (used for both frames;
+    the person barely moves).  Baselines: the 2-frame median, the projected model itself.
+    """
+    from swarmcap.cues.background import prior_model
+    from swarmcap.cues.prior import PriorConfig
+    from swarmcap.io.parsec import open_parsec
 
     root = DATA / "parsec-bodytrack" / "sequenceB_2"
     if not root.exists():
         return {"skipped": f"{root} not found"}
-    pose = np.loadtxt(root / "InitialPose.txt")
-    P = pose[3:6] / 1000.0
-    out: dict = {"note": "IoU of our foreground vs PARSEC FGn (which has spurious blobs)"}
-    for c in range(1, 5):
-        cam = load_rig(root / "CALIB" / f"Camera{c}.cal")[0]
-        f0 = cv2.imread(str(root / f"CAM{c}" / "image0000.bmp"))
-        f1 = cv2.imread(str(root / f"CAM{c}" / "image0001.bmp"))
-        gt = cv2.imread(str(root / f"FG{c}" / "image0000.bmp"), 0) > 0
-        r = 0.55
-        corners = np.array([[P[0] + sx * r, P[1] + sy * r, z] for sx in (-1, 1)
-                            for sy in (-1, 1) for z in (0.0, 1.9)])
-        prior = hull_mask(cam.project(corners), gt.shape)
-        med, _ = median_background([f0, f1])
-        fg_med, _ = extract_foreground(f0, plate_model(med, [f0]), ForegroundConfig())
-        motion = (cv2.absdiff(f0, f1)[..., 0] > 20) & prior
-        gc = grabcut_refine(f0, motion, iters=5, band_px=40, prior=prior)
-        gc = clean_mask(gc, ForegroundConfig(), prior)
-        out[f"Camera{c}"] = {"median_2frames": round(iou(fg_med, gt), 3),
-                             "prior_box": round(iou(prior, gt), 3),
-                             "prior_grabcut": round(iou(gc, gt), 3),
-                             "truth_inside_prior": round(float((gt & prior).sum() / gt.sum()), 3)}
+    seq = open_parsec(root)
+    out: dict = {"note": "IoU of our foreground vs PARSEC FGn. FGn holds spurious blobs "
+                         "(desk objects, a mouse, monitor speckle); 'vs_gt_largest_cc' "
+                         "compares with FGn's largest connected component only (extra "
+                         "figure).", "acceptance": "IoU >= 0.7 per camera and frame"}
+    cfg = ForegroundConfig(method="prior")
+    t_ms = []
+    for c in range(seq.n_cameras):
+        sil = seq.silhouette(c)
+        f = [seq.image(c, i) for i in range(seq.n_frames)]
+        med, _ = median_background(f)
+        row: dict = {}
+        for i in range(seq.n_frames):
+            gt = seq.fg(c, i)
+            t0 = time.perf_counter()
+            fg, _ = extract_foreground(f[i], prior_model(gt.shape), cfg, model_mask=sil)
+            t_ms.append(1e3 * (time.perf_counter() - t0))
+            gc, _ = extract_foreground(f[i], prior_model(gt.shape),
+                                       replace(cfg, prior=PriorConfig(grabcut=True)),
+                                       model_mask=sil)
+            fg_med, _ = extract_foreground(f[i], plate_model(med, [f[i]]), ForegroundConfig())
+            row[f"frame{i}"] = {"prior": round(iou(fg, gt), 3),
+                                "prior_vs_gt_largest_cc": round(iou(fg, _largest(gt)), 3),
+                                "prior_grabcut": round(iou(gc, gt), 3),
+                                "model_silhouette_only": round(iou(sil, gt), 3),
+                                "median_2frames": round(iou(fg_med, gt), 3),
+                                "gt_fg_fraction": round(float(gt.mean()), 4)}
+        out[f"Camera{c + 1}"] = row
+    vals = [v["prior"] for k, r in out.items() if k.startswith("Camera") for v in r.values()]
+    out["prior_min"] = min(vals)
+    out["prior_mean"] = round(float(np.mean(vals)), 3)
+    out["pass"] = bool(min(vals) >= 0.7)
+    out["ms_per_view"] = round(float(np.median(t_ms)), 1)
+    # sensitivity to the one size parameter (hole radius), reported, not tuned
+    sens = {}
+    for r in (12, 17, 22, 28):
+        pc = replace(cfg, prior=PriorConfig(dilate_px=r))
+        v = [iou(extract_foreground(seq.image(c, i), prior_model((480, 640)), pc,
+                                    model_mask=seq.silhouette(c))[0], seq.fg(c, i))
+             for c in range(seq.n_cameras) for i in range(seq.n_frames)]
+        sens[f"dilate_px={r}"] = {"min": round(min(v), 3), "mean": round(float(np.mean(v)), 3)}
+    out["sensitivity_dilate_px"] = sens
     return out
 
 
@@ -225,8 +260,72 @@ def bench_vtest(out_dir: Path, n: int) -> dict:
             "note": "no ground truth; keeps every blob (several pedestrians)"}
 
 
+def pose2sim_camera(bal: list[np.ndarray], frames: list[int], sta: list[np.ndarray],
+                    cam, xyz: np.ndarray, names, bg_every: int = 2, min_votes: int = 3,
+                    exclude_radius: float = 0.15, model_radius: float = 0.10,
+                    skel_radius: float = 0.10, use_static: bool = False) -> dict:
+    """One Pose2Sim camera: background from person-free samples, then ``method="prior"``.
+
+    Background: per-pixel median of the balancing frames (every ``bg_every``-th given one)
+    with the projected Pose2Sim skeleton (limb radius ``exclude_radius`` m) excluded; pixels
+    with fewer than ``min_votes`` free samples are unknown and inpainted per frame.  The
+    static-trial frames are *not* used by default: the T-posed person stands on the same
+    spot, so they would vote the person into the never-free region.  Foreground: the prior
+    method with the skeleton (radius ``model_radius`` m) as the model mask.
+    """
+    from swarmcap.cues.background import prior_model
+    from swarmcap.cues.prior import skeleton_mask
+
+    H, W = bal[0].shape[:2]
+    samples = [bal[k] for k in range(0, len(bal), bg_every)]
+    excl = [skeleton_mask(cam, xyz[frames[k]], names, radius=exclude_radius, size=(W, H))
+            for k in range(0, len(bal), bg_every)]
+    if use_static:
+        for s in sta:
+            g = np.zeros((H, W, 3), np.uint8)
+            w = min(W, s.shape[1])
+            g[:, :w] = s[:, :w]
+            e = np.zeros((H, W), bool)
+            e[:, w:] = True
+            samples.append(g)
+            excl.append(e)
+    med, votes = median_background(samples, excl)
+    model = prior_model((H, W), med, votes >= min_votes)
+    cfg = ForegroundConfig(method="prior")
+    hits = tot = 0
+    area, ious, ms, per_kp = [], [], [], np.zeros(len(names))
+    first = None
+    for k, i in enumerate(frames):
+        mm = skeleton_mask(cam, xyz[i], names, radius=model_radius, size=(W, H))
+        t0 = time.perf_counter()
+        fg, _ = extract_foreground(bal[k], model, cfg, model_mask=mm)
+        ms.append(1e3 * (time.perf_counter() - t0))
+        px = cam.project(xyz[i])
+        ok = np.all(np.isfinite(px), axis=1)
+        u = np.clip(np.round(px[:, 0]).astype(int), 0, W - 1)
+        v = np.clip(np.round(px[:, 1]).astype(int), 0, H - 1)
+        inside = fg[v, u] & ok
+        hits += int(inside.sum())
+        tot += int(ok.sum())
+        per_kp += ok & ~inside
+        area.append(float(fg.mean()))
+        sk = skeleton_mask(cam, xyz[i], names, radius=skel_radius, size=(W, H))
+        ious.append(iou(fg, sk))
+        if first is None:
+            first = (bal[k], fg, u[ok], v[ok])
+    return {"keypoints_inside": round(hits / max(tot, 1), 4), "keypoints": tot,
+            "mask_area_fraction": round(float(np.mean(area)), 4),
+            "mask_area_fraction_max": round(float(np.max(area)), 4),
+            f"iou_vs_skeleton_r{skel_radius:.2f}m": round(float(np.mean(ious)), 3),
+            "unknown_background_fraction": round(float((votes < min_votes).mean()), 4),
+            "ms_per_view": round(float(np.median(ms)), 1),
+            "misses_by_keypoint": {n: int(c) for n, c in zip(names, per_kp, strict=True) if c},
+            "_first": first}
+
+
 def bench_pose2sim(out_dir: Path, step: int) -> dict:
-    from swarmcap.io.calibration import load_rig
+    """Pose2Sim balancing trial: share of Pose2Sim's projected 3D keypoints inside our mask."""
+    from swarmcap.io.calibration import check_image_size, load_rig
     from swarmcap.io.markers import read_trc
 
     root = DATA / "pose2sim_demo"
@@ -235,43 +334,34 @@ def bench_pose2sim(out_dir: Path, step: int) -> dict:
     rig = load_rig(root / "calibration" / "Calib_qualisys.toml")
     trc = read_trc(root / "balancing_trial" / "pose3d_pose2sim_triangulated" /
                    "S00_P00_T01_BalancingTrial_0-100.trc")
-    xyz = trc.xyz                                       # (T, 21, 3) world, m
-    out: dict = {}
-    frames = list(range(0, 100, step))
+    xyz = trc.xyz                                       # (T, 21, 3) world Z-up, m
+    out: dict = {"frames_step": step, "acceptance": ">= 0.95 of projected keypoints inside",
+                 "calibration": "Calib_qualisys.toml used as is (1080-wide videos: right "
+                                "columns cropped, check_image_size)"}
+    frames = list(range(0, min(100, len(xyz)), step))
+    hits = tot = 0
     for c, cam in enumerate(rig):
         name = f"cam0{c + 1}"
         bal = _read_video(root / "balancing_trial" / "videos" / f"{name}.mp4", frames)
-        sta = _read_video(root / "static_tpose_trial" / "videos" / f"{name}.mp4",
-                          list(range(11)))
         H, W = bal[0].shape[:2]
-        sta = [cv2.resize(s, (W, H)) if s.shape[:2] != (H, W) else s for s in sta]
-        cam_s = cam.with_size((W, H)) if cam.size != (W, H) else cam
-        excl = []
-        for i in frames:
-            px = cam_s.project(xyz[i])
-            m = hull_mask(px, (H, W)).astype(np.uint8)
-            excl.append(cv2.dilate(m, np.ones((121, 121), np.uint8)) > 0)
-        med, votes = median_background(bal + sta, excl + [None] * len(sta))
-        model = plate_model(med, bal[:2])
-        hits = tot = 0
-        ious = []
-        for k, i in enumerate(frames):
-            fg, _ = extract_foreground(bal[k], model, ForegroundConfig())
-            px = cam_s.project(xyz[i])
-            ok = np.all(np.isfinite(px), axis=1)
-            u = np.clip(np.round(px[ok, 0]).astype(int), 0, W - 1)
-            v = np.clip(np.round(px[ok, 1]).astype(int), 0, H - 1)
-            hits += int(fg[v, u].sum())
-            tot += int(ok.sum())
-            ious.append(float(fg.mean()))
-            if k == 0:
-                cv2.imwrite(str(out_dir / f"pose2sim_{name}.png"),
-                            cv2.resize(np.hstack([bal[k], cv2.cvtColor(fg.astype(np.uint8) * 255,
-                                                                       cv2.COLOR_GRAY2BGR)]),
-                                       None, fx=0.25, fy=0.25))
-        out[name] = {"keypoints_inside": round(hits / max(tot, 1), 4), "keypoints": tot,
-                     "fg_fraction": round(float(np.mean(ious)), 4),
-                     "never_free_px_fraction": round(float((votes == 0).mean()), 4)}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            check_image_size(rig, cam.name, (W, H), name)
+        r = pose2sim_camera(bal, frames, [], cam, xyz, trc.names)
+        img, fg, u, v = r.pop("_first")
+        vis = img.copy()
+        vis[fg] = (0.5 * vis[fg] + np.array([0, 0, 128])).astype(np.uint8)
+        for a, b in zip(u, v, strict=True):
+            cv2.circle(vis, (int(a), int(b)), 8, (0, 255, 0), -1)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        cv2.imwrite(str(out_dir / f"pose2sim_{name}.png"), cv2.resize(vis, None, fx=0.25,
+                                                                      fy=0.25))
+        hits += round(r["keypoints_inside"] * r["keypoints"])
+        tot += r["keypoints"]
+        out[name] = r
+        del bal
+    out["keypoints_inside_all"] = round(hits / max(tot, 1), 4)
+    out["pass"] = bool(hits / max(tot, 1) >= 0.95)
     return out
 
 
@@ -291,8 +381,7 @@ def main() -> None:
                         else {"skipped": f"{args.synth} has no capture (run swarmcap synth)"})
     res["parsec"] = bench_parsec()
     res["vtest"] = bench_vtest(args.out.parent, 20 if args.quick else 80)
-    if not args.quick:
-        res["pose2sim"] = bench_pose2sim(args.out.parent, 10)
+    res["pose2sim"] = bench_pose2sim(args.out.parent, 10 if args.quick else 1)
     res["seconds"] = round(time.perf_counter() - t0, 1)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(res, indent=1))

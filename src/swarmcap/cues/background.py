@@ -8,6 +8,12 @@ Background models (``method``)
     The expected colour is the per-pixel temporal median of a sample of the footage itself
     (:func:`median_background`); pixels can be excluded per frame (e.g. where the person is
     known to be), so that only frames in which a pixel is *not* covered vote for it.
+``"prior"``
+    No clean plate and too few frames for a median: the person is found around the
+    projected approximate pose (the tracker's prediction), the background inside that
+    region being taken from a partial plate where one is known and inpainted from the
+    surroundings elsewhere (:mod:`swarmcap.cues.prior`, :func:`prior_model`).  Needs a
+    pose per frame; ``ForegroundConfig.prior`` holds its settings.
 ``"mog2"``, ``"knn"``
     OpenCV's adaptive Gaussian-mixture (Zivkovic 2004) and KNN subtractors, as baselines.
     They are warmed up on the training frames and then updated with every frame they see,
@@ -56,10 +62,12 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from swarmcap.cues.prior import PriorConfig, prior_foreground
+
 BoolImage = NDArray[np.bool_]
 U8Image = NDArray[np.uint8]
 
-METHODS = ("plate", "median", "mog2", "knn")
+METHODS = ("plate", "median", "mog2", "knn", "prior")
 
 
 @dataclass(frozen=True)
@@ -68,7 +76,7 @@ class ForegroundConfig:
 
     Attributes
     ----------
-    method : {"plate", "median", "mog2", "knn"}
+    method : {"plate", "median", "mog2", "knn", "prior"}
         Background model (see module docstring).
     k_cand : float
         Candidate test: max over channels of |I - E| > ``k_cand * sigma`` (raised to the
@@ -105,6 +113,8 @@ class ForegroundConfig:
         Frames sampled (evenly) for the ``"median"`` model.
     mog_history : int
         History length of the MOG2/KNN baselines.
+    prior : PriorConfig
+        Settings of the ``"prior"`` (model-guided) method.
     """
 
     method: str = "plate"
@@ -127,6 +137,7 @@ class ForegroundConfig:
     grabcut_iters: int = 3
     median_frames: int = 25
     mog_history: int = 200
+    prior: PriorConfig = field(default_factory=PriorConfig)
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -147,12 +158,16 @@ class BackgroundModel:
         Which model built it.
     subtractor : object or None
         The OpenCV subtractor for ``"mog2"``/``"knn"``.
+    known : ndarray (H, W) bool or None
+        ``"prior"`` models: where ``mean`` is a valid background colour (elsewhere it is
+        inpainted per frame); None = nowhere.
     """
 
     mean: U8Image
     sigma: float
     method: str = "plate"
     subtractor: object | None = None
+    known: BoolImage | None = None
     _inv: tuple[NDArray[np.float32], NDArray[np.float32]] | None = field(default=None,
                                                                           repr=False)
 
@@ -174,6 +189,8 @@ class BackgroundModel:
         h = hashlib.sha1(self.method.encode())
         h.update(np.ascontiguousarray(self.mean[::7, ::7]).tobytes())
         h.update(f"{self.sigma:.4f}".encode())
+        if self.known is not None:
+            h.update(np.packbits(self.known[::7, ::7]).tobytes())
         return h.hexdigest()[:16]
 
 
@@ -292,6 +309,40 @@ def plate_model(plate: np.ndarray, noise_frames: Iterable[np.ndarray] = (),
     if sigma is None:
         sigma = estimate_noise(noise_frames, mean, sigma_min)
     return BackgroundModel(mean=mean, sigma=max(float(sigma), sigma_min), method=method)
+
+
+def prior_model(shape: tuple[int, int], plate: np.ndarray | None = None,
+                known: np.ndarray | None = None, sigma: float = 0.0) -> BackgroundModel:
+    """A ``"prior"`` (model-guided) background model: an optional partial plate.
+
+    Parameters
+    ----------
+    shape : (H, W)
+        Image size [px].
+    plate : ndarray (H, W, 3) or (H, W) uint8, optional
+        Background colours, valid where ``known`` (e.g. a :func:`median_background` of frames
+        with the person excluded).
+    known : ndarray (H, W) bool, optional
+        Where ``plate`` is valid (default: everywhere when ``plate`` is given, else nowhere).
+    sigma : float
+        Noise level [grey levels] (informative only; the method measures its own).
+
+    Returns
+    -------
+    BackgroundModel
+        ``method == "prior"``.
+    """
+    H, W = int(shape[0]), int(shape[1])
+    if plate is None:
+        return BackgroundModel(mean=np.zeros((H, W, 3), np.uint8), sigma=float(sigma),
+                               method="prior", known=np.zeros((H, W), bool))
+    mean = as_bgr(plate)
+    if mean.shape[:2] != (H, W):
+        raise ValueError(f"prior_model: plate is {mean.shape[:2]}, expected {(H, W)}")
+    kn = np.ones((H, W), bool) if known is None else np.asarray(known, bool)
+    if kn.shape != (H, W):
+        raise ValueError(f"prior_model: known mask is {kn.shape}, expected {(H, W)}")
+    return BackgroundModel(mean=mean, sigma=float(sigma), method="prior", known=kn)
 
 
 def subtractor_model(method: str, frames: Sequence[np.ndarray], history: int = 200,
@@ -552,14 +603,39 @@ def grabcut_refine(image: np.ndarray, mask: BoolImage, iters: int = 3,
 
 
 def extract_foreground(image: np.ndarray, model: BackgroundModel, cfg: ForegroundConfig,
-                       prior: BoolImage | None = None) -> tuple[BoolImage, BoolImage]:
+                       prior: BoolImage | None = None,
+                       model_mask: BoolImage | None = None) -> tuple[BoolImage, BoolImage]:
     """Foreground of one frame: :func:`classify`, :func:`clean_mask`, optional grabCut.
+
+    For a ``"prior"`` model it is :func:`swarmcap.cues.prior.prior_foreground` instead.
+
+    Parameters
+    ----------
+    image : ndarray (H, W, 3) uint8
+    model : BackgroundModel
+    cfg : ForegroundConfig
+    prior : ndarray (H, W) bool, optional
+        Where the person is expected (projected pose, dilated): component selection.
+    model_mask : ndarray (H, W) bool, optional
+        ``"prior"`` models: the projected body, not dilated (default ``prior``).  Without
+        either the result is empty.
 
     Returns
     -------
     fg, shadow : ndarray (H, W) bool
-        Cleaned person mask and the raw shadow mask.
+        Cleaned person mask and the raw shadow mask (all False for ``"prior"``).
     """
+    if model.method == "prior":
+        img = as_bgr(image)
+        mm = model_mask if model_mask is not None else prior
+        none = np.zeros(img.shape[:2], bool)
+        if mm is None:
+            return none, none
+        known = model.known
+        res = prior_foreground(img, mm, cfg.prior,
+                               background=model.mean if known is not None and known.any()
+                               else None, known=known)
+        return res.fg, none
     raw, shadow = classify(image, model, cfg)
     fg = clean_mask(raw, cfg, prior)
     if cfg.grabcut and fg.any():

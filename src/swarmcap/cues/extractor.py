@@ -3,7 +3,9 @@
 A :class:`CueExtractor` is built once per capture (background models, skin histogram) and
 called per frame with the camera images.  Per camera it runs
 
-1. foreground (:mod:`swarmcap.cues.background`), with a prior region when a pose is given;
+1. foreground (:mod:`swarmcap.cues.background`), with a prior region when a pose is given
+   (method ``"prior"``, :mod:`swarmcap.cues.prior`: no clean plate and too few frames for a
+   median; the foreground is found around the projected pose, which is then required);
 2. skin (:mod:`swarmcap.cues.skin`) inside the foreground's bounding box;
 3. part labels (:mod:`swarmcap.cues.parts`);
 4. Canny edges + truncated distance map (:mod:`swarmcap.cues.edges`).
@@ -44,6 +46,7 @@ from swarmcap.cues.background import (
     extract_foreground,
     median_background,
     plate_model,
+    prior_model,
     subtractor_model,
 )
 from swarmcap.cues.edges import CAP, edge_distance
@@ -352,13 +355,19 @@ class CueExtractor:
             return None
         return img
 
-    def prior(self, c: int, pose: np.ndarray | None) -> NDArray[np.bool_] | None:
-        """Projected pose (all cuboids), dilated by ``prior_px``; None without pose/rig/shape."""
+    def model_mask(self, c: int, pose: np.ndarray | None) -> NDArray[np.bool_] | None:
+        """Projected pose (union of all cuboids), (H_c, W_c) bool; None without pose/rig/shape."""
         if pose is None or self.rig is None or self.shape is None:
             return None
         from swarmcap.body import SEGMENTS
 
-        m = segment_masks(self.rig[c], pose, self.shape, SEGMENTS)
+        return segment_masks(self.rig[c], pose, self.shape, SEGMENTS)
+
+    def prior(self, c: int, pose: np.ndarray | None) -> NDArray[np.bool_] | None:
+        """Projected pose (all cuboids), dilated by ``prior_px``; None without pose/rig/shape."""
+        m = self.model_mask(c, pose)
+        if m is None:
+            return None
         h = int(self.sizes[c, 1])
         r = _scaled(self.config.prior_px, h)
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
@@ -376,7 +385,15 @@ class CueExtractor:
         assert model is not None
         H, W = model.shape
         t0 = time.perf_counter()
-        fg, _ = extract_foreground(img, model, cfg.fg, self.prior(c, pose))
+        if model.method == "prior":
+            mm = self.model_mask(c, pose)
+            if mm is None:
+                self._warn(c, frame, "foreground method 'prior' needs a pose (and a rig and "
+                           "body shape)")
+                return None
+            fg, _ = extract_foreground(img, model, cfg.fg, model_mask=mm)
+        else:
+            fg, _ = extract_foreground(img, model, cfg.fg, self.prior(c, pose))
         box = bbox(fg)
         t1 = time.perf_counter()
         self.timings["foreground"].append(1e3 * (t1 - t0))
@@ -425,7 +442,8 @@ class CueExtractor:
         images : sequence of ndarray (H_c, W_c, 3) uint8 BGR, or None
             One per camera, rig order (grey (H, W) accepted).
         pose : ndarray (26,), optional
-            Predicted pose of this frame: seeds the foreground prior and the leg split.
+            Predicted pose of this frame: seeds the foreground prior and the leg split
+            (required by the ``"prior"`` foreground method).
 
         Returns
         -------
@@ -520,6 +538,18 @@ def build_model(capture: Any, c: int, name: str, cfg: ForegroundConfig,
         frames = [f for f in frames if f.shape == common]
     method = cfg.method
     plate = None
+    if method == "prior":
+        try:
+            plate = capture.background(c)
+        except Exception:  # noqa: BLE001
+            plate = None
+        if plate is not None:
+            return prior_model(np.asarray(plate).shape[:2], plate)
+        if not frames:
+            warnings.warn(CueWarning(f"camera {name!r}: no frames could be read; its cues will "
+                                     "be empty"), stacklevel=3)
+            return None
+        return prior_model(frames[0].shape[:2])
     if method == "plate":
         try:
             plate = capture.background(c)
@@ -564,7 +594,8 @@ def learn_skin_from_capture(ext: CueExtractor, capture: Any,
             if m.subtractor is not None:
                 fg = np.ones(m.shape, bool)      # MOG2/KNN: do not disturb their state
             else:
-                fg, _ = extract_foreground(img, m, cfg.fg, ext.prior(c, pose))
+                fg, _ = extract_foreground(img, m, cfg.fg, ext.prior(c, pose),
+                                           model_mask=ext.model_mask(c, pose))
             s, n = skin_samples_from_pose(ext.rig[c], pose, ext.shape, fg)
             imgs.append(img)
             sk.append(s)
