@@ -371,7 +371,17 @@ class CueExtractor:
         h = int(self.sizes[c, 1])
         r = _scaled(self.config.prior_px, h)
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
-        return cv2.dilate(m.view(np.uint8), k) > 0
+        out = np.zeros(m.shape, bool)
+        ys, xs = np.nonzero(m.any(axis=1))[0], np.nonzero(m.any(axis=0))[0]
+        if ys.size == 0:
+            return out
+        # dilate only the bounding box grown by r (same result as the full image, faster)
+        y0, y1 = max(0, ys[0] - r), min(m.shape[0], ys[-1] + r + 1)
+        x0, x1 = max(0, xs[0] - r), min(m.shape[1], xs[-1] + r + 1)
+        crop = np.ascontiguousarray(m[y0:y1, x0:x1]).view(np.uint8)
+        out[y0:y1, x0:x1] = cv2.dilate(crop, k, borderType=cv2.BORDER_CONSTANT,
+                                       borderValue=0) > 0
+        return out
 
     def camera_cues(self, c: int, frame: int, image: np.ndarray | None,
                     pose: np.ndarray | None = None) -> dict[str, np.ndarray] | None:

@@ -271,13 +271,18 @@ def segment_masks(camera: object, pose: np.ndarray, shape: object,
     """
     from swarmcap.body import SEG, cuboid_corners
 
-    corners = cuboid_corners(np.asarray(pose, np.float64)[None], shape)[0]  # type: ignore[arg-type]     # (11, 8, 3)
+    corners = cuboid_corners(np.asarray(pose, np.float64)[None], shape)[0]  # type: ignore[arg-type]
     w, h = camera.size  # type: ignore[attr-defined]
-    out = np.zeros((h, w), bool)
-    for s in segments:
-        px = camera.project(corners[SEG[s]])  # type: ignore[attr-defined]
-        out |= hull_mask(px, (h, w))
-    return out
+    out = np.zeros((h, w), np.uint8)
+    lim = 4 * max(h, w)
+    idx = [SEG[s] for s in segments]
+    px_all = camera.project(corners[idx].reshape(-1, 3)).reshape(len(idx), 8, 2)  # type: ignore[attr-defined]
+    for px in px_all:  # one image for all hulls: no full-size temporaries per segment
+        px = px[np.all(np.isfinite(px), axis=1)]
+        if len(px) >= 3:
+            hull = cv2.convexHull(np.round(np.clip(px, -lim, lim)).astype(np.int32))
+            cv2.fillConvexPoly(out, hull, 1)
+    return out.view(bool)
 
 
 def skin_samples_from_pose(camera: object, pose: np.ndarray, shape: object,

@@ -160,6 +160,8 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
 
     t0 = time.perf_counter()
     extractor = CueExtractor.from_capture(capture, cue_config or CueConfig())
+    # cameras in parallel (OpenCV and numba release the GIL; results do not depend on it)
+    extractor.threads = max(1, int(config.threads or numba.get_num_threads()))
     t_cue_setup = time.perf_counter() - t0
     engine = FitnessEngine(rig, shape, fitness_config or FitnessConfig(), threads=config.threads)
     objective = _Objective(engine)
@@ -225,6 +227,11 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     budgets = config.budgets()
     loop_t0 = time.perf_counter()
     done_here = 0
+    # the next frame's images are decoded in the background while this frame is optimised
+    from concurrent.futures import ThreadPoolExecutor
+
+    reader = ThreadPoolExecutor(1)
+    pending = reader.submit(extractor.read_images, capture, first) if first < stop else None
     try:
         with Progress(*columns, disable=not progress, transient=False) as bar:
             task = bar.add_task(config.label(), total=stop - start, completed=first - start,
@@ -232,7 +239,11 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
             for t in range(first, stop):
                 ft0 = time.perf_counter()
                 predicted = predict_pelvis(prev, prev2)
-                cues = extractor(t, extractor.read_images(capture, t), predicted)
+                assert pending is not None
+                images = pending.result()
+                pending = (reader.submit(extractor.read_images, capture, t + 1)
+                           if t + 1 < stop else None)
+                cues = extractor(t, images, predicted)
                 engine.set_frame(cues)
                 ft_cues = time.perf_counter() - ft0
                 e0, s0 = objective.evaluations, objective.seconds
@@ -276,7 +287,9 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
                 if config.overlay_every and (t - start) % config.overlay_every == 0:
                     import cv2
 
-                    imgs = [capture.frame(c, t) for c in range(len(rig))]
+                    imgs = [im if im is not None else np.zeros((cam.height, cam.width, 3),
+                                                                np.uint8)
+                            for im, cam in zip(images, rig, strict=True)]
                     tp = capture.truth_poses()
                     truth = tp[t] if tp is not None and t < len(tp) else None
                     mosaic = overlay_views(imgs, rig, shape, poses[-1], truth, label=f"#{t}")
@@ -293,6 +306,8 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     except KeyboardInterrupt:
         _save_checkpoint(out, frames, poses, rows, rng, apf, fingerprint)
         raise
+    finally:
+        reader.shutdown(wait=True, cancel_futures=True)
     _save_checkpoint(out, frames, poses, rows, rng, apf, fingerprint)
 
     P = np.array(poses, np.float64).reshape(-1, N_DOF)
