@@ -1,0 +1,262 @@
+"""Configuration, cue protocol and term definitions shared by the fast and reference fitness.
+
+The fitness (paper §2.3) is ``f = w1·f1 + w2·f2 + w3·f3`` per camera, averaged over the valid
+cameras; larger is better.  Every quantity below is computed per camera ``c`` from the model
+masks (union of the rasterised cuboids, see :mod:`swarmcap.fitness.reference` for the pixel
+rule) and the cue masks of :class:`FrameCuesLike`:
+
+Model masks ``M`` (all 11 cuboids), ``M_L`` (``FitnessConfig.leg_segments``) and ``M_S``
+(``FitnessConfig.skin_segments``); cue masks ``F = fg``, ``L = fg ∧ (parts == 1)`` (legs)
+and ``S = fg ∧ (parts == 2)`` (skin), padding outside each camera's ``sizes`` cleared.  With
+the symmetric overlap
+
+    ``ov(A, B) = ½ (|A ∩ B| / |B| + |A ∩ B| / |A|)``     (a ratio with an empty denominator is 0)
+
+(first part: the share of the segmented image the model explains, second part: the share of
+the model that lies on the segmented image, the two components of the paper's f1):
+
+- ``f1 = (1 − part_weight) · ov(M, F) + part_weight · ov(M_L, L)``  — silhouette and legs;
+- ``f2 = Σ_samples (1 − min(d, d_max) / d_max) / n_samples``  — the cuboid outlines against
+  the edge-distance map ``d = edge_dist`` (``d_max = edge_trunc``): every edge ``a → b`` of
+  every visible cuboid's projected convex hull is sampled at
+  ``n = max(1, ceil(len / edge_step))`` points ``a + k · ((b − a) / n)``, ``k = 0 … n − 1``
+  (computed exactly so, per coordinate); a sample reads pixel
+  ``(floor(u + ½), floor(v + ½))``; samples off the image count in ``n_samples`` with score 0;
+  ``f2 = 0`` when a camera has no samples;
+- ``f3 = ov(M_S, S)``  — the arm segments (default: the forearm cuboids, which include the
+  hands) against skin.
+
+Modes: ``"full"`` uses f1, f2, f3; ``"legs"`` (GLPSO leg refinement) drops f3, as the paper
+says; ``"arms"`` (GLPSO arm refinement) uses f1, f2, f3 like ``"full"`` (the name lets the
+optimiser say which stage it runs; the values equal ``"full"``).  ``use_f1/use_f2/use_f3``
+switch a term off in every mode.
+
+Invalid poses (a NaN/inf value, or any DOF outside ``LOWER``/``UPPER``) score ``-inf``; they
+are never rasterised.  A cuboid with any corner at depth ``<= near`` in a camera, or with a
+projected corner beyond ±1e6 px, is not visible in that camera (no pixels, no edge samples
+there).  A frame whose cameras are all
+invalid scores 0 for every valid pose.
+
+Default weights
+---------------
+``w1 = 1.0, w2 = 1.0, w3 = 0.3, part_weight = 0.0`` (``edge_trunc = 10 px``,
+``edge_step = 2 px``), chosen to maximise the true pose's margin on the landscape of
+``tests/test_fitness_landscape.py``, reproducible with
+``python benchmarks/bench_fitness.py --sweep-weights --out sweep.json``: three poses, 300
+random perturbations at 2.5 cm / 5° and 5 cm / 10° per DOF (480×270, 4 cameras), margin =
+(f(true) − 99th percentile) / (f(true) − median), worst case over poses and scales, on the
+grid w1 = 1, w2 ∈ {0, 0.25, 0.5, 1}, w3 ∈ {0, 0.3, 0.6}, part_weight ∈ {0, 0.3, 0.5}
+(36 settings), for two cue sources:
+
+- frames rendered by ``swarmcap.synth`` with cues from ``swarmcap.cues`` (skin model learned
+  from the frame; the realistic source): the defaults rank 2nd of 36 (margin 0.283; best
+  0.284 at w2 = 0.5, w3 = 0.6); on average over the grid the margin grows with w2
+  (0.227 → 0.254 from w2 = 0 to 1), needs w3 > 0 (0.207 at w3 = 0, 0.257 at 0.3) and falls
+  with part_weight (0.260, 0.241, 0.222 at 0, 0.3, 0.5);
+- cues rasterised from the cuboid model itself with noise (an inverse crime): 17th of 36
+  (0.355; best 0.374 at w2 = 1, w3 = 0.3, part_weight = 0.3); part_weight has no clear
+  effect there.
+
+So the leg-label part of f1 is off by default (the cue extractor's leg labels are a rough
+height rule; ``part_weight`` switches it on) and the skin term is the one that clearly
+matters.  Margins of the top settings differ by less than the spread between poses; re-check
+on real captures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarmcap.body.skeleton import SEG
+
+MODES = ("full", "legs", "arms")
+"""Evaluation modes: which terms count (see the module docstring)."""
+
+# cue groups, in the order of the kernel's bitset groups
+GROUP_ALL, GROUP_LEGS, GROUP_SKIN = 0, 1, 2
+N_GROUPS = 3
+PART_LEGS, PART_SKIN = 1, 2
+N_COUNTS = 7
+"""Raw counts per (pose, camera): ``|M|, |M∩F|, |M_L|, |M_L∩L|, |M_S|, |M_S∩S|, n_samples``."""
+
+
+@runtime_checkable
+class FrameCuesLike(Protocol):
+    """What the fitness reads from :class:`swarmcap.cues.FrameCues` (duck type).
+
+    Attributes
+    ----------
+    fg : ndarray, shape (C, H, W), bool
+        Foreground, padded to the largest image of the rig.
+    parts : ndarray, shape (C, H, W), uint8
+        Part labels: 0 background, 1 legs, 2 skin, 3 rest of the body.
+    edge_dist : ndarray, shape (C, H, W), uint8
+        Distance [px] to the nearest image edge, saturated at 255.
+    sizes : ndarray, shape (C, 2), int
+        ``(w, h)`` of each camera; pixels outside are padding and ignored.
+    valid : ndarray, shape (C,), bool
+        False for a camera whose cues are missing; it is left out of the average.
+    """
+
+    @property
+    def fg(self) -> np.ndarray: ...
+
+    @property
+    def parts(self) -> np.ndarray: ...
+
+    @property
+    def edge_dist(self) -> np.ndarray: ...
+
+    @property
+    def sizes(self) -> np.ndarray: ...
+
+    @property
+    def valid(self) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class FitnessConfig:
+    """Weights and switches of the fitness ``f = w1·f1 + w2·f2 + w3·f3``.
+
+    Parameters
+    ----------
+    w1, w2, w3 : float
+        Weights of the overlap, edge and skin terms (defaults: see the module docstring).
+    part_weight : float
+        Share of f1 given to the leg-part overlap ``ov(M_L, L)``; the rest goes to the
+        silhouette overlap ``ov(M, F)``.  In [0, 1].
+    edge_trunc : float
+        ``d_max`` [px] of the edge term; distances at or beyond it score 0.
+    edge_step : float
+        Spacing [px] of the outline samples of f2 (at most; each edge is split evenly);
+        at least 0.5.
+    near : float
+        Near-plane depth [m]: a cuboid with a corner at camera depth ``<= near`` is not
+        visible in that camera.
+    use_f1, use_f2, use_f3 : bool
+        Switch a term off in every mode.
+    leg_segments, skin_segments : tuple of str
+        Segments whose union forms ``M_L`` (against leg labels) and ``M_S`` (against skin).
+    """
+
+    w1: float = 1.0
+    w2: float = 1.0
+    w3: float = 0.3
+    part_weight: float = 0.0
+    edge_trunc: float = 10.0
+    edge_step: float = 2.0
+    near: float = 0.05
+    use_f1: bool = True
+    use_f2: bool = True
+    use_f3: bool = True
+    leg_segments: tuple[str, ...] = field(
+        default=("thigh_l", "shin_l", "thigh_r", "shin_r"))
+    skin_segments: tuple[str, ...] = field(default=("forearm_l", "forearm_r"))
+
+    def __post_init__(self) -> None:
+        for name in ("w1", "w2", "w3", "part_weight", "edge_trunc", "edge_step", "near"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v):
+                raise ValueError(f"FitnessConfig.{name} must be finite, got {v}")
+        if not 0.0 <= self.part_weight <= 1.0:
+            raise ValueError(f"FitnessConfig.part_weight must be in [0, 1], got {self.part_weight}")
+        if self.edge_trunc <= 0 or self.edge_step < 0.5 or self.near <= 0:
+            raise ValueError("FitnessConfig: edge_trunc and near must be > 0 and edge_step "
+                             f">= 0.5 px, got {self.edge_trunc}, {self.near}, {self.edge_step}")
+        for name in ("leg_segments", "skin_segments"):
+            segs = tuple(getattr(self, name))
+            unknown = [s for s in segs if s not in SEG]
+            if unknown:
+                raise ValueError(f"FitnessConfig.{name}: unknown segments {unknown}")
+            object.__setattr__(self, name, segs)
+
+    def terms(self, mode: str) -> tuple[bool, bool, bool]:
+        """Which of (f1, f2, f3) count in ``mode`` ("full", "legs" or "arms")."""
+        if mode not in MODES:
+            raise ValueError(f"fitness mode must be one of {MODES}, got {mode!r}")
+        return (self.use_f1, self.use_f2, self.use_f3 and mode != "legs")
+
+    def segment_groups(self) -> NDArray[np.int64]:
+        """Bit mask per segment (11,): bit 0 all, bit 1 leg group, bit 2 skin group."""
+        g = np.ones(len(SEG), dtype=np.int64)
+        for s in self.leg_segments:
+            g[SEG[s]] |= 1 << GROUP_LEGS
+        for s in self.skin_segments:
+            g[SEG[s]] |= 1 << GROUP_SKIN
+        return g
+
+
+@dataclass(frozen=True)
+class RawCounts:
+    """Raw pixel and sample counts of a swarm (for tests and diagnostics).
+
+    Attributes
+    ----------
+    pixels : ndarray, shape (P, C, 6), int64
+        ``|M|, |M∩F|, |M_L|, |M_L∩L|, |M_S|, |M_S∩S|`` per pose and camera (0 for invalid
+        poses and cameras; the skin pair is 0 in mode "legs").
+    samples : ndarray, shape (P, C), int64
+        Number of outline samples ``n_samples`` of f2 (0 when f2 is off).
+    edge_score : ndarray, shape (P, C), float64
+        Sum of the sample scores of f2.
+    cue_pixels : ndarray, shape (C, 3), int64
+        ``|F|, |L|, |S|`` per camera.
+    """
+
+    pixels: NDArray[np.int64]
+    samples: NDArray[np.int64]
+    edge_score: NDArray[np.float64]
+    cue_pixels: NDArray[np.int64]
+
+
+def edge_score_lut(edge_trunc: float) -> NDArray[np.float64]:
+    """Score of an outline sample per edge distance ``d = 0 … 255`` [px].
+
+    ``1 − min(d, d_max) / d_max`` as a (256,) float64 table.
+    """
+    return np.ascontiguousarray(1.0 - np.minimum(np.arange(256.0), edge_trunc) / edge_trunc)
+
+
+def _ratio(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    out = np.zeros(np.broadcast(a, b).shape)
+    np.divide(a, b, out=out, where=b > 0)
+    return out
+
+
+def fitness_from_counts(counts: RawCounts, valid_poses: NDArray[np.bool_],
+                        valid_cams: NDArray[np.bool_], config: FitnessConfig,
+                        mode: str) -> NDArray[np.float64]:
+    """The fitness ``(P,)`` from raw counts (NumPy; the reference uses it).
+
+    Parameters
+    ----------
+    counts : RawCounts
+    valid_poses : ndarray, shape (P,), bool
+        Poses that are finite and within bounds; the others get ``-inf``.
+    valid_cams : ndarray, shape (C,), bool
+    config : FitnessConfig
+    mode : {"full", "legs", "arms"}
+
+    Returns
+    -------
+    ndarray, shape (P,)
+    """
+    t1, t2, t3 = config.terms(mode)
+    px = counts.pixels.astype(np.float64)
+    cue = counts.cue_pixels.astype(np.float64)[None]
+    ov = [0.5 * (_ratio(px[..., 2 * g + 1], cue[..., g])
+                 + _ratio(px[..., 2 * g + 1], px[..., 2 * g])) for g in range(N_GROUPS)]
+    f = np.zeros(px.shape[:2])
+    if t1:
+        f += config.w1 * ((1.0 - config.part_weight) * ov[0] + config.part_weight * ov[1])
+    if t2:
+        f += config.w2 * _ratio(counts.edge_score, counts.samples.astype(np.float64))
+    if t3:
+        f += config.w3 * ov[2]
+    n_valid = int(np.count_nonzero(valid_cams))
+    out = f[:, valid_cams].sum(axis=1) / n_valid if n_valid else np.zeros(px.shape[0])
+    return np.where(valid_poses, out, -np.inf)

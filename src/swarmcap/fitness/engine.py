@@ -1,0 +1,193 @@
+"""The fast fitness engine: cue bitsets packed once per frame, a swarm scored in one call."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from swarmcap.body.kinematics import kinematic_tables
+from swarmcap.body.shape import BodyShape, local_corners
+from swarmcap.body.skeleton import LOWER, UPPER, check_poses
+from swarmcap.camera.model import Rig
+from swarmcap.errors import InputError
+from swarmcap.fitness.config import (
+    N_COUNTS,
+    N_GROUPS,
+    FitnessConfig,
+    FrameCuesLike,
+    RawCounts,
+    edge_score_lut,
+)
+from swarmcap.fitness.kernel import evaluate_swarm
+from swarmcap.fitness.reference import cue_masks
+
+FloatArray = NDArray[np.float64]
+
+
+def pack_rows(masks: NDArray[np.bool_], n_words: int) -> NDArray[np.uint64]:
+    """Pack boolean rows into uint64 bitsets.
+
+    Parameters
+    ----------
+    masks : ndarray, shape (..., W), bool
+    n_words : int
+        Words per row, at least ``ceil(W / 64)``.
+
+    Returns
+    -------
+    ndarray, shape (..., n_words), uint64
+        Bit ``j`` of word ``k`` is pixel ``64 k + j`` (padding bits 0).
+    """
+    m = np.asarray(masks, dtype=bool)
+    packed = np.packbits(m, axis=-1, bitorder="little")  # (..., ceil(W / 8)), zero-padded
+    if packed.shape[-1] > 8 * n_words:
+        raise ValueError(f"pack_rows: {m.shape[-1]} px do not fit in {n_words} words")
+    out = np.zeros(m.shape[:-1] + (8 * n_words,), dtype=np.uint8)
+    out[..., : packed.shape[-1]] = packed
+    return out.view("<u8").astype(np.uint64, copy=False)
+
+
+class FitnessEngine:
+    """Scores swarms of poses against one frame's cues (paper §2.3).
+
+    The definition of the fitness (terms, modes, invalid poses, visibility) is in
+    :mod:`swarmcap.fitness.config`; the pixel rule in :mod:`swarmcap.fitness.reference`.
+    Invalid poses (NaN or outside ``LOWER``/``UPPER``) score ``-inf``.  Results do not
+    depend on the thread count or the batch size.  One engine holds one set of scratch
+    buffers: do not call one engine from several Python threads at once.
+
+    Parameters
+    ----------
+    rig : Rig
+        Calibrated cameras; sizes may differ (cues are padded to the largest).
+    shape : BodyShape
+        The subject's cuboid body.
+    config : FitnessConfig, optional
+    threads : int, optional
+        numba threads used by :meth:`evaluate` (clamped to 1 … ``NUMBA_NUM_THREADS``);
+        default: ``numba.get_num_threads()`` at the time of each call.
+    """
+
+    def __init__(self, rig: Rig, shape: BodyShape, config: FitnessConfig | None = None,
+                 threads: int | None = None) -> None:
+        self.rig = rig
+        self.shape = shape
+        self.config = config or FitnessConfig()
+        max_threads = int(getattr(numba.config, "NUMBA_NUM_THREADS", 1))
+        self.threads = None if threads is None else max(1, min(int(threads), max_threads))
+        K, dist, R, t, size = rig.packed()
+        self._cams = tuple(np.ascontiguousarray(a) for a in (K, dist, R, t))
+        self._sizes = np.ascontiguousarray(size, dtype=np.int64)
+        self.W = int(size[:, 0].max())
+        self.H = int(size[:, 1].max())
+        self.n_words = (self.W + 63) // 64
+        parents, seg_dof, seg_axis, seg_sign = kinematic_tables()
+        self._kin = (np.ascontiguousarray(shape.offsets), parents, seg_dof, seg_axis, seg_sign)
+        self._corners = np.ascontiguousarray(local_corners(shape))
+        self._groups = np.ascontiguousarray(self.config.segment_groups())
+        self._lower = np.ascontiguousarray(LOWER, dtype=np.float64)
+        self._upper = np.ascontiguousarray(UPPER, dtype=np.float64)
+        cfg = self.config
+        self._fparams = np.array([cfg.w1, cfg.w2, cfg.w3, cfg.part_weight, cfg.edge_trunc,
+                                  cfg.edge_step, cfg.near], dtype=np.float64)
+        self._lut = edge_score_lut(cfg.edge_trunc)
+        self._scratch: tuple[np.ndarray, ...] | None = None
+        self._frame: tuple[np.ndarray, ...] | None = None
+
+    # ------------------------------------------------------------------ frame
+    def set_frame(self, cues: FrameCuesLike) -> None:
+        """Pack one frame's cues into row bitsets (call once per frame).
+
+        Raises
+        ------
+        InputError
+            If the cue arrays do not match the rig (camera count, sizes, padding).
+        """
+        C = len(self.rig)
+        for name in ("fg", "parts", "edge_dist"):
+            a = np.asarray(getattr(cues, name))
+            if a.ndim != 3 or a.shape[0] != C or a.shape[1] < self.H or a.shape[2] < self.W:
+                raise InputError(f"fitness cues: field {name} has shape {a.shape}; expected "
+                                 f"({C}, >= {self.H}, >= {self.W}) for cameras {self.rig.names}")
+        sizes = np.asarray(cues.sizes, dtype=np.int64)
+        if sizes.shape != (C, 2) or np.any(sizes != self._sizes):
+            raise InputError(f"fitness cues: field sizes {sizes.tolist()} differs from the "
+                             f"rig's camera sizes {self._sizes.tolist()} ({self.rig.names})")
+        valid = np.asarray(cues.valid, dtype=bool).reshape(-1)
+        if valid.shape != (C,):
+            raise InputError(f"fitness cues: field valid has shape {valid.shape}, expected ({C},)")
+        masks = cue_masks(cues)[:, :, : self.H, : self.W]  # (C, 3, H, W), padding cleared
+        bits = np.ascontiguousarray(pack_rows(masks, self.n_words))
+        counts = np.ascontiguousarray(masks.reshape(C, N_GROUPS, -1).sum(axis=2), dtype=np.int64)
+        edist = np.ascontiguousarray(np.asarray(cues.edge_dist)[:, : self.H, : self.W],
+                                     dtype=np.uint8).reshape(C, self.H * self.W)
+        self._frame = (bits, counts, edist, np.ascontiguousarray(valid))
+
+    # ------------------------------------------------------------------ scoring
+    def _get_scratch(self, n_threads: int) -> tuple[np.ndarray, ...]:
+        """Per-chunk scratch (views of the first ``n_threads`` slots; grown, never shrunk)."""
+        if self._scratch is None or self._scratch[0].shape[0] < n_threads:
+            H = self.H
+            self._scratch = (
+                np.zeros((n_threads, N_GROUPS, H, self.n_words), dtype=np.uint64),
+                np.full((n_threads, H), 1 << 40, dtype=np.int64),
+                np.full((n_threads, H), -1, dtype=np.int64),
+            )
+        return tuple(a[:n_threads] for a in self._scratch)
+
+    def _run(self, poses: FloatArray, mode: str, write_counts: bool
+             ) -> tuple[FloatArray, NDArray[np.int64], FloatArray]:
+        if self._frame is None:
+            raise RuntimeError("FitnessEngine.set_frame(cues) must be called before evaluate")
+        q = np.ascontiguousarray(check_poses(poses), dtype=np.float64)
+        t1, t2, t3 = self.config.terms(mode)
+        flags = np.array([t1, t2, t3, write_counts], dtype=np.int64)
+        P, C = q.shape[0], len(self.rig)
+        out = np.empty(P)
+        if write_counts:
+            counts = np.zeros((P, C, N_COUNTS), dtype=np.int64)
+            esum = np.zeros((P, C))
+        else:
+            counts = np.zeros((1, 1, N_COUNTS), dtype=np.int64)
+            esum = np.zeros((1, 1))
+        if P == 0:
+            return out, counts, esum
+        n_threads = self.threads or numba.get_num_threads()
+        n_threads = max(1, min(n_threads, P))
+        bits, wlo, whi = self._get_scratch(n_threads)
+        cue_bits, cue_counts, edist, valid = self._frame
+        K, dist, R, t = self._cams
+        old = numba.get_num_threads()
+        try:
+            numba.set_num_threads(n_threads)
+            evaluate_swarm(q, self._lower, self._upper, *self._kin, self._corners, self._groups,
+                           K, dist, R, t, self._sizes, valid, cue_bits, cue_counts, edist,
+                           self._lut, self._fparams, flags, bits, wlo, whi, out, counts, esum)
+        finally:
+            numba.set_num_threads(old)
+        return out, counts, esum
+
+    def evaluate(self, poses: FloatArray, mode: str = "full") -> FloatArray:
+        """Fitness of every pose (larger is better).
+
+        Parameters
+        ----------
+        poses : ndarray, shape (P, 26) or (26,)
+            Pose vectors (m, rad).
+        mode : {"full", "legs", "arms"}
+            Which terms count (:mod:`swarmcap.fitness.config`).
+
+        Returns
+        -------
+        ndarray, shape (P,), float64
+            ``-inf`` for invalid poses.
+        """
+        return self._run(poses, mode, False)[0]
+
+    def raw_counts(self, poses: FloatArray, mode: str = "full") -> RawCounts:
+        """Raw pixel and sample counts of every pose and camera (same layout as the reference)."""
+        _, counts, esum = self._run(poses, mode, True)
+        assert self._frame is not None
+        return RawCounts(pixels=counts[:, :, :6].copy(), samples=counts[:, :, 6].copy(),
+                         edge_score=esum, cue_pixels=self._frame[1].copy())

@@ -1,0 +1,571 @@
+# numba kernels: numpy-scalar arithmetic that mypy cannot follow
+# mypy: disable-error-code="assignment, call-arg, arg-type, return-value"
+"""The numba fitness kernel: a whole swarm, all cameras, in one call.
+
+Design (``shared/DESIGN.md``, "Fitness"): per particle, FK (:func:`fk_pose_into`) gives the
+11 cuboids; per camera the 8 corners of each cuboid are projected with lens distortion, their
+convex hull (monotone chain) covers one x-span per image row, and spans are OR-ed into per-row
+``uint64`` bitsets, over only the rows and words the body touches.  Each cuboid goes into one
+bit plane (leg group, skin group, or the others; both groups for a cuboid in both), and the
+model of all cuboids is the OR of the planes, formed word by word while popcounting against
+the cue bitsets (foreground, legs, skin) packed once per frame.  Popcounts give the
+overlaps; f2 samples the hull outlines in the edge-distance map.  The pixel rule and the
+terms are those of :mod:`swarmcap.fitness.reference` and :mod:`swarmcap.fitness.config`;
+tests hold this kernel to the reference exactly.
+
+Scratch (bitsets, row bounds) is allocated once by the engine, one slot per particle chunk
+(= thread), and is left all-zero / reset after every camera, so no per-call clearing of whole
+frames is needed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange, types
+from numba.extending import intrinsic
+
+from swarmcap.body.kinematics import fk_pose_into
+
+ALL_ONES = np.uint64(0xFFFFFFFFFFFFFFFF)
+MAX_PX = 1.0e6
+"""A cuboid with a projected corner beyond ±MAX_PX px (or NaN) is not visible in that camera."""
+
+
+@intrinsic
+def _ctpop(typingctx, x):  # type: ignore[no-untyped-def]
+    """LLVM ``ctpop`` on a uint64 (one POPCNT instruction on x86-64 with popcnt)."""
+    if not isinstance(x, types.Integer):
+        return None
+    sig = types.uint64(types.uint64)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.ctpop(args[0])
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def popcount(x):  # type: ignore[no-untyped-def]
+    """Number of set bits of a uint64 (hardware popcount via LLVM ``ctpop``)."""
+    return np.int64(_ctpop(np.uint64(x)))
+
+
+@njit(cache=True)
+def popcount_swar(x):  # type: ignore[no-untyped-def]
+    """Number of set bits of a uint64, SWAR bit tricks (portable fallback; tests compare)."""
+    x = np.uint64(x)
+    x = x - ((x >> np.uint64(1)) & np.uint64(0x5555555555555555))
+    x = (x & np.uint64(0x3333333333333333)) + ((x >> np.uint64(2)) & np.uint64(0x3333333333333333))
+    x = (x + (x >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
+    return np.int64((x * np.uint64(0x0101010101010101)) >> np.uint64(56))
+
+
+@njit(cache=True)
+def popcount_array(a):  # type: ignore[no-untyped-def]
+    """Total set bits of a uint64 array (any shape)."""
+    n = np.int64(0)
+    for v in a.ravel():
+        n += popcount(v)
+    return n
+
+
+@njit(cache=True)
+def convex_hull_into(px, py, n, order, hx, hy):  # type: ignore[no-untyped-def]
+    """Andrew's monotone chain on ``n`` points; hull (collinear points dropped) into hx, hy.
+
+    The hull is counter-clockwise in the algebraic sense: ``cross(b − a, p − a) >= 0`` for
+    every edge ``a → b`` and every point ``p`` inside (image axes u right, v down).
+    ``order`` (n,) int64 and ``hx``/``hy`` (2n,) float64 are scratch/outputs.  Returns the
+    number of hull vertices (0 for n == 0).  Same algorithm and tie rules as
+    :func:`swarmcap.fitness.reference.convex_hull`.
+    """
+    for i in range(n):
+        order[i] = i
+    # insertion sort by (x, y)
+    for i in range(1, n):
+        k = order[i]
+        j = i - 1
+        while j >= 0 and (px[order[j]] > px[k] or (px[order[j]] == px[k] and py[order[j]] > py[k])):
+            order[j + 1] = order[j]
+            j -= 1
+        order[j + 1] = k
+    if n < 3:
+        for i in range(n):
+            hx[i] = px[order[i]]
+            hy[i] = py[order[i]]
+        return n
+    m = 0
+    for i in range(n):  # lower hull
+        k = order[i]
+        while m >= 2 and ((hx[m - 1] - hx[m - 2]) * (py[k] - hy[m - 2])
+                          - (hy[m - 1] - hy[m - 2]) * (px[k] - hx[m - 2])) <= 0.0:
+            m -= 1
+        hx[m] = px[k]
+        hy[m] = py[k]
+        m += 1
+    lo = m + 1
+    for i in range(n - 2, -1, -1):  # upper hull
+        k = order[i]
+        while m >= lo and ((hx[m - 1] - hx[m - 2]) * (py[k] - hy[m - 2])
+                           - (hy[m - 1] - hy[m - 2]) * (px[k] - hx[m - 2])) <= 0.0:
+            m -= 1
+        hx[m] = px[k]
+        hy[m] = py[k]
+        m += 1
+    return m - 1  # last point repeats the first
+
+
+@njit(cache=True)
+def _sample_edges(hx, hy, nh, w, h, edist, stride, step, lut):  # type: ignore[no-untyped-def]
+    """f2 samples along the hull outline: (number of samples, sum of scores).
+
+    ``edist`` is one camera's edge-distance map flattened, rows ``stride`` pixels apart.
+
+    Edge ``a → b`` is split into ``n = max(1, ceil(len / step))`` samples
+    ``a + k · ((b − a) / n)``; only the samples that can fall inside the image (Liang-Barsky
+    on the image widened by 1 px, plus one sample each side) are visited, the rest score 0.
+    A hull whose bounding box lies in ``[0, w − 1] × [0, h − 1]`` takes a fast path without
+    clipping or bounds checks (every sample rounds to a pixel inside).
+    """
+    n_tot = 0
+    s_tot = 0.0
+    xmin = hx[0]
+    xmax = hx[0]
+    ymin = hy[0]
+    ymax = hy[0]
+    for i in range(1, nh):
+        xmin = min(xmin, hx[i])
+        xmax = max(xmax, hx[i])
+        ymin = min(ymin, hy[i])
+        ymax = max(ymax, hy[i])
+    if xmin >= 0.0 and ymin >= 0.0 and xmax <= w - 1.0 and ymax <= h - 1.0:
+        for i in range(nh):
+            j = i + 1 if i + 1 < nh else 0
+            ax = hx[i]
+            ay = hy[i]
+            dx = hx[j] - ax
+            dy = hy[j] - ay
+            n = np.int64(np.ceil(np.sqrt(dx * dx + dy * dy) / step))
+            if n < 1:
+                n = 1
+            n_tot += n
+            sx = dx / n
+            sy = dy / n
+            kf = 0.0  # float(k), exactly
+            s_odd = 0.0  # two accumulators: the adds need not wait on each other
+            for k in range(n):
+                ix = np.int64(np.floor(ax + kf * sx + 0.5))
+                iy = np.int64(np.floor(ay + kf * sy + 0.5))
+                kf += 1.0
+                v = lut[edist[iy * stride + ix]]
+                if k & 1:
+                    s_odd += v
+                else:
+                    s_tot += v
+            s_tot += s_odd
+        return n_tot, s_tot
+    for i in range(nh):
+        j = i + 1 if i + 1 < nh else 0
+        ax = hx[i]
+        ay = hy[i]
+        dx = hx[j] - ax
+        dy = hy[j] - ay
+        L = np.sqrt(dx * dx + dy * dy)
+        n = np.int64(np.ceil(L / step))
+        if n < 1:
+            n = 1
+        n_tot += n
+        t0 = 0.0
+        t1 = 1.0
+        ok = True
+        for axis in range(2):
+            if axis == 0:
+                p0 = ax
+                d = dx
+                hi = w + 0.5
+            else:
+                p0 = ay
+                d = dy
+                hi = h + 0.5
+            if d == 0.0:
+                if p0 < -1.5 or p0 > hi:
+                    ok = False
+            else:
+                ta = (-1.5 - p0) / d
+                tb = (hi - p0) / d
+                if ta > tb:
+                    ta, tb = tb, ta
+                if ta > t0:
+                    t0 = ta
+                if tb < t1:
+                    t1 = tb
+        if not ok or t0 > t1:
+            continue
+        k0 = np.int64(np.floor(t0 * n)) - 1
+        k1 = np.int64(np.ceil(t1 * n)) + 1
+        if k0 < 0:
+            k0 = 0
+        if k1 > n - 1:
+            k1 = n - 1
+        sx = dx / n
+        sy = dy / n
+        for k in range(k0, k1 + 1):
+            ix = np.int64(np.floor(ax + k * sx + 0.5))
+            iy = np.int64(np.floor(ay + k * sy + 0.5))
+            if ix >= 0 and ix < w and iy >= 0 and iy < h:
+                s_tot += lut[edist[iy * stride + ix]]
+    return n_tot, s_tot
+
+
+@njit(cache=True)
+def _or_span(bits, g, r, x0, x1):  # type: ignore[no-untyped-def]
+    """OR pixels ``x0 … x1`` (inclusive) of row ``r`` into ``bits[g]`` (branch-light)."""
+    w0 = x0 >> 6
+    w1 = x1 >> 6
+    m0 = ALL_ONES << np.uint64(x0 & 63)
+    m1 = ALL_ONES >> np.uint64(63 - (x1 & 63))
+    if w0 == w1:
+        a = m0 & m1
+        b = a
+    else:
+        a = m0
+        b = m1
+    bits[g, r, w0] |= a
+    for ww in range(w0 + 1, w1):
+        bits[g, r, ww] = ALL_ONES
+    bits[g, r, w1] |= b
+
+
+@njit(cache=True)
+def _raster_hull(hx, hy, nh, w, h, B, pa, pb, WL, WH):  # type: ignore[no-untyped-def]
+    """OR the pixel spans of one convex hull into bit planes ``B[pa]`` (and ``B[pb]``, pb >= 0).
+
+    Rows ``ceil(ymin) … floor(ymax)`` (clipped to the image) are walked top to bottom with one
+    pointer on the right chain (edges with dy > 0, forward from the top vertex) and one on
+    the left chain (backward); row ``r`` covers ``[ceil(x_left), floor(x_right)]``.
+    ``WL``/``WH`` (H,) widen to the words touched.  Returns the first and last row that got
+    pixels (``big, -1`` when none).
+    """
+    big = np.int64(1) << 40
+    itop = 0
+    ibot = 0
+    xmin = hx[0]
+    xmax = hx[0]
+    for i in range(1, nh):
+        if hy[i] < hy[itop]:
+            itop = i
+        if hy[i] > hy[ibot]:
+            ibot = i
+        xmin = min(xmin, hx[i])
+        xmax = max(xmax, hx[i])
+    ymin = hy[itop]
+    ymax = hy[ibot]
+    if not (ymax > ymin) or xmax < 0.0 or xmin > w - 1.0 or ymax < 0.0 or ymin > h - 1.0:
+        return big, -1
+    r0 = np.int64(np.ceil(ymin))
+    r1 = np.int64(np.floor(ymax))
+    if r0 < 0:
+        r0 = 0
+    if r1 > h - 1:
+        r1 = h - 1
+    rr0 = big
+    rr1 = np.int64(-1)
+    ra = itop
+    rb = itop + 1 if itop + 1 < nh else 0
+    la = itop
+    lb = itop - 1 if itop > 0 else nh - 1
+    rs = 0.0
+    ls = 0.0
+    rdirty = True
+    ldirty = True
+    wlast = w - 1.0
+    rf = float(r0) - 1.0  # float(r), exactly (integers are exact in float64)
+    for r in range(r0, r1 + 1):
+        rf += 1.0
+        g = 0
+        while (hy[rb] < rf or hy[rb] == hy[ra]) and g < nh:
+            ra = rb
+            rb = rb + 1 if rb + 1 < nh else 0
+            rdirty = True
+            g += 1
+        g = 0
+        while (hy[lb] < rf or hy[lb] == hy[la]) and g < nh:
+            la = lb
+            lb = lb - 1 if lb > 0 else nh - 1
+            ldirty = True
+            g += 1
+        if rdirty:
+            rs = (hx[rb] - hx[ra]) / (hy[rb] - hy[ra])
+            rdirty = False
+        if ldirty:
+            ls = (hx[lb] - hx[la]) / (hy[lb] - hy[la])
+            ldirty = False
+        xr = hx[ra] + (rf - hy[ra]) * rs
+        xl = hx[la] + (rf - hy[la]) * ls
+        if xr < 0.0 or xl > wlast:
+            continue
+        x0 = np.int64(np.ceil(xl))
+        x1 = np.int64(np.floor(xr))
+        if x0 < 0:
+            x0 = 0
+        if x1 > w - 1:
+            x1 = w - 1
+        if x0 > x1:
+            continue
+        if r < rr0:
+            rr0 = r
+        rr1 = r
+        _or_span(B, pa, r, x0, x1)
+        if pb >= 0:
+            _or_span(B, pb, r, x0, x1)
+        wa = x0 >> 6
+        wb = x1 >> 6
+        if wa < WL[r]:
+            WL[r] = wa
+        if wb > WH[r]:
+            WH[r] = wb
+    return rr0, rr1
+
+
+@njit(cache=True, parallel=True)
+def evaluate_swarm(poses, lower, upper, offsets, parents, seg_dof, seg_axis,  # type: ignore[no-untyped-def]
+                   seg_sign, corners_local, seg_groups, Ks, dists, Rs, ts, sizes, valid_cams,
+                   cue_bits, cue_counts, edge_dist, lut, fparams, flags,
+                   bits, wlo, whi, out, counts, esum):
+    """Score a swarm (numba, parallel over particle chunks).
+
+    Parameters
+    ----------
+    poses : (P, 26) float64
+    lower, upper : (26,) float64
+        Bounds; a pose outside (or non-finite) scores -inf.
+    offsets, parents, seg_dof, seg_axis, seg_sign
+        Kinematic tables (:func:`swarmcap.body.kinematics.kinematic_tables`).
+    corners_local : (S, 8, 3) float64
+        Cuboid corners in segment frames [m].
+    seg_groups : (S,) int64
+        Group bit mask per segment (bit 0 all, 1 legs, 2 skin).
+    Ks, dists, Rs, ts, sizes : camera arrays of :meth:`Rig.packed`.
+    valid_cams : (C,) bool
+    cue_bits : (C, 3, H, NW) uint64
+        Cue bitsets (fg, legs, skin), bit ``j`` of word ``k`` = pixel ``64 k + j``.
+    cue_counts : (C, 3) int64
+        ``|F|, |L|, |S|``.
+    edge_dist : (C, H * W) uint8
+        Edge-distance maps, rows flattened (row stride W).
+    lut : (256,) float64
+        Edge score per distance, ``1 − min(d, d_max) / d_max``.
+    fparams : (7,) float64
+        ``w1, w2, w3, part_weight, edge_trunc, edge_step, near``.
+    flags : (4,) int64
+        ``use_f1, use_f2, use_f3, write_counts``.
+    bits : (T, 3, H, NW) uint64, zero (bit planes: other cuboids, leg group, skin group);
+    wlo, whi : (T, H) int64 (wlo huge, whi -1)
+        Per-chunk scratch, left in its initial state on return.
+    out : (P,) float64
+        Fitness.
+    counts : (P, C, 7) int64;  esum : (P, C) float64
+        Raw counts, written when ``flags[3]``.
+    """
+    T = bits.shape[0]
+    for chunk in prange(T):
+        _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof, seg_axis, seg_sign,
+                     corners_local, seg_groups, Ks, dists, Rs, ts, sizes, valid_cams, cue_bits,
+                     cue_counts, edge_dist, lut, fparams, flags, bits, wlo, whi, out, counts,
+                     esum)
+
+
+@njit(cache=True)
+def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type: ignore[no-untyped-def]
+                 seg_axis, seg_sign, corners_local, seg_groups, Ks, dists, Rs, ts, sizes,
+                 valid_cams, cue_bits, cue_counts, edge_dist, lut, fparams, flags, bits, wlo,
+                 whi, out, counts, esum):
+    """Score the particles ``chunk, chunk + T, …`` with scratch slot ``chunk`` (serial)."""
+    P = poses.shape[0]
+    D = poses.shape[1]
+    S = offsets.shape[0]
+    C = Ks.shape[0]
+    T = bits.shape[0]
+    stride = edge_dist.shape[1] // bits.shape[2]  # padded width W = (H * W) / H
+    w1 = fparams[0]
+    w2 = fparams[1]
+    w3 = fparams[2]
+    pw = fparams[3]
+    step = fparams[5]
+    near = fparams[6]
+    use1 = flags[0] != 0
+    use2 = flags[1] != 0
+    use3 = flags[2] != 0
+    write = flags[3] != 0
+    n_valid = 0
+    for c in range(C):
+        if valid_cams[c]:
+            n_valid += 1
+    big = np.int64(1) << 40
+    rot = np.empty((S, 3, 3))
+    pos = np.empty((S, 3))
+    wc = np.empty((S, 8, 3))
+    px = np.empty(8)
+    py = np.empty(8)
+    order = np.empty(8, dtype=np.int64)
+    hx = np.empty(16)
+    hy = np.empty(16)
+    cnt = np.empty(6, dtype=np.int64)
+    B = bits[chunk]
+    WL = wlo[chunk]
+    WH = whi[chunk]
+    for p in range(chunk, P, T):
+        q = poses[p]
+        ok = True
+        for d in range(D):
+            v = q[d]
+            if not (v >= lower[d] and v <= upper[d]):  # False for NaN too
+                ok = False
+        if not ok:
+            out[p] = -np.inf
+            if write:
+                for c in range(C):
+                    for k in range(7):
+                        counts[p, c, k] = 0
+                    esum[p, c] = 0.0
+            continue
+        fk_pose_into(q, offsets, parents, seg_dof, seg_axis, seg_sign, rot, pos)
+        for s in range(S):
+            for k in range(8):
+                for r in range(3):
+                    acc = pos[s, r]
+                    for m in range(3):
+                        acc += rot[s, r, m] * corners_local[s, k, m]
+                    wc[s, k, r] = acc
+        total = 0.0
+        for c in range(C):
+            if not valid_cams[c]:
+                if write:
+                    for k in range(7):
+                        counts[p, c, k] = 0
+                    esum[p, c] = 0.0
+                continue
+            w = sizes[c, 0]
+            h = sizes[c, 1]
+            K = Ks[c]
+            k1 = dists[c, 0]
+            k2 = dists[c, 1]
+            p1 = dists[c, 2]
+            p2 = dists[c, 3]
+            k3 = dists[c, 4]
+            Rc = Rs[c]
+            tc = ts[c]
+            ra = big
+            rb = np.int64(-1)
+            n_samp = 0
+            s_samp = 0.0
+            for s in range(S):
+                # bit planes: 0 = neither legs nor skin, 1 = legs, 2 = skin; the model
+                # of all cuboids is their OR
+                gmask = seg_groups[s]
+                if not use3:
+                    gmask &= 3
+                pa = 1 if gmask & 2 else (2 if gmask & 4 else 0)
+                pb = 2 if (gmask & 6) == 6 else -1
+                vis = True
+                for k in range(8):
+                    X0 = wc[s, k, 0]
+                    X1 = wc[s, k, 1]
+                    X2 = wc[s, k, 2]
+                    # same operation order as Camera.to_camera (X @ R.T + t)
+                    xc0 = X0 * Rc[0, 0] + X1 * Rc[0, 1] + X2 * Rc[0, 2] + tc[0]
+                    xc1 = X0 * Rc[1, 0] + X1 * Rc[1, 1] + X2 * Rc[1, 2] + tc[1]
+                    z = X0 * Rc[2, 0] + X1 * Rc[2, 1] + X2 * Rc[2, 2] + tc[2]
+                    if not (z > near):
+                        vis = False
+                        break
+                    x = xc0 / z
+                    y = xc1 / z
+                    r2 = x * x + y * y
+                    radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+                    xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+                    yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+                    px[k] = K[0, 0] * xd + K[0, 1] * yd + K[0, 2]
+                    py[k] = K[1, 1] * yd + K[1, 2]
+                    if not (abs(px[k]) <= MAX_PX and abs(py[k]) <= MAX_PX):
+                        vis = False
+                        break
+                if not vis:
+                    continue
+                nh = convex_hull_into(px, py, 8, order, hx, hy)
+                if use2:
+                    ns, ss = _sample_edges(hx, hy, nh, w, h, edge_dist[c], stride,
+                                           step, lut)
+                    n_samp += ns
+                    s_samp += ss
+                if nh < 3:
+                    continue
+                rr0, rr1 = _raster_hull(hx, hy, nh, w, h, B, pa, pb, WL, WH)
+                if rr1 >= 0:
+                    if rr0 < ra:
+                        ra = rr0
+                    if rr1 > rb:
+                        rb = rr1
+            # popcounts (and clearing of the scratch)
+            n0 = np.int64(0)
+            i0 = np.int64(0)
+            n1 = np.int64(0)
+            i1 = np.int64(0)
+            n2 = np.int64(0)
+            i2 = np.int64(0)
+            CF = cue_bits[c, 0]
+            CL = cue_bits[c, 1]
+            CS = cue_bits[c, 2]
+            for r in range(ra, rb + 1):
+                for ww in range(WL[r], WH[r] + 1):
+                    b0 = B[0, r, ww]
+                    b1 = B[1, r, ww]
+                    b2 = B[2, r, ww]
+                    m = b0 | b1 | b2
+                    if m != 0:
+                        n0 += popcount(m)
+                        i0 += popcount(m & CF[r, ww])
+                        n1 += popcount(b1)
+                        i1 += popcount(b1 & CL[r, ww])
+                        n2 += popcount(b2)
+                        i2 += popcount(b2 & CS[r, ww])
+                        B[0, r, ww] = np.uint64(0)
+                        B[1, r, ww] = np.uint64(0)
+                        B[2, r, ww] = np.uint64(0)
+                WL[r] = big
+                WH[r] = -1
+            cnt[0] = n0
+            cnt[1] = i0
+            cnt[2] = n1
+            cnt[3] = i1
+            cnt[4] = n2
+            cnt[5] = i2
+            fc = 0.0
+            if use1:
+                ov0 = 0.0
+                ov1 = 0.0
+                if cue_counts[c, 0] > 0:
+                    ov0 += cnt[1] / cue_counts[c, 0]
+                if cnt[0] > 0:
+                    ov0 += cnt[1] / cnt[0]
+                if cue_counts[c, 1] > 0:
+                    ov1 += cnt[3] / cue_counts[c, 1]
+                if cnt[2] > 0:
+                    ov1 += cnt[3] / cnt[2]
+                fc += w1 * ((1.0 - pw) * (0.5 * ov0) + pw * (0.5 * ov1))
+            if use2 and n_samp > 0:
+                fc += w2 * (s_samp / n_samp)
+            if use3:
+                ov2 = 0.0
+                if cue_counts[c, 2] > 0:
+                    ov2 += cnt[5] / cue_counts[c, 2]
+                if cnt[4] > 0:
+                    ov2 += cnt[5] / cnt[4]
+                fc += w3 * (0.5 * ov2)
+            total += fc
+            if write:
+                for k in range(6):
+                    counts[p, c, k] = cnt[k]
+                counts[p, c, 6] = n_samp
+                esum[p, c] = s_samp
+        out[p] = total / n_valid if n_valid > 0 else 0.0
