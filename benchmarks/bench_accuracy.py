@@ -89,9 +89,10 @@ def main() -> None:
                                             (960, 540), 202, fps=60.0)
         else:
             print(f"skipping the qualisys capture: {QUALISYS} not found", flush=True)
+    # seed-major order: every finished seed is a complete comparison of all settings
     jobs = [(str(p), name, m, n, it, s, str(work), 1 if args.jobs > 1 else 2)
-            for name, p in caps.items() for (n, it) in budgets for m in METHODS
-            for s in range(seeds)]
+            for s in range(seeds) for name, p in caps.items() for (n, it) in budgets
+            for m in METHODS]
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
     doc: dict[str, Any] = {"machine": machine(), "frames": frames, "seeds": seeds,

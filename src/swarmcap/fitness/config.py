@@ -39,28 +39,25 @@ invalid scores 0 for every valid pose.
 
 Default weights
 ---------------
-``w1 = 1.0, w2 = 1.0, w3 = 0.3, part_weight = 0.0`` (``edge_trunc = 10 px``,
-``edge_step = 2 px``), chosen to maximise the true pose's margin on the landscape of
-``tests/test_fitness_landscape.py``, reproducible with
-``python benchmarks/bench_fitness.py --sweep-weights --out sweep.json``: three poses, 300
-random perturbations at 2.5 cm / 5° and 5 cm / 10° per DOF (480×270, 4 cameras), margin =
-(f(true) − 99th percentile) / (f(true) − median), worst case over poses and scales, on the
-grid w1 = 1, w2 ∈ {0, 0.25, 0.5, 1}, w3 ∈ {0, 0.3, 0.6}, part_weight ∈ {0, 0.3, 0.5}
-(36 settings), for two cue sources:
+``w1 = 1.0, w2 = 1.0, w3 = 0.3, part_weight = 0.3`` (``edge_trunc = 10 px``,
+``edge_step = 2 px``), chosen in two steps.
 
-- frames rendered by ``swarmcap.synth`` with cues from ``swarmcap.cues`` (skin model learned
-  from the frame; the realistic source): the defaults rank 2nd of 36 (margin 0.283; best
-  0.284 at w2 = 0.5, w3 = 0.6); on average over the grid the margin grows with w2
-  (0.227 → 0.254 from w2 = 0 to 1), needs w3 > 0 (0.207 at w3 = 0, 0.257 at 0.3) and falls
-  with part_weight (0.260, 0.241, 0.222 at 0, 0.3, 0.5);
-- cues rasterised from the cuboid model itself with noise (an inverse crime): 17th of 36
-  (0.355; best 0.374 at w2 = 1, w3 = 0.3, part_weight = 0.3); part_weight has no clear
-  effect there.
-
-So the leg-label part of f1 is off by default (the cue extractor's leg labels are a rough
-height rule; ``part_weight`` switches it on) and the skin term is the one that clearly
-matters.  Margins of the top settings differ by less than the spread between poses; re-check
-on real captures.
+1. Landscape margin (``tests/test_fitness_landscape.py``, reproducible with
+   ``python benchmarks/bench_fitness.py --sweep-weights --out sweep.json``): three poses, 300
+   random perturbations at 2.5 cm / 5° and 5 cm / 10° per DOF (480×270, 4 cameras), margin =
+   (f(true) − 99th percentile) / (f(true) − median), worst case over poses and scales, on the
+   grid w1 = 1, w2 ∈ {0, 0.25, 0.5, 1}, w3 ∈ {0, 0.3, 0.6}, part_weight ∈ {0, 0.3, 0.5}.  On
+   frames rendered by ``swarmcap.synth`` with cues from ``swarmcap.cues`` the margin grows
+   with w2 (0.227 → 0.254 from w2 = 0 to 1 on average over the grid), needs w3 > 0 (0.207 at
+   w3 = 0, 0.257 at 0.3) and falls slightly with part_weight (0.260, 0.241, 0.222 at 0, 0.3,
+   0.5); the margins of the top settings differ by less than the spread between poses.
+2. Tracking error, because a local margin does not show what pulls a tracker off over many
+   frames: GLPSO 300×20 on a development capture (48 frames of straight procedural walking,
+   seed 0, 960×540 — not one of the benchmark captures), two tracker seeds each:
+   part_weight = 0 gave d̄ = 31.9 / 33.1 mm (σ̄ 18.5 / 17.0), part_weight = 0.3 gave
+   29.9 / 31.6 mm (σ̄ 13.9 / 15.0); w2 = 0.5 with part_weight = 0.3 gave 35.5 / 32.4 mm.  The
+   leg labels keep the legs on the leg pixels (the paper's point about part segmentation), so
+   part_weight = 0.3 is the default.
 """
 
 from __future__ import annotations
@@ -146,7 +143,7 @@ class FitnessConfig:
     w1: float = 1.0
     w2: float = 1.0
     w3: float = 0.3
-    part_weight: float = 0.0
+    part_weight: float = 0.3
     edge_trunc: float = 10.0
     edge_step: float = 2.0
     near: float = 0.05
