@@ -48,12 +48,32 @@ def draw_model(image: NDArray[np.uint8], corners_px: NDArray[np.float64],
     return out
 
 
+def _crop_box(px: NDArray[np.float64], w: int, h: int, aspect: float,
+              margin: float = 0.25) -> tuple[int, int, int, int] | None:
+    """(x0, y0, x1, y1) around finite pixels ``(N, 2)`` with a margin, of the tile's aspect."""
+    px = px[np.all(np.isfinite(px), axis=1)]
+    px = px[(px[:, 0] > -w) & (px[:, 0] < 2 * w) & (px[:, 1] > -h) & (px[:, 1] < 2 * h)]
+    if len(px) < 2:
+        return None
+    (x0, y0), (x1, y1) = px.min(axis=0), px.max(axis=0)
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    bh = max(y1 - y0, (x1 - x0) / aspect) * (1 + 2 * margin)
+    bh = min(max(bh, 64.0), float(h))
+    bw = min(bh * aspect, float(w))
+    bh = bw / aspect
+    xa = int(round(min(max(cx - bw / 2, 0), w - bw)))
+    ya = int(round(min(max(cy - bh / 2, 0), h - bh)))
+    return xa, ya, xa + int(round(bw)), ya + int(round(bh))
+
+
 def overlay_views(images: Sequence[NDArray[np.uint8]], rig: Rig, shape: BodyShape,
                   pose: NDArray[np.float64], truth_pose: NDArray[np.float64] | None = None,
-                  tile_width: int = 480, label: str = "") -> NDArray[np.uint8]:
+                  tile_width: int = 480, label: str = "", crop: bool = True) -> NDArray[np.uint8]:
     """A mosaic (2 columns) of every view with the model at ``pose`` drawn on it.
 
-    ``truth_pose``, when given, is drawn thin in white underneath.
+    ``truth_pose``, when given, is drawn thin in white underneath.  With ``crop`` each view is
+    cut to the region around the projected model (so the fit can be seen), keeping the image's
+    aspect ratio; otherwise whole views are shown.
     """
     C = cuboid_corners(pose[None], shape)[0]
     Ct = cuboid_corners(truth_pose[None], shape)[0] if truth_pose is not None else None
@@ -63,10 +83,17 @@ def overlay_views(images: Sequence[NDArray[np.uint8]], rig: Rig, shape: BodyShap
             img = np.asarray(cv2.cvtColor(img, cv2.COLOR_GRAY2BGR), dtype=np.uint8)
         if Ct is not None:
             img = draw_model(img, cam.project(Ct), thickness=1, colour=(255, 255, 255))
-        img = draw_model(img, cam.project(C), thickness=2)
+        proj = cam.project(C)
+        img = draw_model(img, proj, thickness=2)
+        if crop:
+            box = _crop_box(proj.reshape(-1, 2), img.shape[1], img.shape[0],
+                            img.shape[1] / img.shape[0])
+            if box is not None:
+                x0, y0, x1, y1 = box
+                img = np.ascontiguousarray(img[y0:y1, x0:x1])
         s = tile_width / img.shape[1]
         tile = cv2.resize(img, (tile_width, int(round(img.shape[0] * s))),
-                          interpolation=cv2.INTER_AREA)
+                          interpolation=cv2.INTER_AREA if s < 1 else cv2.INTER_LINEAR)
         cv2.putText(tile, cam.name + (f"  {label}" if label else ""), (8, 22),
                     cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 2, cv2.LINE_AA)
         tiles.append(tile)
