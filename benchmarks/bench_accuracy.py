@@ -124,7 +124,10 @@ def main() -> None:
         write_json(args.out, doc)
 
     if args.jobs > 1:
-        with ProcessPoolExecutor(args.jobs) as pool:
+        import multiprocessing as mp
+
+        # spawn, not fork: the parent has started numba's OpenMP threads while rendering
+        with ProcessPoolExecutor(args.jobs, mp_context=mp.get_context("spawn")) as pool:
             for r in pool.map(_one, jobs):
                 rows.append(r)
                 print(f"{r['capture']} {r['label']} seed {r['seed']}: d̄ {r['mean_error_mm']:.1f}"

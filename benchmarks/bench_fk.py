@@ -13,8 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from swarmcap.body import LOWER, UPPER, forward_kinematics, forward_kinematics_reference
-from swarmcap.body import shape_from_height
+from swarmcap.body import (
+    LOWER,
+    UPPER,
+    forward_kinematics,
+    forward_kinematics_reference,
+    shape_from_height,
+)
 
 
 def _median_time(fn, repeats: int) -> float:  # type: ignore[no-untyped-def]

@@ -31,25 +31,10 @@ import numba
 import numpy as np
 
 from swarmcap.body import DOF, shape_from_height, zero_pose
-from swarmcap.camera import Camera, Rig
+from swarmcap.camera import Rig, look_at
 from swarmcap.synth.background import make_backgrounds
 from swarmcap.synth.render import RenderSettings, render_frame
 from swarmcap.synth.surface import N_EXTRA, build_surface, random_appearance
-
-
-def look_at(name: str, centre: tuple[float, float, float], target: tuple[float, float, float],
-            size: tuple[int, int], f: float, dist: tuple[float, ...] = (0, 0, 0, 0, 0)) -> Camera:
-    """OpenCV camera at ``centre`` looking at ``target`` with world +z up in the image."""
-    C = np.asarray(centre, float)
-    z = np.asarray(target, float) - C
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    R = np.stack([x, y, z])
-    w, h = size
-    K = np.array([[f, 0.0, (w - 1) / 2], [0.0, f, (h - 1) / 2], [0.0, 0.0, 1.0]])
-    return Camera(name, size, K, np.asarray(dist, float), R, -R @ C)
 
 
 def paper_rig(size: tuple[int, int] = (960, 540), f: float = 1000.0) -> Rig:

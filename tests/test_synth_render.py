@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from swarmcap.body import DOF, MARKER_NAMES, shape_from_height, zero_pose
-from swarmcap.camera import Camera, Rig
+from swarmcap.camera import Camera, Rig, look_at
 from swarmcap.synth.background import PHOTOS_WITH_PEOPLE, list_photos, make_backgrounds
 from swarmcap.synth.render import (
     Box,
@@ -41,19 +41,6 @@ GREEN = (0, 255, 0)    # background colour no body colour of APPEAR can reach wh
 APPEAR = Appearance(shirt=(60, 60, 170), trousers=(120, 80, 50), shoes=(30, 30, 30),
                     skin=(120, 160, 215), hair=(30, 40, 50), sleeve=0.5)
 EXACT = RenderSettings(noise_sigma=0.0, blur_sigma=0.0, shadows=False, return_depth=True)
-
-
-def look_at(name: str, centre, target, size, f, dist=(0.0, 0.0, 0.0, 0.0, 0.0)) -> Camera:
-    C = np.asarray(centre, float)
-    z = np.asarray(target, float) - C
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    R = np.stack([x, y, z])
-    w, h = size
-    K = np.array([[f, 0.0, (w - 1) / 2], [0.0, f, (h - 1) / 2], [0.0, 0.0, 1.0]])
-    return Camera(name, size, K, np.asarray(dist, float), R, -R @ C)
 
 
 def small_rig(size=(160, 90), n=4) -> Rig:

@@ -6,6 +6,7 @@ from swarmcap.camera.model import (
     Rig,
     distort_and_project,
     is_rotation,
+    look_at,
     matrix_to_rodrigues,
     rodrigues_to_matrix,
 )
@@ -16,6 +17,7 @@ __all__ = [
     "Rig",
     "distort_and_project",
     "is_rotation",
+    "look_at",
     "matrix_to_rodrigues",
     "rodrigues_to_matrix",
 ]

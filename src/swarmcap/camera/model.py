@@ -319,3 +319,42 @@ class Rig:
         t = np.stack([c.t for c in self.cameras])
         s = np.array([c.size for c in self.cameras], dtype=np.int64)
         return K, d, R, t, s
+
+
+def look_at(name: str, center: FloatArray, target: FloatArray, size: tuple[int, int],
+            f_px: float, dist: FloatArray | None = None, roll: float = 0.0) -> Camera:
+    """A camera at ``center`` looking at ``target`` with the image's up towards world +Z.
+
+    Parameters
+    ----------
+    name : str
+    center, target : array_like, shape (3,)
+        Camera centre and aim point in the world [m].
+    size : (int, int)
+        Image (width, height) [px]; the principal point is the image centre.
+    f_px : float
+        Focal length [px] (square pixels).
+    dist : array_like, shape (5,), optional
+        OpenCV distortion (k1, k2, p1, p2, k3).
+    roll : float
+        Rotation about the optical axis [rad] (positive turns the image clockwise).
+    """
+    C = np.asarray(center, dtype=np.float64)
+    z = np.asarray(target, dtype=np.float64) - C
+    nz = float(np.linalg.norm(z))
+    if nz < 1e-9:
+        raise ValueError(f"camera {name!r}: target equals the camera centre {C.tolist()}")
+    z /= nz
+    up = np.array([0.0, 0.0, 1.0])
+    x = np.cross(z, up)
+    if np.linalg.norm(x) < 1e-9:            # looking straight up or down
+        x = np.array([1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    R = np.stack([x, y, z])
+    if roll:
+        c, s = np.cos(roll), np.sin(roll)
+        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ R
+    w, h = int(size[0]), int(size[1])
+    K = np.array([[f_px, 0.0, (w - 1) / 2.0], [0.0, f_px, (h - 1) / 2.0], [0.0, 0.0, 1.0]])
+    return Camera(name, (w, h), K, np.zeros(5) if dist is None else np.asarray(dist), R, -R @ C)

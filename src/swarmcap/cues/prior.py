@@ -271,8 +271,9 @@ def _downscaled(img: np.ndarray, M: BoolImage, cfg: PriorConfig,
                          kn)
     bg = cv2.resize(r.background, (W, H), interpolation=cv2.INTER_LINEAR)
     diff = cv2.resize(r.diff, (W, H), interpolation=cv2.INTER_LINEAR)
-    return PriorResult(fg=up(r.fg), raw=up(r.raw), hole=up(r.hole), background=np.asarray(bg, np.uint8),
-                       diff=np.asarray(diff, np.uint8), threshold=r.threshold)
+    return PriorResult(fg=up(r.fg), raw=up(r.raw), hole=up(r.hole),
+                       background=np.asarray(bg, np.uint8), diff=np.asarray(diff, np.uint8),
+                       threshold=r.threshold)
 
 
 def _clean(raw: BoolImage, model: BoolImage, cfg: PriorConfig, rows: int) -> BoolImage:

@@ -46,17 +46,10 @@ def look_at_camera(name: str, center: tuple[float, float, float],
 
     ``f`` is the focal length [px] at 960 px width (scaled with ``size``).
     """
-    C = np.asarray(center, dtype=np.float64)
-    z = np.asarray(target, dtype=np.float64) - C
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    R = np.stack([x, y, z])
-    w, h = size
-    s = w / 960.0
-    K = np.array([[f * s, 0.0, (w - 1) / 2.0], [0.0, f * s, (h - 1) / 2.0], [0.0, 0.0, 1.0]])
-    return Camera(name, (w, h), K, np.asarray(dist, dtype=np.float64), R, -R @ C)
+    from swarmcap.camera import look_at
+
+    return look_at(name, np.asarray(center, np.float64), np.asarray(target, np.float64), size,
+                   f * size[0] / 960.0, np.asarray(dist, np.float64))
 
 
 def demo_rig(size: tuple[int, int] = (960, 540), half: float = 3.0, height: float = 2.5,

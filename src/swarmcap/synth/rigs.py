@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from swarmcap.camera import Camera, Rig
+from swarmcap.camera import Rig, look_at
 from swarmcap.errors import InputError
 
 FloatArray = NDArray[np.float64]
@@ -22,45 +22,6 @@ CAPTURE_CENTRE: tuple[float, float, float] = (0.0, 0.0, 1.0)
 
 PAPER_ROOM: tuple[float, float] = (7.0, 5.0)
 """Floor size (x, y) [m] of the lab room of :func:`paper_rig`."""
-
-
-def look_at(name: str, center: FloatArray, target: FloatArray, size: tuple[int, int],
-            f_px: float, dist: FloatArray | None = None, roll: float = 0.0) -> Camera:
-    """A camera at ``center`` looking at ``target`` with the image's up towards world +Z.
-
-    Parameters
-    ----------
-    name : str
-    center, target : array_like, shape (3,)
-        Camera centre and aim point in the world [m].
-    size : (int, int)
-        Image (width, height) [px]; the principal point is the image centre.
-    f_px : float
-        Focal length [px] (square pixels).
-    dist : array_like, shape (5,), optional
-        OpenCV distortion (k1, k2, p1, p2, k3).
-    roll : float
-        Rotation about the optical axis [rad] (positive turns the image clockwise).
-    """
-    C = np.asarray(center, dtype=np.float64)
-    z = np.asarray(target, dtype=np.float64) - C
-    nz = float(np.linalg.norm(z))
-    if nz < 1e-9:
-        raise ValueError(f"camera {name!r}: target equals the camera centre {C.tolist()}")
-    z /= nz
-    up = np.array([0.0, 0.0, 1.0])
-    x = np.cross(z, up)
-    if np.linalg.norm(x) < 1e-9:            # looking straight up or down
-        x = np.array([1.0, 0.0, 0.0])
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    R = np.stack([x, y, z])
-    if roll:
-        c, s = np.cos(roll), np.sin(roll)
-        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ R
-    w, h = int(size[0]), int(size[1])
-    K = np.array([[f_px, 0.0, (w - 1) / 2.0], [0.0, f_px, (h - 1) / 2.0], [0.0, 0.0, 1.0]])
-    return Camera(name, (w, h), K, np.zeros(5) if dist is None else np.asarray(dist), R, -R @ C)
 
 
 def paper_rig(size: tuple[int, int] = (960, 540)) -> Rig:
