@@ -79,6 +79,9 @@ def cues_command(
     out: Path = typer.Option(None, "--out", help="Output folder (default CAPTURE/cues)."),
     grabcut: bool = typer.Option(False, "--grabcut/--no-grabcut",
                                  help="Graph-cut refinement of the foreground (slow)."),
+    poses: Path = typer.Option(None, "--poses", help="A run's poses.csv: per-frame pose prior "
+                               "(blob selection, leg split; needed by --method prior). Default: "
+                               "the capture's initial pose for frame 0 only."),
     threads: int = typer.Option(2, "--threads", help="Cameras processed concurrently."),
     no_cache: bool = typer.Option(False, "--no-cache", help="Do not read/write the cue cache."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Progress bar."),
@@ -97,6 +100,14 @@ def cues_command(
     cfg = CueConfig()
     cfg = replace(cfg, fg=replace(cfg.fg, method=method, grabcut=grabcut))
     rng = parse_frames(frames, int(cap.n_frames))
+    prior_poses: dict[int, np.ndarray] = {}
+    if poses is not None:
+        from swarmcap.track.outputs import read_poses_csv
+
+        pf, pp = read_poses_csv(poses)
+        prior_poses = {int(f): p for f, p in zip(pf, pp, strict=True) if np.all(np.isfinite(p))}
+    elif cap.initial_pose is not None:
+        prior_poses = {0: np.asarray(cap.initial_pose, np.float64)}
     out = Path(out) if out is not None else Path(capture) / "cues"
     n_warn = 0
     with warnings.catch_warnings(record=True) as caught:
@@ -110,7 +121,7 @@ def cues_command(
             task = bar.add_task("cues", total=len(rng))
             for i in rng:
                 c_images = ext.read_images(cap, i)
-                cues = ext(i, c_images)
+                cues = ext(i, c_images, prior_poses.get(i))
                 for c, name in enumerate(names):
                     w, h = (int(v) for v in cues.sizes[c])
                     fg = cues.fg[c, :h, :w]
