@@ -46,3 +46,33 @@ def test_person_out_of_view_is_recorded(tmp_path: Path, capsys: pytest.CaptureFi
     vis = (out / "truth" / "visibility.csv").read_text().splitlines()
     assert vis[0] == "frame,cam01,cam02,cam03" and any(",0" in r for r in vis[1:])
     assert "not_in_view" in (out / "capture.toml").read_text()
+
+
+def test_synth_occluders_in_plates_and_footage(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Static boxes stand in the footage and in the clean plates, and hide body pixels."""
+    import numpy as np
+
+    from swarmcap.cli import main
+    from swarmcap.io.capture import open_capture
+
+    out = tmp_path / "occ"
+    assert main(["synth", "--frames", "2", "--size", "160x90", "--rig", "ring-3",
+                 "--occluders", "6", "--noise", "0", "--blur", "0", "--out", str(out),
+                 "--no-progress"]) == 0
+    cap = open_capture(out)
+    plain = tmp_path / "plain"
+    assert main(["synth", "--frames", "2", "--size", "160x90", "--rig", "ring-3",
+                 "--noise", "0", "--blur", "0", "--out", str(plain), "--no-progress"]) == 0
+    cap0 = open_capture(plain)
+    for c in range(3):
+        plate, plate0 = cap.background(c), cap0.background(c)
+        assert plate is not None and plate0 is not None
+        assert np.any(plate != plate0)  # the boxes are in the clean plate
+        body = cap.truth_mask(c, 0)
+        body0 = cap0.truth_mask(c, 0)
+        assert body is not None and body0 is not None
+        assert np.all(body <= body0)  # boxes only ever hide body pixels
+        # away from the body (and its soft-edged shadow), footage equals the plate
+        keep = ~(body0 | (cap0.truth_shadow(c, 0) > 0))
+        same = np.all(cap.frame(c, 0)[keep] == plate[keep], axis=-1)
+        assert same.mean() > 0.99

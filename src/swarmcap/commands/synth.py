@@ -35,6 +35,9 @@ def synth(
     turn: float = typer.Option(0.0, "--turn", help="Gait total heading change [deg]."),
     backgrounds: str = typer.Option("none", "--backgrounds", help="Folder of background photos "
                                     "to composite, or 'none' for the procedural room."),
+    occluders: int = typer.Option(0, "--occluders", min=0, help="Static boxes (clutter) placed "
+                                  "around the capture area that can hide the body; they are in "
+                                  "the clean plates too."),
     force: bool = typer.Option(False, "--force", help="Overwrite an existing capture in --out."),
     threads: int = typer.Option(2, "--threads", min=1, help="PNG writer threads."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
@@ -45,7 +48,7 @@ def synth(
     from rich.console import Console
 
     from swarmcap.errors import InputError
-    from swarmcap.synth.capture_writer import in_view, write_capture
+    from swarmcap.synth.capture_writer import in_view, random_occluders, write_capture
     from swarmcap.synth.motion import build_motion
     from swarmcap.synth.render import RenderSettings
     from swarmcap.synth.rigs import parse_size, rig_from_spec
@@ -76,7 +79,9 @@ def synth(
             console.print(f"[yellow]warning:[/yellow] camera {name!r}: the person is not fully "
                           f"in view in {bad.size} of {mot.n_frames} frames "
                           f"({_ranges(bad)}); see truth/visibility.csv")
-    settings = RenderSettings(shadows=shadows, noise_sigma=noise, blur_sigma=blur)
+    boxes = random_occluders(occluders, np.random.default_rng([seed, 7])) if occluders else ()
+    settings = RenderSettings(shadows=shadows, noise_sigma=noise, blur_sigma=blur,
+                              occluders=boxes)
     if progress:
         from rich.progress import (
             BarColumn,

@@ -17,11 +17,11 @@ MP4 footage is lossy and not byte-stable across OpenCV builds.
 from __future__ import annotations
 
 import shutil
-import warnings
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -99,6 +99,28 @@ def in_view(rig: Rig, motion: Motion, masks: list[NDArray[np.bool_]] | None = No
     return out
 
 
+def random_occluders(n: int, rng: np.random.Generator, inner: float = 1.3,
+                     outer: float = 2.1) -> tuple[Any, ...]:
+    """``n`` static boxes (clutter that can hide the body) on the floor around the capture area.
+
+    Each box is 0.3-0.6 m wide and deep and 0.4-1.1 m high, centred ``inner``-``outer`` m from
+    the capture centre (between the walking area and the cameras), in a grey-brown colour.
+    """
+    from swarmcap.synth.render import Box
+    from swarmcap.synth.rigs import CAPTURE_CENTRE
+
+    out = []
+    for _ in range(int(n)):
+        r = rng.uniform(inner, outer)
+        a = rng.uniform(-np.pi, np.pi)
+        cx, cy = CAPTURE_CENTRE[0] + r * np.cos(a), CAPTURE_CENTRE[1] + r * np.sin(a)
+        sx, sy = rng.uniform(0.3, 0.6, 2) / 2
+        h = rng.uniform(0.4, 1.1)
+        col = tuple(int(v) for v in rng.integers(60, 170, 3))
+        out.append(Box((cx - sx, cy - sy, 0.0), (cx + sx, cy + sy, h), col))  # type: ignore[arg-type]
+    return tuple(out)
+
+
 def _plates(backgrounds: list[U8], blur: float, noise: float, rng: np.random.Generator,
             ) -> list[U8]:
     """Clean plates: each background blurred and given its own sensor noise."""
@@ -114,17 +136,6 @@ def _plates(backgrounds: list[U8], blur: float, noise: float, rng: np.random.Gen
     return out
 
 
-def _fallback_backgrounds(rig: Rig, rng: np.random.Generator) -> list[U8]:
-    """Plain vertical-gradient backgrounds (used only without swarmcap.synth.background)."""
-    out = []
-    for cam in rig:
-        base = rng.uniform(90, 170, 3)
-        ramp = np.linspace(1.1, 0.8, cam.height)[:, None, None]
-        img = np.clip(base[None, None, :] * ramp, 0, 255) * np.ones((1, cam.width, 1))
-        out.append(img.astype(np.uint8))
-    return out
-
-
 def contact_sheet(tiles: dict[tuple[int, int], U8], names: list[str], frames: list[int],
                   tile_w: int = 240) -> U8:
     """A grid image: one row per camera, one column per frame, labelled."""
@@ -133,10 +144,11 @@ def contact_sheet(tiles: dict[tuple[int, int], U8], names: list[str], frames: li
     sheet = np.full((tile_h * len(names), tile_w * len(frames), 3), 32, np.uint8)
     for (c, j), img in tiles.items():
         small = cv2.resize(img, (tile_w, tile_h), interpolation=cv2.INTER_AREA)
-        cv2.putText(small, f"{names[c]}  frame {frames[j]}", (6, 18), cv2.FONT_HERSHEY_SIMPLEX,
-                    0.5, (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(small, f"{names[c]}  frame {frames[j]}", (6, 18), cv2.FONT_HERSHEY_SIMPLEX,
-                    0.5, (255, 255, 255), 1, cv2.LINE_AA)
+        label = f"{names[c]}  frame {frames[j]}"
+        (tw, th), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.45, 1)
+        cv2.rectangle(small, (2, 2), (10 + tw, 10 + th), (0, 0, 0), -1)
+        cv2.putText(small, label, (6, 6 + th), cv2.FONT_HERSHEY_SIMPLEX, 0.45,
+                    (255, 255, 255), 1, cv2.LINE_AA)
         sheet[c * tile_h:(c + 1) * tile_h, j * tile_w:(j + 1) * tile_w] = small
     return sheet
 
@@ -210,15 +222,19 @@ def write_capture(
     ss = np.random.SeedSequence(int(seed))
     rng_app, rng_bg, rng_plate = (np.random.default_rng(s) for s in ss.spawn(3))
     appearance = random_appearance(rng_app)
-    try:
-        from swarmcap.synth.background import make_backgrounds
-    except ImportError:  # pragma: no cover - until the background module exists
-        warnings.warn("swarmcap.synth.background not available; plain backgrounds used",
-                      stacklevel=2)
-        backgrounds = _fallback_backgrounds(rig, rng_bg)
-    else:
-        backgrounds = [np.ascontiguousarray(b, dtype=np.uint8)
-                       for b in make_backgrounds(rig, rng_bg, backgrounds_dir)]
+    from swarmcap.synth.background import make_backgrounds
+
+    backgrounds = [np.ascontiguousarray(b, dtype=np.uint8)
+                   for b in make_backgrounds(rig, rng_bg, backgrounds_dir)]
+    if cfg.occluders:
+        # static boxes are part of the scene: they stand in the clean plates too
+        from swarmcap.synth.render import _occluder_layer
+
+        for k, cam in enumerate(rig):
+            col, _, cov = _occluder_layer(cam, tuple(cfg.occluders),
+                                          np.asarray(cfg.light_dir, np.float64), cfg.ambient)
+            backgrounds[k] = backgrounds[k].copy()
+            backgrounds[k][cov] = col[cov]
 
     write_toml(rig, root / CALIBRATION_TOML)
     for cam, plate in zip(rig, _plates(backgrounds, cfg.blur_sigma, cfg.noise_sigma, rng_plate),
