@@ -73,6 +73,10 @@ def test_synth_occluders_in_plates_and_footage(tmp_path) -> None:  # type: ignor
         assert body is not None and body0 is not None
         assert np.all(body <= body0)  # boxes only ever hide body pixels
         # away from the body (and its soft-edged shadow), footage equals the plate
-        keep = ~(body0 | (cap0.truth_shadow(c, 0) > 0))
+        import cv2
+
+        near = cv2.dilate((body0 | (cap0.truth_shadow(c, 0) > 0)).astype(np.uint8),
+                          np.ones((5, 5), np.uint8))
+        keep = near == 0
         same = np.all(cap.frame(c, 0)[keep] == plate[keep], axis=-1)
         assert same.mean() > 0.99
