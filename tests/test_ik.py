@@ -141,3 +141,29 @@ def test_qualisys_fullbody_rms() -> None:
     used = res.report["markers_used"]
     assert used["L_IAS"]["method"] == "exact" and used["L_WAND1"]["method"] == "rigid"
     assert used["L_WAND1"]["segment"] == "thigh_l"
+
+
+def test_spine_bend_from_markers() -> None:
+    """The trunk bend between sacrum→T8 and T8→C7 is recovered (relative to its median)."""
+    from swarmcap.body import DOF, shape_from_height, zero_pose
+    from swarmcap.io.markers import MarkerData
+    from swarmcap.synth.motion_files import _BEND_AT_C7, spine_bend_from_markers
+
+    T = 9
+    b = np.deg2rad(np.linspace(-6, 6, T))
+    sac = np.tile([0.0, 0.0, 1.0], (T, 1))
+    mid = sac + [0.0, 0.0, 0.25]
+    c7 = mid + 0.25 * np.stack([np.sin(b), np.zeros(T), np.cos(b)], axis=1)
+    xyz = np.stack([c7, mid, sac], axis=1)
+    data = MarkerData(("C7", "T10", "SACR"), xyz, 100.0)
+    shape = shape_from_height(1.75)
+    poses = np.tile(zero_pose(0.93), (T, 1))
+    extra = np.zeros((T, 6))
+    p2, e2 = spine_bend_from_markers(data, poses, extra, shape)
+    np.testing.assert_allclose(e2[:, 4], b - np.median(b), atol=1e-9)
+    np.testing.assert_allclose(p2[:, DOF["torso_flexion"]], -_BEND_AT_C7 * (b - np.median(b)),
+                               atol=1e-9)
+    # without a mid-back marker nothing changes
+    p3, e3 = spine_bend_from_markers(MarkerData(("C7", "SACR"), xyz[:, [0, 2]], 100.0), poses,
+                                     extra, shape)
+    assert np.array_equal(p3, poses) and np.array_equal(e3, extra)
