@@ -97,12 +97,18 @@ def bench_speed(synth: Path | None, repeats: int) -> dict:
         src = "procedural scene"
     out: dict = {"source": src, "size": "x".join(str(v) for v in ext.sizes[0]),
                  "cameras": len(images)}
+    # as in tracking: the predicted pose is the prior (here the truth pose stands in for it)
+    pose = None
+    if synth is not None:
+        tp = cap.truth_poses()
+        pose = None if tp is None else tp[i]
+    out["with_pose_prior"] = pose is not None
     for threads in (1, 2):
         ext.threads = threads
-        ext(0, images)                                     # warm-up (numba compile, pools)
+        ext(0, images, pose)                               # warm-up (numba compile, pools)
         ext.timings.clear()
         for _ in range(repeats):
-            ext(0, images)
+            ext(0, images, pose)
         stages = {}
         for k, v in ext.timings.items():
             per = 1.0 if k == "total" else len(images)     # stage timings are per camera

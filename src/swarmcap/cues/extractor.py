@@ -372,12 +372,11 @@ class CueExtractor:
         r = _scaled(self.config.prior_px, h)
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
         out = np.zeros(m.shape, bool)
-        ys, xs = np.nonzero(m.any(axis=1))[0], np.nonzero(m.any(axis=0))[0]
-        if ys.size == 0:
+        box = bbox(m, pad=r)
+        if box is None:
             return out
         # dilate only the bounding box grown by r (same result as the full image, faster)
-        y0, y1 = max(0, ys[0] - r), min(m.shape[0], ys[-1] + r + 1)
-        x0, x1 = max(0, xs[0] - r), min(m.shape[1], xs[-1] + r + 1)
+        x0, y0, x1, y1 = box
         crop = np.ascontiguousarray(m[y0:y1, x0:x1]).view(np.uint8)
         out[y0:y1, x0:x1] = cv2.dilate(crop, k, borderType=cv2.BORDER_CONSTANT,
                                        borderValue=0) > 0

@@ -97,10 +97,11 @@ def leg_mask(fg: NDArray[np.bool_], camera: object | None = None,
     H, W = fg.shape
     out = np.zeros((H, W), bool)
     if box is None:
-        ys, xs = np.nonzero(fg)
-        if ys.size == 0:
+        from swarmcap.cues.background import bbox
+
+        box = bbox(fg)
+        if box is None:
             return out
-        box = (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)
     x0, y0, x1, y1 = box
     sub = fg[y0:y1, x0:x1]
     if not sub.any():

@@ -184,10 +184,11 @@ class SkinModel:
         H, W = fg.shape
         out = np.zeros((H, W), bool)
         if box is None:
-            ys, xs = np.nonzero(fg)
-            if ys.size == 0:
+            from swarmcap.cues.background import bbox
+
+            box = bbox(fg)
+            if box is None:
                 return out
-            box = (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)
         x0, y0, x1, y1 = box
         if x1 <= x0 or y1 <= y0:
             return out

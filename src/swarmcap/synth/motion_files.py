@@ -40,7 +40,8 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
     Motion
         ``poses (T, 26)``, ``extra (T, 6)`` (ankle/wrist flexion from the data; spine bend
         from C7/T8/sacrum markers where present, see :func:`spine_bend_from_markers`; neck
-        bend 0, as head flexion carries it), ``fps`` of the file, ``shape`` = the cuboid body with the fitted lengths,
+        bend 0, as head flexion carries it), ``fps`` of the file, ``shape`` = the cuboid body
+        with the fitted lengths,
         ``markers`` = the recorded markers (c3d/trc) or None (bvh), ``source`` = the path.
 
     Raises
