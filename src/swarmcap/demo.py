@@ -38,17 +38,10 @@ def run_demo(out: Path, *, frames: int = 48, particles: int = 300, iterations: i
     timing: dict[str, float] = {}
     t0 = time.perf_counter()
     motion = build_motion("gait", frames, 24.0, seed=seed)
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeRemainingColumn,
-    )
+    from swarmcap.progress import progress_bar
 
-    with Progress(TextColumn("[bold]synth[/]"), BarColumn(), MofNCompleteColumn(),
-                  TextColumn("ETA"), TimeRemainingColumn(), disable=not progress) as bar:
-        task = bar.add_task("synth", total=frames)
+    with progress_bar("synth", disable=not progress) as bar:
+        task = bar.add_task("", total=frames)
         write_capture(cap_dir, motion, paper_rig(parse_size(size)), seed=seed,
                       settings=RenderSettings(), overwrite=True,
                       progress=lambda done, total: bar.update(task, completed=done))

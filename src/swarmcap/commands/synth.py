@@ -83,27 +83,13 @@ def synth(
     settings = RenderSettings(shadows=shadows, noise_sigma=noise, blur_sigma=blur,
                               occluders=boxes)
     if progress:
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
+        from swarmcap.progress import progress_bar
 
-        cols = (TextColumn("synth"), BarColumn(), MofNCompleteColumn(),
-                TextColumn("{task.fields[rate]} frames/s"), TimeElapsedColumn(),
-                TextColumn("ETA"), TimeRemainingColumn())
-        with Progress(*cols, console=console, transient=False) as bar:
-            task = bar.add_task("synth", total=mot.n_frames, rate="-")
-            import time
-
-            t0 = time.perf_counter()
+        with progress_bar("synth", console=console) as bar:
+            task = bar.add_task("", total=mot.n_frames)
 
             def tick(done: int, total: int) -> None:
-                dt = time.perf_counter() - t0
-                bar.update(task, completed=done, rate=f"{done / dt:.1f}" if dt > 0 else "-")
+                bar.update(task, completed=done)
 
             summary = write_capture(out, mot, the_rig, seed=seed, settings=settings,
                                     backgrounds_dir=bg_dir, video=video,

@@ -212,18 +212,8 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
         prev2 = poses[-2] if len(poses) > 1 else None
         first = frames[-1] + 1
 
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
+    from swarmcap.progress import progress_bar
 
-    columns = (TextColumn("[bold]track[/] {task.description}"), BarColumn(),
-               MofNCompleteColumn(), TextColumn("{task.fields[fps]:.2f} frames/s"),
-               TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
     budgets = config.budgets()
     loop_t0 = time.perf_counter()
     done_here = 0
@@ -233,9 +223,8 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     reader = ThreadPoolExecutor(1)
     pending = reader.submit(extractor.read_images, capture, first) if first < stop else None
     try:
-        with Progress(*columns, disable=not progress, transient=False) as bar:
-            task = bar.add_task(config.label(), total=stop - start, completed=first - start,
-                                fps=0.0)
+        with progress_bar("track", disable=not progress) as bar:
+            task = bar.add_task(config.label(), total=stop - start, completed=first - start)
             for t in range(first, stop):
                 ft0 = time.perf_counter()
                 predicted = predict_pelvis(prev, prev2)
@@ -301,8 +290,7 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
                 done_here += 1
                 if config.checkpoint_every and (len(poses) % config.checkpoint_every == 0):
                     _save_checkpoint(out, frames, poses, rows, rng, apf, fingerprint)
-                el = time.perf_counter() - loop_t0
-                bar.update(task, advance=1, fps=done_here / el if el > 0 else 0.0)
+                bar.update(task, advance=1)
     except KeyboardInterrupt:
         _save_checkpoint(out, frames, poses, rows, rng, apf, fingerprint)
         raise
