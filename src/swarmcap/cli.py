@@ -48,8 +48,16 @@ def _register() -> None:
 _register()
 
 
+def _one_line_warning(message: Warning | str, category: type[Warning], filename: str,
+                      lineno: int, line: str | None = None) -> str:
+    return f"warning: {message}\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit code (0 ok, 2 bad input, 1 internal error)."""
+    import warnings
+
+    warnings.formatwarning = _one_line_warning  # users see the message, not our source lines
     try:
         app(args=argv, standalone_mode=False)
     except typer.Exit as exc:
