@@ -59,7 +59,7 @@ def write_run_report(run_dir: Path) -> Path:
     parts.append("<p class=small>" + html.escape(
         f"capture {cap.get('path', '?')} · method {tr.get('method', '?')} · particles "
         f"{tr.get('particles', '?')} · iterations {tr.get('iterations', '?')} · seed "
-        f"{tr.get('seed', '?')} · {tim.get('frames', '?')} frames in "
+        f"{tr.get('seed', '?')} · {int(tim.get('frames', 0))} frames in "
         f"{_num(tim.get('total_s'), 1)} s ({_num(tim.get('s_per_frame'), 3)} s/frame)") + "</p>")
 
     ev_path = run_dir / "evaluation.json"
