@@ -42,7 +42,6 @@ from swarmcap.cues import (
     CueExtractor,
     CueWarning,
     ForegroundConfig,
-    SkinModel,
     extract_foreground,
     median_background,
     plate_model,
@@ -395,5 +394,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    _ = SkinModel
     main()
