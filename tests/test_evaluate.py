@@ -9,7 +9,8 @@ import pytest
 
 from swarmcap.body import JOINT_NAMES, N_DOF, zero_pose
 from swarmcap.evaluate.metrics import aggregate, leg_swaps, marker_errors
-from swarmcap.track.outputs import read_poses_csv, write_fitness_csv, write_poses_csv
+from swarmcap.io.poses import read_poses_csv, write_poses_csv
+from swarmcap.track.outputs import write_fitness_csv
 
 
 def test_marker_errors_match_equations() -> None:
@@ -56,8 +57,8 @@ def test_aggregate() -> None:
 def test_poses_csv_round_trip(tmp_path: Path) -> None:
     P = np.stack([zero_pose(0.9 + 0.01 * k) for k in range(3)])
     P[1, 5] = np.nan
-    write_poses_csv(tmp_path / "p.csv", [4, 5, 6], P)
-    f, Q = read_poses_csv(tmp_path / "p.csv")
+    write_poses_csv(tmp_path / "p.csv", P, frames=[4, 5, 6])
+    f, Q, _, _ = read_poses_csv(tmp_path / "p.csv")
     assert f.tolist() == [4, 5, 6] and Q.shape == (3, N_DOF)
     np.testing.assert_array_equal(np.isnan(Q), np.isnan(P))
     np.testing.assert_array_equal(Q[np.isfinite(Q)], P[np.isfinite(P)])

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from swarmcap.cli import main
+from swarmcap.io.poses import read_poses_csv
 from swarmcap.track import TrackerConfig, track
-from swarmcap.track.outputs import read_poses_csv
 
 FRAMES = 4
 
@@ -47,7 +47,7 @@ def test_track_end_to_end(capture_dir: Path, tmp_path: Path) -> None:
         assert (run / name).exists(), name
     assert sorted(p.name for p in (run / "overlays").glob("*.png")) == ["000000.png",
                                                                          "000002.png"]
-    frames, poses = read_poses_csv(run / "poses.csv")
+    frames, poses, _, _ = read_poses_csv(run / "poses.csv")
     assert frames.tolist() == list(range(FRAMES))
     np.testing.assert_array_equal(poses, res.poses)
     assert np.all(np.isfinite(poses))

@@ -102,9 +102,9 @@ def cues_command(
     rng = parse_frames(frames, int(cap.n_frames))
     prior_poses: dict[int, np.ndarray] = {}
     if poses is not None:
-        from swarmcap.track.outputs import read_poses_csv
+        from swarmcap.io.poses import read_poses_csv
 
-        pf, pp = read_poses_csv(poses)
+        pf, pp, _, _ = read_poses_csv(poses)
         prior_poses = {int(f): p for f, p in zip(pf, pp, strict=True) if np.all(np.isfinite(p))}
     elif cap.initial_pose is not None:
         prior_poses = {0: np.asarray(cap.initial_pose, np.float64)}

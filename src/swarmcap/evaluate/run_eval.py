@@ -20,7 +20,7 @@ from swarmcap.body.markers import MARKER_GROUPS, MARKER_NAMES
 from swarmcap.errors import InputError
 from swarmcap.evaluate.metrics import leg_swaps, marker_errors
 from swarmcap.io.calibration import atomic_write_bytes
-from swarmcap.track.outputs import read_poses_csv
+from swarmcap.io.poses import read_poses_csv
 
 
 def _run_capture(run_dir: Path) -> Any:
@@ -56,7 +56,7 @@ def evaluate_run(run_dir: Path, truth: Path | None = None, json_out: Path | None
         ``frame_mean_mm``, ``leg_swaps`` (synthetic truth only), ``frames_over_150mm``.
     """
     run_dir = Path(run_dir)
-    frames, poses = read_poses_csv(run_dir / "poses.csv")
+    frames, poses, _, _ = read_poses_csv(run_dir / "poses.csv")
     cap = _run_capture(run_dir)
     shape = cap.shape
     ok = np.all(np.isfinite(poses), axis=1)

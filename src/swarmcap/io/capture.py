@@ -26,7 +26,7 @@ import io
 import math
 import os
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -41,6 +41,7 @@ from swarmcap.camera import Rig
 from swarmcap.errors import InputError
 from swarmcap.io.calibration import atomic_write_bytes
 from swarmcap.io.images import FrameSource, ImageSequence, VideoFile, frame_name, read_image
+from swarmcap.io.poses import read_poses_csv
 
 if TYPE_CHECKING:
     from swarmcap.io.markers import MarkerData
@@ -51,7 +52,6 @@ CAPTURE_TOML = "capture.toml"
 CALIBRATION_TOML = "calibration.toml"
 INITIAL_POSE_TOML = "initial_pose.toml"
 DEFAULT_FPS = 24.0
-EXTRA_PREFIX = "extra_"
 
 
 @dataclass(frozen=True, eq=False)
@@ -213,54 +213,6 @@ def read_initial_pose(path: str | os.PathLike[str]) -> FloatArray:
     return q
 
 
-def read_poses_csv(path: str | os.PathLike[str]) -> tuple[FloatArray, FloatArray | None,
-                                                          list[str]]:
-    """Read a ``poses.csv`` (header ``frame`` + DOF names [+ ``extra_<name>``]).
-
-    Returns
-    -------
-    poses : ndarray, shape (T, 26)
-        In DOF order (columns found by name).
-    extra : ndarray, shape (T, E) or None
-        ``extra_*`` columns, in file order.
-    extra_names : list of str
-        Their names without the prefix.
-    """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read: {exc}") from exc
-    rows = list(csv.reader(io.StringIO(text)))
-    if not rows:
-        raise InputError(f"{p}: empty poses file")
-    header = [h.strip() for h in rows[0]]
-    missing = [n for n in DOF_NAMES if n not in header]
-    if missing:
-        raise InputError(f"{p}: column {missing[0]!r} missing from the header")
-    try:
-        vals = np.array([[float(v) if v.strip() else np.nan for v in r] for r in rows[1:] if r],
-                        dtype=np.float64).reshape(-1, len(header))
-    except ValueError as exc:
-        raise InputError(f"{p}: not a table of numbers: {exc}") from exc
-    poses = vals[:, [header.index(n) for n in DOF_NAMES]]
-    ex_cols = [i for i, h in enumerate(header) if h.startswith(EXTRA_PREFIX)]
-    extra = vals[:, ex_cols] if ex_cols else None
-    return poses, extra, [header[i][len(EXTRA_PREFIX):] for i in ex_cols]
-
-
-def poses_csv_text(poses: FloatArray, extra: FloatArray | None = None,
-                   extra_names: Sequence[str] = ()) -> str:
-    """CSV text: ``frame``, the 26 DOF names, then ``extra_<name>`` columns; full precision."""
-    q = np.asarray(poses, dtype=np.float64)
-    header = ["frame", *DOF_NAMES, *[EXTRA_PREFIX + n for n in extra_names]]
-    lines = [",".join(header)]
-    for t in range(q.shape[0]):
-        vals = list(q[t]) + (list(extra[t]) if extra is not None else [])
-        lines.append(",".join([str(t), *[repr(float(v)) for v in vals]]))
-    return "\n".join(lines) + "\n"
-
-
 class Capture:
     """A capture folder (see the module docstring).
 
@@ -331,12 +283,12 @@ class Capture:
     def truth_poses(self) -> FloatArray | None:
         """``truth/poses.csv`` → (T, 26) (m, rad), or None."""
         p = self.root / "truth" / "poses.csv"
-        return read_poses_csv(p)[0] if p.is_file() else None
+        return read_poses_csv(p)[1] if p.is_file() else None
 
     def truth_extra(self) -> FloatArray | None:
         """The ``extra_*`` columns of ``truth/poses.csv`` → (T, 6) (rad), or None."""
         p = self.root / "truth" / "poses.csv"
-        return read_poses_csv(p)[1] if p.is_file() else None
+        return read_poses_csv(p)[2] if p.is_file() else None
 
     def truth_markers(self) -> MarkerData | None:
         """The 39 Plug-in Gait virtual markers on the true body (``truth/markers.trc``)."""

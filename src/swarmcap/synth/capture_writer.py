@@ -38,11 +38,11 @@ from swarmcap.io.capture import (
     INITIAL_POSE_TOML,
     CaptureInfo,
     initial_pose_text,
-    poses_csv_text,
     shape_overrides,
     write_capture_toml,
 )
 from swarmcap.io.images import VideoWriter, encode_png, frame_name, write_png
+from swarmcap.io.poses import poses_csv_text
 from swarmcap.synth.motion import EXTRA_DOFS, Motion
 
 U8 = NDArray[np.uint8]

@@ -975,29 +975,15 @@ def solve_poses(obs: FloatArray, model: IKModel, q0: FloatArray | None = None,
 
 
 # ----------------------------------------------------------------------------------- output
-def poses_csv_text(poses: FloatArray, extra: FloatArray) -> str:
-    """``poses.csv``: ``frame``, the 26 DOF names, then ``extra_<name>`` for the 6 extras."""
-    poses = np.asarray(poses, dtype=np.float64)
-    extra = np.asarray(extra, dtype=np.float64)
-    if poses.ndim != 2 or poses.shape[1] != N_DOF or extra.shape != (poses.shape[0], 6):
-        raise ValueError(f"poses must be (T, 26) and extra (T, 6), got {poses.shape}, "
-                         f"{extra.shape}")
-    lines = [",".join(["frame", *DOF_NAMES, *(f"extra_{n}" for n in _EXTRA_ORDER)])]
-    for t in range(poses.shape[0]):
-        vals = [("" if not np.isfinite(v) else f"{v:.8g}") for v in
-                np.concatenate([poses[t], extra[t]])]
-        lines.append(",".join([str(t), *vals]))
-    return "\n".join(lines) + "\n"
-
-
 def write_ik_outputs(result: IKResult, out_dir: str | os.PathLike[str]) -> tuple[Path, Path]:
     """Write ``poses.csv`` and ``ik.json`` into ``out_dir`` (atomically); returns both paths."""
     from swarmcap.io.calibration import atomic_write_bytes
+    from swarmcap.io.poses import write_poses_csv
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     p_csv = out / "poses.csv"
     p_json = out / "ik.json"
-    atomic_write_bytes(p_csv, poses_csv_text(result.poses, result.extra).encode("utf-8"))
+    write_poses_csv(p_csv, result.poses, result.extra, _EXTRA_ORDER)
     atomic_write_bytes(p_json, (json.dumps(result.report, indent=2) + "\n").encode("utf-8"))
     return p_csv, p_json

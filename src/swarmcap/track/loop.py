@@ -35,6 +35,7 @@ from swarmcap import __version__
 from swarmcap.body import LOWER, N_DOF, UPPER
 from swarmcap.errors import InputError
 from swarmcap.io.calibration import atomic_write_bytes
+from swarmcap.io.poses import write_poses_csv
 from swarmcap.optim import (
     APFState,
     apf_frame,
@@ -45,7 +46,7 @@ from swarmcap.optim import (
     pso_frame,
 )
 from swarmcap.track.config import TrackerConfig
-from swarmcap.track.outputs import write_fitness_csv, write_marker_files, write_poses_csv
+from swarmcap.track.outputs import write_fitness_csv, write_marker_files
 
 FloatArray = NDArray[np.float64]
 CHECKPOINT = "checkpoint.npz"
@@ -312,7 +313,7 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
         "cues_s_per_frame": float(np.mean([r["cues_s"] for r in rows[-done_here:]]))
         if done_here else 0.0,
     }
-    write_poses_csv(out / "poses.csv", frames, P)
+    write_poses_csv(out / "poses.csv", P, frames=frames)
     write_marker_files(out, P, shape, fps)
     write_fitness_csv(out / "fitness.csv", rows)
     write_run_toml(out, capture, config, timing, rng_seed=config.seed)

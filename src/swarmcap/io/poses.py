@@ -1,0 +1,113 @@
+"""``poses.csv``: one row per frame, ``frame`` + the 26 named DOF (m, rad) [+ ``extra_<name>``].
+
+The one reader and writer of this table, used for tracker runs (``RUN/poses.csv``), synthetic
+truth (``truth/poses.csv``, with the renderer's extra DOF) and IK results.  Values are written
+with full float precision; a missing value (NaN) is an empty cell.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarmcap.body import DOF_NAMES, N_DOF
+from swarmcap.errors import InputError
+
+EXTRA_PREFIX = "extra_"
+
+
+def format_cell(v: float) -> str:
+    """A float in full precision for CSV; NaN/inf → empty cell."""
+    return repr(float(v)) if np.isfinite(v) else ""
+
+
+def poses_csv_text(poses: NDArray[np.float64], extra: NDArray[np.float64] | None = None,
+                   extra_names: Sequence[str] = (),
+                   frames: Sequence[int] | None = None) -> str:
+    """CSV text of poses ``(T, 26)`` and optional extra columns ``(T, E)`` named ``extra_names``.
+
+    ``frames`` (default ``0 … T−1``) fills the ``frame`` column.
+    """
+    q = np.asarray(poses, dtype=np.float64).reshape(-1, N_DOF)
+    T = q.shape[0]
+    ex = None if extra is None else np.asarray(extra, dtype=np.float64).reshape(T, -1)
+    names = list(extra_names)
+    if ex is not None and ex.shape[1] != len(names):
+        raise ValueError(f"{ex.shape[1]} extra columns but {len(names)} extra names")
+    fr = list(range(T)) if frames is None else [int(f) for f in frames]
+    if len(fr) != T:
+        raise ValueError(f"{len(fr)} frame numbers for {T} poses")
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["frame", *DOF_NAMES, *(EXTRA_PREFIX + n for n in names)])
+    for t in range(T):
+        row = [format_cell(v) for v in q[t]]
+        if ex is not None:
+            row += [format_cell(v) for v in ex[t]]
+        w.writerow([str(fr[t]), *row])
+    return buf.getvalue()
+
+
+def write_poses_csv(path: str | os.PathLike[str], poses: NDArray[np.float64],
+                    extra: NDArray[np.float64] | None = None, extra_names: Sequence[str] = (),
+                    frames: Sequence[int] | None = None) -> None:
+    """Write :func:`poses_csv_text` to ``path`` atomically."""
+    from swarmcap.io.calibration import atomic_write_bytes
+
+    atomic_write_bytes(path, poses_csv_text(poses, extra, extra_names, frames).encode("utf-8"))
+
+
+def read_poses_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.int64],
+                                                          NDArray[np.float64],
+                                                          NDArray[np.float64] | None, list[str]]:
+    """Read a ``poses.csv``.
+
+    Returns
+    -------
+    frames : ndarray, shape (T,), int
+    poses : ndarray, shape (T, 26)
+        DOF order of :data:`swarmcap.body.DOF_NAMES` (columns found by name); NaN = empty.
+    extra : ndarray, shape (T, E) or None
+        The ``extra_*`` columns in file order.
+    extra_names : list of str
+        Their names without the prefix.
+
+    Raises
+    ------
+    InputError
+        Unreadable file, missing columns, a cell that is not a number (line given).
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p}: cannot read poses: {exc}") from exc
+    rows = list(csv.reader(io.StringIO(text)))
+    if not rows:
+        raise InputError(f"{p}: empty poses file")
+    header = [h.strip() for h in rows[0]]
+    missing = [n for n in ("frame", *DOF_NAMES) if n not in header]
+    if missing:
+        raise InputError(f"{p}: missing columns {missing}")
+    vals = []
+    for ln, r in enumerate(rows[1:], start=2):
+        if not r:
+            continue
+        if len(r) != len(header):
+            raise InputError(f"{p}: line {ln}: {len(r)} values for {len(header)} columns")
+        try:
+            vals.append([float(v) if v.strip() else np.nan for v in r])
+        except ValueError as exc:
+            raise InputError(f"{p}: line {ln}: not a number ({exc})") from exc
+    a = np.array(vals, dtype=np.float64).reshape(-1, len(header))
+    frames = a[:, header.index("frame")].astype(np.int64)
+    poses = a[:, [header.index(n) for n in DOF_NAMES]]
+    ex_cols = [i for i, h in enumerate(header) if h.startswith(EXTRA_PREFIX)]
+    extra = a[:, ex_cols] if ex_cols else None
+    return frames, poses, extra, [header[i][len(EXTRA_PREFIX):] for i in ex_cols]
