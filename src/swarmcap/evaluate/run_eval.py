@@ -64,8 +64,9 @@ def evaluate_run(run_dir: Path, truth: Path | None = None, json_out: Path | None
     est[~ok] = np.nan
     truth_poses = None
     if truth is None or (truth.is_dir() and (truth / "truth").exists()):
-        src = cap if truth is None else __import__("swarmcap.io.capture",
-                                                   fromlist=["open_capture"]).open_capture(truth)
+        from swarmcap.io.capture import open_capture
+
+        src = cap if truth is None else open_capture(truth)
         md = src.truth_markers()
         truth_poses = src.truth_poses()
         if md is None:

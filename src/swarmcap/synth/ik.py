@@ -52,6 +52,7 @@ from numba import njit
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
+from swarmcap.body.kinematics import _rotate_axis_inplace
 from swarmcap.body.shape import BodyShape, shape_from_height
 from swarmcap.body.skeleton import (
     DOF_NAMES,
@@ -301,20 +302,7 @@ def _markers_jac_nb(q: FloatArray, off: FloatArray, parents: IntArray, seg_dof: 
             sg = seg_sign[s, k]
             for r in range(3):
                 axes[d, r] = sg * cur[r, ax]
-            ang = sg * q[d]
-            co = np.cos(ang)
-            si = np.sin(ang)
-            if ax == 0:
-                i, j = 1, 2
-            elif ax == 1:
-                i, j = 2, 0
-            else:
-                i, j = 0, 1
-            for r in range(3):
-                a = cur[r, i]
-                b = cur[r, j]
-                cur[r, i] = a * co + b * si
-                cur[r, j] = -a * si + b * co
+            _rotate_axis_inplace(cur, ax, sg * q[d])
         for r in range(3):
             for c in range(3):
                 R[s, r, c] = cur[r, c]

@@ -222,6 +222,7 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     from concurrent.futures import ThreadPoolExecutor
 
     reader = ThreadPoolExecutor(1)
+    truth_poses = capture.truth_poses() if config.overlay_every else None  # drawn in overlays
     pending = reader.submit(extractor.read_images, capture, first) if first < stop else None
     try:
         with progress_bar("track", disable=not progress) as bar:
@@ -280,8 +281,8 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
                     imgs = [im if im is not None else np.zeros((cam.height, cam.width, 3),
                                                                 np.uint8)
                             for im, cam in zip(images, rig, strict=True)]
-                    tp = capture.truth_poses()
-                    truth = tp[t] if tp is not None and t < len(tp) else None
+                    truth = (truth_poses[t] if truth_poses is not None
+                             and t < len(truth_poses) else None)
                     mosaic = overlay_views(imgs, rig, shape, poses[-1], truth, label=f"#{t}")
                     ok, enc = cv2.imencode(".png", mosaic)
                     if ok:
