@@ -25,7 +25,7 @@ def machine() -> dict[str, Any]:
 
 
 def make_capture(out: Path, motion: str, frames: int, size: tuple[int, int], seed: int,
-                 fps: float = 24.0) -> Path:
+                 fps: float = 24.0, png_level: int = 1) -> Path:
     """A synthetic 4-camera capture (paper rig, shadows, noise 2, blur 0.6) unless it exists.
 
     ``motion``: "gait" (straight walk), "gait-turn" (1.1 m/s along a half circle) or a file.
@@ -42,7 +42,7 @@ def make_capture(out: Path, motion: str, frames: int, size: tuple[int, int], see
     else:
         mot = build_motion(motion, frames, fps, seed=seed)
     write_capture(out, mot, paper_rig(size), seed=seed, settings=RenderSettings(),
-                  overwrite=True)
+                  overwrite=True, png_level=png_level)
     return out
 
 

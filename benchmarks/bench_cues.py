@@ -5,8 +5,12 @@ Run as ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_cues.py [--quick] --out 
 Sections (each skipped, with the reason in the JSON, when its data are absent):
 
 - ``speed``: all cues of one frame of 4 views at 960×540, per stage, threads 1 and 2
-  (median and min over repeats). Uses ``--synth`` when it exists, else a procedural scene.
-- ``synthetic``: a capture of ``swarmcap synth`` (``--synth``, default /tmp/cap_cues):
+  (median and min over repeats; with 2 threads the per-camera stages overlap, so their sum
+  exceeds the total).  Uses the first ``--synth`` capture when it exists, else a procedural
+  scene.
+- ``synthetic``: captures of ``swarmcap synth`` (``--synth``, default /tmp/cap_cues), and
+  ``synthetic_holdout``: three more 24-frame procedural captures (``--holdout-seeds``: other
+  subjects, skin tones, clothes and rooms), each:
   foreground IoU vs truth masks, share of cast-shadow pixels labelled foreground, skin
   precision/recall vs truth parts == 2, leg IoU vs truth parts == 1 (with the truth pose as
   the "prediction", and without a pose), per camera.
@@ -29,6 +33,7 @@ import argparse
 import json
 import os
 import platform
+import sys
 import time
 import warnings
 from dataclasses import replace
@@ -110,7 +115,7 @@ def bench_speed(synth: Path | None, repeats: int) -> dict:
             ext(0, images, pose)
         stages = {}
         for k, v in ext.timings.items():
-            per = 1.0 if k == "total" else len(images)     # stage timings are per camera
+            per = 1.0 if k in ("total", "floor") else len(images)  # others: per camera
             arr = np.asarray(v).reshape(repeats, -1).sum(axis=1) if per > 1 else np.asarray(v)
             stages[k] = {"median_ms": round(float(np.median(arr)), 2),
                          "min_ms": round(float(np.min(arr)), 2)}
@@ -268,7 +273,8 @@ def bench_vtest(out_dir: Path, n: int) -> dict:
 def pose2sim_camera(bal: list[np.ndarray], frames: list[int], sta: list[np.ndarray],
                     cam, xyz: np.ndarray, names, bg_every: int = 2, min_votes: int = 3,
                     exclude_radius: float = 0.15, model_radius: float = 0.10,
-                    skel_radius: float = 0.10, use_static: bool = False) -> dict:
+                    skel_radius: float = 0.10, use_static: bool = False,
+                    op_name: str = "") -> dict:
     """One Pose2Sim camera: background from person-free samples, then ``method="prior"``.
 
     Background: per-pixel median of the balancing frames (every ``bg_every``-th given one)
@@ -283,6 +289,13 @@ def pose2sim_camera(bal: list[np.ndarray], frames: list[int], sta: list[np.ndarr
 
     H, W = bal[0].shape[:2]
     samples = [bal[k] for k in range(0, len(bal), bg_every)]
+    from swarmcap.io.openpose import BODY25B, read_openpose_json
+
+    op_dir = DATA / "pose2sim_demo" / "balancing_trial" / "pose2d_openpose_body25b" / (
+        f"{op_name}_json")
+    op_ids = [BODY25B.get(n) for n in names]
+    op_hits = op_tot = 0
+    miss_2d_in = miss_2d_out = 0
     excl = [skeleton_mask(cam, xyz[frames[k]], names, radius=exclude_radius, size=(W, H))
             for k in range(0, len(bal), bg_every)]
     if use_static:
@@ -314,11 +327,29 @@ def pose2sim_camera(bal: list[np.ndarray], frames: list[int], sta: list[np.ndarr
         tot += int(ok.sum())
         per_kp += ok & ~inside
         area.append(float(fg.mean()))
+        f_op = op_dir / f"{op_name}.{i:04d}.json"
+        if f_op.is_file():
+            people = read_openpose_json(f_op)
+            if people:
+                for j, oid in enumerate(op_ids):
+                    if oid is None or people[0][oid, 2] <= 0.3:
+                        continue
+                    a, b = int(round(people[0][oid, 0])), int(round(people[0][oid, 1]))
+                    if 0 <= a < W and 0 <= b < H:
+                        op_tot += 1
+                        op_hits += int(fg[b, a])
+                        if ok[j] and not inside[j]:
+                            miss_2d_in += int(fg[b, a])
+                            miss_2d_out += int(not fg[b, a])
         sk = skeleton_mask(cam, xyz[i], names, radius=skel_radius, size=(W, H))
         ious.append(iou(fg, sk))
         if first is None:
             first = (bal[k], fg, u[ok], v[ok])
     return {"keypoints_inside": round(hits / max(tot, 1), 4), "keypoints": tot,
+            "openpose_2d_inside": round(op_hits / max(op_tot, 1), 4),
+            "openpose_2d_keypoints": op_tot,
+            "projected_misses_whose_2d_detection_is_inside": miss_2d_in,
+            "projected_misses_whose_2d_detection_is_outside": miss_2d_out,
             "mask_area_fraction": round(float(np.mean(area)), 4),
             "mask_area_fraction_max": round(float(np.max(area)), 4),
             f"iou_vs_skeleton_r{skel_radius:.2f}m": round(float(np.mean(ious)), 3),
@@ -352,7 +383,7 @@ def bench_pose2sim(out_dir: Path, step: int) -> dict:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             check_image_size(rig, cam.name, (W, H), name)
-        r = pose2sim_camera(bal, frames, [], cam, xyz, trc.names)
+        r = pose2sim_camera(bal, frames, [], cam, xyz, trc.names, op_name=name)
         img, fg, u, v = r.pop("_first")
         vis = img.copy()
         vis[fg] = (0.5 * vis[fg] + np.array([0, 0, 128])).astype(np.uint8)
@@ -366,6 +397,14 @@ def bench_pose2sim(out_dir: Path, step: int) -> dict:
         out[name] = r
         del bal
     out["keypoints_inside_all"] = round(hits / max(tot, 1), 4)
+    oh = sum(round(out[f"cam0{c + 1}"]["openpose_2d_inside"]
+                   * out[f"cam0{c + 1}"]["openpose_2d_keypoints"]) for c in range(len(rig)))
+    ot = sum(out[f"cam0{c + 1}"]["openpose_2d_keypoints"] for c in range(len(rig)))
+    out["openpose_2d_inside_all"] = round(oh / max(ot, 1), 4)
+    out["note_openpose"] = ("the same keypoints as OpenPose detected them in the images "
+                            "(confidence > 0.3): no calibration or triangulation in between; "
+                            "the projected 3D keypoints sit 8-17 px (median per camera) from "
+                            "these, cam03 the most")
     out["pass"] = bool(hits / max(tot, 1) >= 0.95)
     return out
 
@@ -374,16 +413,31 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--synth", type=Path, default=Path("/tmp/cap_cues"))
+    ap.add_argument("--synth", type=Path, nargs="*", default=[Path("/tmp/cap_cues")],
+                    help="Captures for the synthetic section (the first also times the cues).")
+    ap.add_argument("--holdout-seeds", type=int, nargs="*", default=[7, 8, 9],
+                    help="Extra 24-frame procedural captures (other subjects, clothes, rooms) "
+                         "made in --work to show the spread over appearances.")
+    ap.add_argument("--work", type=Path, default=Path("/tmp/bench_cues_work"))
     args = ap.parse_args()
     t0 = time.perf_counter()
     res: dict = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
                              "cpus": os.cpu_count(), "opencv": cv2.__version__,
                              "load_avg": os.getloadavg()}}
-    synth = args.synth if (args.synth / "capture.toml").exists() else None
+    caps = [p for p in args.synth if (p / "capture.toml").exists()]
+    synth = caps[0] if caps else None
     res["speed"] = bench_speed(synth, 5 if args.quick else 20)
-    res["synthetic"] = (bench_synthetic(synth, 6 if args.quick else 2) if synth is not None
-                        else {"skipped": f"{args.synth} has no capture (run swarmcap synth)"})
+    res["synthetic"] = ({p.name: bench_synthetic(p, 6 if args.quick else 2) for p in caps}
+                        if caps else {"skipped": f"{args.synth} hold no capture (run "
+                                                 "swarmcap synth)"})
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _common import make_capture
+
+    hold = {}
+    for s in args.holdout_seeds:
+        p = make_capture(args.work / f"holdout_{s}", "gait", 24, (960, 540), s)
+        hold[f"seed_{s}"] = bench_synthetic(p, 6 if args.quick else 3)
+    res["synthetic_holdout"] = hold
     res["parsec"] = bench_parsec()
     res["vtest"] = bench_vtest(args.out.parent, 20 if args.quick else 80)
     res["pose2sim"] = bench_pose2sim(args.out.parent, 10 if args.quick else 1)

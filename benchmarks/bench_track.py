@@ -3,7 +3,10 @@
 Runs :func:`swarmcap.track.track` itself (as ``swarmcap track`` does) on a synthetic capture.
 ``s_per_frame[label]`` is the median whole frame (cue extraction + optimisation; the next
 frame's images are decoded in the background meanwhile); ``s_per_frame_no_cues[label]`` the
-same frames less their cue extraction.
+same frames less their cue extraction.  Two copies of the same capture are timed: footage as
+ordinary PNG (``png1``: compression level 1, 15 ms to decode one 960×540 frame here, 60 ms
+for the 4 views) and as uncompressed PNG (``png0``: ``swarmcap synth --png-level 0``, 3.6 ms
+per image), so that the decoder's share is visible; ``decode_ms_per_frame`` gives it.
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_track.py [--quick] --out FILE.json``
 """
@@ -13,6 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -34,28 +38,34 @@ def main() -> None:
 
     work = args.work or Path(tempfile.mkdtemp(prefix="bench_track_"))
     frames = 8 if args.quick else 24
-    cap = open_capture(make_capture(work / "gait", "gait", frames, (960, 540), 11))
     configs = [("glpso", 300, 20), ("glpso", 100, 10), ("pso", 300, 20), ("pso", 100, 10)]
     res: dict[str, object] = {"machine": machine(), "frames": frames, "size": "960x540",
                               "threads": numba.get_num_threads()}
-    with_cues: dict[str, float] = {}
-    no_cues: dict[str, float] = {}
-    cue_s: list[float] = []
-    for method, n, it in configs:
-        label = f"{method}-{n}x{it}"
-        out = work / "runs" / label
-        r = track(cap, TrackerConfig(method=method, particles=n, iterations=it, seed=0,
-                                     overlay_every=0, checkpoint_every=1000), out,
-                  progress=False)
-        rows = r.fitness_rows[2:]  # the first frames include numba's first calls
-        with_cues[label] = float(np.median([row["frame_s"] for row in rows]))
-        no_cues[label] = float(np.median([row["frame_s"] - row["cues_s"] for row in rows]))
-        cue_s += [row["cues_s"] for row in rows]
-        print(f"{label}: {with_cues[label]:.3f} s/frame with cues, {no_cues[label]:.3f} without",
-              flush=True)
-    res["s_per_frame"] = with_cues
-    res["s_per_frame_no_cues"] = no_cues
-    res["cues_ms_per_frame"] = 1e3 * float(np.median(cue_s))
+    for tag, level in (("png1", 1), ("png0", 0)):
+        cap = open_capture(make_capture(work / f"gait_{tag}", "gait", frames, (960, 540), 11,
+                                        png_level=level))
+        t0 = time.perf_counter()
+        for i in range(frames):
+            cap.frames(i)
+        decode = 1e3 * (time.perf_counter() - t0) / frames
+        with_cues: dict[str, float] = {}
+        no_cues: dict[str, float] = {}
+        cue_s: list[float] = []
+        for method, n, it in configs:
+            label = f"{method}-{n}x{it}"
+            out = work / "runs" / f"{tag}-{label}"
+            r = track(cap, TrackerConfig(method=method, particles=n, iterations=it, seed=0,
+                                         overlay_every=0, checkpoint_every=1000), out,
+                      progress=False)
+            rows = r.fitness_rows[2:]  # the first frames include numba's first calls
+            with_cues[label] = float(np.median([row["frame_s"] for row in rows]))
+            no_cues[label] = float(np.median([row["frame_s"] - row["cues_s"] for row in rows]))
+            cue_s += [row["cues_s"] for row in rows]
+            print(f"{tag} {label}: {with_cues[label]:.3f} s/frame with cues, "
+                  f"{no_cues[label]:.3f} without", flush=True)
+        res[tag] = {"s_per_frame": with_cues, "s_per_frame_no_cues": no_cues,
+                    "cues_ms_per_frame": 1e3 * float(np.median(cue_s)),
+                    "decode_ms_per_frame": decode}
     res["paper_s_per_frame_4_cores"] = {"glpso-300x20": 6.0, "glpso-100x10": 1.1}
     write_json(args.out, res)
 

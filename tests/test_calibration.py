@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import shutil
 import warnings
 from pathlib import Path
@@ -27,6 +26,8 @@ from swarmcap.io.calibration import (
     read_toml,
     write_toml,
 )
+from swarmcap.io.openpose import BODY25B as _BODY25B
+from swarmcap.io.openpose import read_openpose_json
 
 GOLDEN = Path(__file__).resolve().parent / "data" / "calib"
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -371,10 +372,6 @@ def test_pose2sim_qca_equals_pose2sim_toml() -> None:
     assert_same_rig(div, toml, tol=1e-15, names=False)  # div64 reproduces Pose2Sim exactly
 
 
-_BODY25B = {"Nose": 0, "LShoulder": 5, "RShoulder": 6, "LElbow": 7, "RElbow": 8, "LWrist": 9,
-            "RWrist": 10, "LHip": 11, "RHip": 12, "LKnee": 13, "RKnee": 14, "LAnkle": 15,
-            "RAnkle": 16, "Neck": 17, "Head": 18, "LBigToe": 19, "LSmallToe": 20, "LHeel": 21,
-            "RBigToe": 22, "RSmallToe": 23, "RHeel": 24}
 
 
 def _read_trc_world(path: Path) -> tuple[list[str], np.ndarray]:
@@ -400,11 +397,10 @@ def _reprojection_medians(rig: Rig) -> list[float]:
         for k in range(xyz.shape[0]):
             cam = f"cam0{ci + 1}"
             f = trial / "pose2d_openpose_body25b" / f"{cam}_json" / f"{cam}.{k:04d}.json"
-            people = [p["pose_keypoints_2d"] for p in json.loads(f.read_text())["people"]
-                      if p.get("pose_keypoints_2d")]
+            people = read_openpose_json(f)
             if not people:
                 continue
-            kp = np.asarray(people[0], dtype=np.float64).reshape(25, 3)[ids]
+            kp = people[0][ids]
             ok = (kp[:, 2] > 0.3) & np.all(np.isfinite(uv[ci, k]), axis=1)
             errs.append(np.linalg.norm(uv[ci, k][ok] - kp[ok, :2], axis=1))
         medians.append(float(np.median(np.concatenate(errs))))

@@ -72,6 +72,68 @@ def test_extractor_from_capture_accuracy_and_cache(tiny_capture):
     assert ious and min(ious) > 0.8           # 320×180: thin limbs, blurred outline
 
 
+def _ext(cap, **kw):
+    from dataclasses import replace
+
+    from swarmcap.cues import CueConfig, CueExtractor, CueWarning
+
+    cfg = CueConfig(**{k: v for k, v in kw.items() if k != "fg"})
+    if "fg" in kw:
+        cfg = replace(cfg, fg=replace(cfg.fg, **kw["fg"]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CueWarning)
+        return CueExtractor.from_capture(cap, cfg, cache=False)
+
+
+def test_floor_check_roi_and_threads_on_a_rendered_capture(tiny_capture):
+    """The multi-view floor-shadow check runs (with a rig), keeps the cast shadow out, and
+    the region of interest and threads do not change the result."""
+    from swarmcap.io.capture import open_capture
+
+    cap = open_capture(tiny_capture)
+    pose = cap.truth_poses()[1]
+    imgs = [cap.frame(c, 1) for c in range(len(cap.rig))]
+    on = _ext(cap)
+    assert on.uses_floor_check()
+    a = on(1, imgs, pose)
+    assert on.timings["floor"]
+    full = _ext(cap, roi_pad=-1.0)(1, imgs, pose)
+    np.testing.assert_array_equal(a.fg, full.fg)
+    on.threads = 2
+    np.testing.assert_array_equal(on(1, imgs, pose).fg, a.fg)
+    off = _ext(cap, fg={"floor_shadows": False})
+    assert not off.uses_floor_check()
+    b = off(1, imgs, pose)
+    for c in range(len(cap.rig)):
+        tm, ts = cap.truth_mask(c, 1), cap.truth_shadow(c, 1)
+        if tm is None or tm.sum() < 50:
+            continue
+        iou_on = (a.fg[c] & tm).sum() / (a.fg[c] | tm).sum()
+        iou_off = (b.fg[c] & tm).sum() / (b.fg[c] | tm).sum()
+        assert iou_on >= iou_off - 0.02
+        if ts is not None and ts.sum():
+            assert (a.fg[c] & ts).sum() <= 0.05 * ts.sum()
+
+
+def test_floor_path_bad_input_gives_warning_and_empty_cue(tiny_capture):
+    from swarmcap.cues import CueWarning
+    from swarmcap.io.capture import open_capture
+
+    cap = open_capture(tiny_capture)
+    ext = _ext(cap)
+    imgs = [cap.frame(c, 1) for c in range(len(cap.rig))]
+    imgs[2] = np.zeros_like(imgs[2])                      # a black frame
+    imgs[3] = imgs[3][:50]                                # the wrong size
+    name2, name3 = cap.rig.names[2], cap.rig.names[3]
+    with pytest.warns(CueWarning) as rec:
+        cues = ext(1, imgs, cap.truth_poses()[1])
+    text = " ".join(str(w.message) for w in rec)
+    assert f"camera '{name2}' frame 1" in text and "black" in text
+    assert f"camera '{name3}' frame 1" in text and "expected" in text
+    assert cues.valid.tolist() == [True, True, False, False]
+    assert not cues.fg[2].any() and not cues.fg[3].any()
+
+
 @pytest.mark.skipif(not (DATA / "single_view_people_walking" / "opencv_vtest.avi").exists(),
                     reason="../shared/data/single_view_people_walking absent")
 def test_median_and_mog2_on_real_street_footage():

@@ -195,7 +195,14 @@ def test_invalid_cameras_are_left_out_of_the_average() -> None:
     np.testing.assert_allclose(eng.evaluate(poses),
                                fitness_reference(poses, rig, SHAPE, cues2), atol=1e-9)
     eng.set_frame(dataclasses.replace(cues, valid=np.zeros(4, dtype=bool)))
-    np.testing.assert_array_equal(eng.evaluate(poses), 0.0)
+    # no camera: only the pose prior is left (0 with the priors off)
+    from swarmcap.fitness.priors import pose_penalty
+
+    np.testing.assert_allclose(eng.evaluate(poses), -pose_penalty(poses, SHAPE, eng.config),
+                               atol=1e-12)
+    bare = FitnessEngine(rig, SHAPE, FitnessConfig(floor_weight=0.0, neutral_weight=0.0))
+    bare.set_frame(dataclasses.replace(cues, valid=np.zeros(4, dtype=bool)))
+    np.testing.assert_array_equal(bare.evaluate(poses), 0.0)
 
 
 def test_modes_terms_and_config() -> None:

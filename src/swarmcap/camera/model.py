@@ -192,13 +192,16 @@ class Camera:
         # normalised distorted coordinates, skew included (OpenCV's undistort ignores K[0, 1])
         yd = (flat[:, 1] - self.K[1, 2]) / self.K[1, 1]
         xd = (flat[:, 0] - self.K[0, 2] - self.K[0, 1] * yd) / self.K[0, 0]
-        nd = np.ascontiguousarray(np.column_stack([xd, yd]).reshape(-1, 1, 2))
-        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)
-        if hasattr(cv2, "undistortPointsIter"):  # OpenCV 4
-            und = cv2.undistortPointsIter(nd, np.eye(3), self.dist, None, None, crit)
-        else:  # OpenCV 5: criteria is an argument of undistortPoints
-            und = cv2.undistortPoints(nd, np.eye(3), self.dist, None, None, None, crit)
-        und = np.asarray(und, dtype=np.float64).reshape(-1, 2)
+        if not np.any(self.dist):              # no distortion: nothing to invert
+            und = np.column_stack([xd, yd])
+        else:
+            nd = np.ascontiguousarray(np.column_stack([xd, yd]).reshape(-1, 1, 2))
+            crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-14)
+            if hasattr(cv2, "undistortPointsIter"):  # OpenCV 4
+                und = cv2.undistortPointsIter(nd, np.eye(3), self.dist, None, None, crit)
+            else:  # OpenCV 5: criteria is an argument of undistortPoints
+                und = cv2.undistortPoints(nd, np.eye(3), self.dist, None, None, None, crit)
+            und = np.asarray(und, dtype=np.float64).reshape(-1, 2)
         d = np.concatenate([und, np.ones((und.shape[0], 1))], axis=1) @ self.R
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         return d.reshape(px.shape[:-1] + (3,))

@@ -40,6 +40,10 @@ def synth(
                                   "the clean plates too."),
     force: bool = typer.Option(False, "--force", help="Overwrite an existing capture in --out."),
     threads: int = typer.Option(2, "--threads", min=1, help="PNG writer threads."),
+    png_level: int = typer.Option(1, "--png-level", min=0, max=9,
+                                  help="PNG compression of the footage: 1 (default) is "
+                                       "small; 0 stores it uncompressed (1.5 MB per 960×540 "
+                                       "image) and decodes about 4× faster (3.6 vs 15 ms)."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar."),
 ) -> None:
     """Render a motion into calibrated views and write a capture folder with ground truth
@@ -94,11 +98,11 @@ def synth(
             summary = write_capture(out, mot, the_rig, seed=seed, settings=settings,
                                     backgrounds_dir=bg_dir, video=video,
                                     requested_frames=frames, overwrite=force, threads=threads,
-                                    progress=tick)
+                                    progress=tick, png_level=png_level)
     else:
         summary = write_capture(out, mot, the_rig, seed=seed, settings=settings,
                                 backgrounds_dir=bg_dir, video=video, requested_frames=frames,
-                                overwrite=force, threads=threads)
+                                overwrite=force, threads=threads, png_level=png_level)
     console.print(f"wrote {summary.root}: {summary.n_frames} frames × {len(summary.cameras)} "
                   f"cameras in {summary.seconds:.1f} s ({summary.frames_per_second:.1f} frames/s)")
 

@@ -91,6 +91,15 @@ class ForegroundConfig:
         Extra relative brightening tolerated as background.
     shadow_lo : float
         Darkest brightness ratio still taken for a shadow (darker = foreground).
+    shadow_deep : float
+        Shadow pixels darker than this ratio are *deep*: with ``floor_shadows`` they must be
+        confirmed as floor shadows by the other views (:mod:`swarmcap.cues.floor`).
+    floor_shadows : bool
+        Multi-view floor-shadow check (needs the rig and ≥ 2 cameras; plate/median only).
+    floor_z : float
+        Height of the floor plane [m] for that check.
+    floor_open_px : int
+        Opening [px at 540 rows, scaled] of the pixels that check turns into foreground.
     sigma_min : float
         Floor of the noise level [grey levels].
     open_px, close_px : int
@@ -124,6 +133,10 @@ class ForegroundConfig:
     k_br: float = 4.5
     bright_tol: float = 0.06
     shadow_lo: float = 0.5
+    shadow_deep: float = 0.85
+    floor_shadows: bool = True
+    floor_z: float = 0.0
+    floor_open_px: int = 3
     sigma_min: float = 1.5
     open_px: int = 3
     close_px: int = 7
@@ -383,32 +396,46 @@ def classify(image: np.ndarray, model: BackgroundModel, cfg: ForegroundConfig,
     -------
     fg, shadow : ndarray (H, W) bool
     """
+    fg, sh = classify_levels(image, model, cfg)
+    return fg.view(bool), sh > 0
+
+
+def classify_levels(image: np.ndarray, model: BackgroundModel, cfg: ForegroundConfig,
+                    roi: tuple[int, int, int, int] | None = None) -> tuple[U8Image, U8Image]:
+    """Raw foreground (0/1) and shadow levels (0 none, 1 shallow, 2 deep), uint8 (H, W).
+
+    *Deep* shadow pixels have a brightness ratio below ``cfg.shadow_deep``; the MOG2/KNN
+    baselines mark all their shadows shallow.  With ``roi = (x0, y0, x1, y1)`` only that box
+    is tested (plate/median; 0 elsewhere).
+    """
     img = as_bgr(image)
     H, W = img.shape[:2]
     if model.subtractor is not None:
         out = model.subtractor.apply(img)  # type: ignore[attr-defined]
-        return out == 255, out == 127
+        return (out == 255).view(np.uint8), (out == 127).view(np.uint8)
     sigma = max(model.sigma, cfg.sigma_min)
     inv_n2, inv_n = model.norms()
     thr = max(cfg.k_cand, min(cfg.k_cd, cfg.k_br) / np.sqrt(3.0)) * sigma
     fg = np.zeros((H, W), np.uint8)
     sh = np.zeros((H, W), np.uint8)
+    x0, y0, x1, y1 = (0, 0, W, H) if roi is None else roi
     f32: Any = np.float32
     _horprasert(img, model.mean, inv_n2, inv_n, f32(thr), f32(cfg.k_cd * sigma),
                 f32(cfg.tan_cd), f32(cfg.k_br * sigma), f32(cfg.bright_tol),
-                f32(cfg.shadow_lo), fg, sh)
-    return fg.view(bool), sh.view(bool)
+                f32(cfg.shadow_lo), f32(cfg.shadow_deep), fg, sh,
+                max(0, int(y0)), min(H, int(y1)), max(0, int(x0)), min(W, int(x1)))
+    return fg, sh
 
 
 @njit(cache=True, nogil=True, fastmath=True)
 def _horprasert(img: np.ndarray, mean: np.ndarray, inv_n2: np.ndarray, inv_n: np.ndarray,
                 thr: float, cd_abs: float, tan_cd: float, br_abs: float, bright_tol: float,
-                shadow_lo: float, fg: np.ndarray, sh: np.ndarray) -> None:
-    """Numba kernel of :func:`classify` (one pass; releases the GIL, so cameras can run in
-    threads)."""
-    H, W = fg.shape
-    for y in range(H):
-        for x in range(W):
+                shadow_lo: float, shadow_deep: float, fg: np.ndarray, sh: np.ndarray,
+                y0: int, y1: int, x0: int, x1: int) -> None:
+    """Numba kernel of :func:`classify` over rows ``y0:y1``, columns ``x0:x1`` (one pass;
+    releases the GIL, so cameras can run in threads)."""
+    for y in range(y0, y1):
+        for x in range(x0, x1):
             i0 = np.float32(img[y, x, 0])
             i1 = np.float32(img[y, x, 1])
             i2 = np.float32(img[y, x, 2])
@@ -429,7 +456,7 @@ def _horprasert(img: np.ndarray, mean: np.ndarray, inv_n2: np.ndarray, inv_n: np
                     or alpha > np.float32(1.0) + rel + bright_tol):
                 fg[y, x] = 1
             elif alpha < np.float32(1.0) - rel:
-                sh[y, x] = 1
+                sh[y, x] = 2 if alpha < shadow_deep else 1
 
 
 def _kernel(px: int, rows: int) -> np.ndarray | None:
@@ -440,7 +467,7 @@ def _kernel(px: int, rows: int) -> np.ndarray | None:
 
 
 def clean_mask(raw: BoolImage, cfg: ForegroundConfig,
-               prior: BoolImage | None = None) -> BoolImage:
+               prior: BoolImage | None = None, rows: int | None = None) -> BoolImage:
     """Morphology, connected components and hole filling (see module docstring).
 
     Parameters
@@ -450,6 +477,9 @@ def clean_mask(raw: BoolImage, cfg: ForegroundConfig,
     cfg : ForegroundConfig
     prior : ndarray (H, W) bool, optional
         Where the person is expected (projected prediction, dilated).
+    rows : int, optional
+        Height of the full image when ``raw`` is a crop of it (kernel sizes scale with it);
+        default ``raw``'s own height.
 
     Returns
     -------
@@ -457,16 +487,17 @@ def clean_mask(raw: BoolImage, cfg: ForegroundConfig,
         The person's pixels; all False when nothing qualifies.
     """
     H, W = raw.shape
+    R = int(rows) if rows is not None else H
     m: Any = raw.view(np.uint8) if raw.dtype == np.bool_ else (raw > 0).astype(np.uint8)
-    ko = _kernel(cfg.open_px, H)
+    ko = _kernel(cfg.open_px, R)
     if ko is not None:
         m = cv2.morphologyEx(m, cv2.MORPH_OPEN, ko)
-    kc = _kernel(cfg.close_px, H)
+    kc = _kernel(cfg.close_px, R)
     if kc is not None:
         m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, kc)
     # components on a max-pooled copy (factor f ≈ rows / 135): 16x fewer pixels; a
     # full-resolution component always lies inside one pooled component
-    f = max(1, H // 135)
+    f = max(1, R // 135)
     if f > 1:
         hs, ws = -(-H // f), -(-W // f)
         small: Any = (cv2.resize(m * np.uint8(255), (ws, hs),
@@ -637,8 +668,27 @@ def extract_foreground(image: np.ndarray, model: BackgroundModel, cfg: Foregroun
                                else None, known=known)
         return res.fg, none
     raw, shadow = classify(image, model, cfg)
+    return finish_foreground(image, raw, cfg, prior), shadow
+
+
+def finish_foreground(image: np.ndarray, raw: BoolImage, cfg: ForegroundConfig,
+                      prior: BoolImage | None = None,
+                      roi: tuple[int, int, int, int] | None = None) -> BoolImage:
+    """Raw foreground → person mask: :func:`clean_mask`, then optional grabCut.
+
+    With ``roi = (x0, y0, x1, y1)`` (``raw`` is 0 outside it) the cleaning runs on that box
+    only, with the kernel sizes of the full image.
+    """
+    if roi is not None and not cfg.grabcut:
+        x0, y0, x1, y1 = roi
+        out = np.zeros(raw.shape, bool)
+        out[y0:y1, x0:x1] = clean_mask(
+            np.ascontiguousarray(raw[y0:y1, x0:x1]), cfg,
+            None if prior is None else np.ascontiguousarray(prior[y0:y1, x0:x1]),
+            rows=raw.shape[0])
+        return out
     fg = clean_mask(raw, cfg, prior)
     if cfg.grabcut and fg.any():
         fg = grabcut_refine(image, fg, cfg.grabcut_iters, prior=prior)
         fg = clean_mask(fg, cfg, prior)
-    return fg, shadow
+    return fg

@@ -43,15 +43,19 @@ from swarmcap.cues.background import (
     ForegroundConfig,
     as_bgr,
     bbox,
+    classify_levels,
     extract_foreground,
+    finish_foreground,
     median_background,
     plate_model,
     prior_model,
     subtractor_model,
 )
-from swarmcap.cues.edges import CAP, edge_distance
-from swarmcap.cues.parts import label_parts, leg_mask
+from swarmcap.cues.edges import CAP, dilate_disk, edge_distance
+from swarmcap.cues.floor import FloorMaps, confirm_floor_shadows
+from swarmcap.cues.parts import below_knees, label_parts, leg_mask
 from swarmcap.cues.skin import (
+    SKIN_REGION_SEGMENTS,
     SkinModel,
     default_skin_model,
     segment_masks,
@@ -74,7 +78,8 @@ class FrameCues:
     parts : ndarray (C, H, W) uint8
         Part labels: 0 background, 1 legs, 2 skin, 3 rest.
     edge_dist : ndarray (C, H, W) uint8
-        Distance [px] to the nearest edge pixel, capped at 255.
+        Distance [px] to the nearest edge pixel, capped at ``CueConfig.edge_cap_px`` (255 in
+        an empty cue).
     sizes : ndarray (C, 2) int64
         ``(w, h)`` of each camera's image; pixels beyond it are padding.
     valid : ndarray (C,) bool
@@ -160,14 +165,26 @@ class CueConfig:
         Skin bins with less of the sample are dropped (see :mod:`swarmcap.cues.skin`).
     leg_frac : float
         Legs' share of the silhouette's extent without a pose.
+    skin_above_knees : bool
+        Skin-coloured pixels below the higher knee are not skin (:func:`below_knees`).
+    knee_frac : float
+        Without a pose: knee height as a share of the silhouette's extent.
+    skin_near_model : bool
+        With a pose: skin only near the projected head and arms
+        (:meth:`CueExtractor.skin_region`).
     hip_offset : float
         With a pose, the leg split is this far below the pelvis origin [m].
     canny_low, canny_high : float
         Canny thresholds.
     edge_dilate_px : int
         Silhouette dilation for the edge mask [px] at 540 rows (scaled).
+    edge_cap_px : int
+        Largest stored edge distance [px] (≤ 255; must exceed the fitness's ``edge_trunc``).
     prior_px : int
         Dilation of the projected pose for the foreground prior [px] at 540 rows (scaled).
+    roi_pad : float
+        With a pose, the foreground is searched only in the prior's bounding box grown by
+        this share of its larger side (:meth:`CueExtractor.roi`); < 0 = whole image.
     black_level : float
         Mean grey below which a frame is "black".
     saturated_frac : float
@@ -181,11 +198,16 @@ class CueConfig:
     skin_threshold: float = 0.5
     skin_min_bin_frac: float = 0.01
     leg_frac: float = 0.5
+    skin_above_knees: bool = True
+    knee_frac: float = 0.285
+    skin_near_model: bool = True
     hip_offset: float = 0.03
     canny_low: float = 40.0
     canny_high: float = 100.0
     edge_dilate_px: int = 6
+    edge_cap_px: int = 64
     prior_px: int = 25
+    roi_pad: float = 0.25
     black_level: float = 8.0
     saturated_frac: float = 0.6
     keep_edges: bool = True
@@ -232,6 +254,8 @@ class CueExtractor:
         self.models = list(models)
         self.threads = max(1, int(threads))
         self._pool: Any = None
+        self._floor: FloorMaps | None = None
+        self._knees: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self.config = config or CueConfig()
         self.skin = skin if skin is not None else default_skin_model()
         self.skin.threshold = self.config.skin_threshold
@@ -363,38 +387,111 @@ class CueExtractor:
 
         return segment_masks(self.rig[c], pose, self.shape, SEGMENTS)
 
+    def knees(self, pose: np.ndarray | None) -> NDArray[np.float64] | None:
+        """World knee centres ``(2, 3)`` [m] of a pose (None without pose or body shape;
+        cached for the last pose, since every camera asks)."""
+        if pose is None or self.shape is None:
+            return None
+        p = np.asarray(pose, np.float64)
+        cached = self._knees
+        if cached is not None and np.array_equal(cached[0], p):
+            return cached[1]
+        from swarmcap.body.markers import JOINT_NAMES, joint_positions
+
+        j = joint_positions(p[None], self.shape)[0]
+        k = j[[JOINT_NAMES.index("LKnee"), JOINT_NAMES.index("RKnee")]]
+        self._knees = (p.copy(), k)
+        return k
+
     def prior(self, c: int, pose: np.ndarray | None) -> NDArray[np.bool_] | None:
         """Projected pose (all cuboids), dilated by ``prior_px``; None without pose/rig/shape."""
-        m = self.model_mask(c, pose)
+        return self._dilated(c, self.model_mask(c, pose))
+
+    def skin_region(self, c: int, pose: np.ndarray | None) -> NDArray[np.bool_] | None:
+        """Where skin can be: the projected head, upper arms and forearms of ``pose``,
+        dilated by ``prior_px``; None without pose/rig/shape."""
+        if pose is None or self.rig is None or self.shape is None:
+            return None
+        return self._dilated(c, segment_masks(self.rig[c], pose, self.shape,
+                                              SKIN_REGION_SEGMENTS))
+
+    def _dilated(self, c: int, m: NDArray[np.bool_] | None) -> NDArray[np.bool_] | None:
         if m is None:
             return None
         h = int(self.sizes[c, 1])
-        r = _scaled(self.config.prior_px, h)
-        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
-        out = np.zeros(m.shape, bool)
-        box = bbox(m, pad=r)
-        if box is None:
-            return out
-        # dilate only the bounding box grown by r (same result as the full image, faster)
-        x0, y0, x1, y1 = box
-        crop = np.ascontiguousarray(m[y0:y1, x0:x1]).view(np.uint8)
-        out[y0:y1, x0:x1] = cv2.dilate(crop, k, borderType=cv2.BORDER_CONSTANT,
-                                       borderValue=0) > 0
-        return out
+        return dilate_disk(m, _scaled(self.config.prior_px, h))
 
-    def camera_cues(self, c: int, frame: int, image: np.ndarray | None,
-                    pose: np.ndarray | None = None) -> dict[str, np.ndarray] | None:
-        """Cues of one camera: dict of ``fg, skin, parts, edges, edge_dist`` (H_c, W_c), or
-        None for an empty cue (a :class:`CueWarning` was issued)."""
-        cfg = self.config
+    def uses_floor_check(self) -> bool:
+        """Whether frames get the multi-view floor-shadow check (:mod:`swarmcap.cues.floor`)."""
+        return bool(self.config.fg.floor_shadows and self.rig is not None
+                    and len(self.models) >= 2
+                    and any(m is not None and m.method in ("plate", "median")
+                            for m in self.models))
+
+    def roi(self, c: int, prior: NDArray[np.bool_] | None) -> tuple[int, int, int, int] | None:
+        """Region ``(x0, y0, x1, y1)`` the foreground is searched in: the prior's bounding box
+        grown by ``roi_pad`` × its larger side (None: the whole image, also when
+        ``roi_pad < 0`` or there is no prior)."""
+        if prior is None or self.config.roi_pad < 0:
+            return None
+        box = bbox(prior)
+        if box is None:
+            return None
+        x0, y0, x1, y1 = box
+        pad = int(np.ceil(self.config.roi_pad * max(x1 - x0, y1 - y0)))
+        w, h = int(self.sizes[c, 0]), int(self.sizes[c, 1])
+        return max(0, x0 - pad), max(0, y0 - pad), min(w, x1 + pad), min(h, y1 + pad)
+
+    def raw_foreground(self, c: int, frame: int, image: np.ndarray | None,
+                       roi: tuple[int, int, int, int] | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Checked BGR image, raw foreground (uint8 0/1) and shadow levels (0/1/2) of one
+        camera (plate/median models; only inside ``roi`` when given), or None (unusable
+        image: a warning was issued, or another method)."""
+        model = self.models[c]
+        if model is None or model.method not in ("plate", "median"):
+            return None
         img = self.check_image(c, frame, image)
         if img is None:
             return None
+        t0 = time.perf_counter()
+        fg, sh = classify_levels(img, model, self.config.fg, roi)
+        self.timings["classify"].append(1e3 * (time.perf_counter() - t0))
+        return img, fg, sh
+
+    def camera_cues(self, c: int, frame: int, image: np.ndarray | None,
+                    pose: np.ndarray | None = None,
+                    raw: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                    prior: NDArray[np.bool_] | None = None
+                    ) -> dict[str, np.ndarray] | None:
+        """Cues of one camera: dict of ``fg, skin, parts, edges, edge_dist`` (H_c, W_c), or
+        None for an empty cue (a :class:`CueWarning` was issued).
+
+        ``raw`` is this camera's :meth:`raw_foreground` (possibly after the floor-shadow
+        check); without it the image is classified here.  ``prior`` is :meth:`prior` of
+        ``pose`` when already computed."""
+        cfg = self.config
         model = self.models[c]
+        if prior is None:
+            prior = self.prior(c, pose)
+        roi = self.roi(c, prior)
+        if raw is None and self._raw_capable(c):
+            raw = self.raw_foreground(c, frame, image, roi)
+            if raw is None:
+                return None
+        t0 = time.perf_counter()
+        if raw is not None:
+            img = raw[0]
+        else:
+            checked = self.check_image(c, frame, image)
+            if checked is None:
+                return None
+            img = checked
         assert model is not None
         H, W = model.shape
-        t0 = time.perf_counter()
-        if model.method == "prior":
+        if raw is not None:
+            fg = finish_foreground(img, raw[1].view(bool), cfg.fg, prior, roi)
+        elif model.method == "prior":
             mm = self.model_mask(c, pose)
             if mm is None:
                 self._warn(c, frame, "foreground method 'prior' needs a pose (and a rig and "
@@ -402,7 +499,7 @@ class CueExtractor:
                 return None
             fg, _ = extract_foreground(img, model, cfg.fg, model_mask=mm)
         else:
-            fg, _ = extract_foreground(img, model, cfg.fg, self.prior(c, pose))
+            fg, _ = extract_foreground(img, model, cfg.fg, prior)
         box = bbox(fg)
         t1 = time.perf_counter()
         self.timings["foreground"].append(1e3 * (t1 - t0))
@@ -410,8 +507,14 @@ class CueExtractor:
             self._warn(c, frame, "no person in view (foreground empty)")
             return None
         skin = self.skin.detect(img, fg, box)
-        t2 = time.perf_counter()
         cam = self.rig[c] if self.rig is not None else None
+        if cfg.skin_above_knees and skin.any():
+            skin &= ~below_knees(fg, cam, self.knees(pose), cfg.knee_frac, box)
+        if cfg.skin_near_model and skin.any():
+            region = self.skin_region(c, pose)
+            if region is not None:
+                skin &= region
+        t2 = time.perf_counter()
         legs = leg_mask(fg, cam, pose, cfg.leg_frac, cfg.hip_offset, box)
         parts = label_parts(fg, skin, legs, box)
         t3 = time.perf_counter()
@@ -422,7 +525,7 @@ class CueExtractor:
         gray[gy0:gy1, gx0:gx1] = cv2.cvtColor(np.ascontiguousarray(img[gy0:gy1, gx0:gx1]),
                                               cv2.COLOR_BGR2GRAY)
         edges, dist = edge_distance(gray, fg, box, cfg.canny_low, cfg.canny_high,
-                                    _scaled(cfg.edge_dilate_px, H))
+                                    _scaled(cfg.edge_dilate_px, H), cfg.edge_cap_px)
         t4 = time.perf_counter()
         self.timings["skin"].append(1e3 * (t2 - t1))
         self.timings["parts"].append(1e3 * (t3 - t2))
@@ -466,20 +569,31 @@ class CueExtractor:
                                      f"{len(self.models)} cameras; missing ones are empty"),
                           stacklevel=2)
             imgs = (imgs + [None] * len(self.models))[:len(self.models)]
-        if self.threads > 1 and len(imgs) > 1:
-            if self._pool is None:
-                from concurrent.futures import ThreadPoolExecutor
-
-                self._pool = ThreadPoolExecutor(self.threads)
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always", CueWarning)
-                results = list(self._pool.map(
-                    lambda ci: self.camera_cues(ci[0], frame_index, ci[1], pose),
-                    enumerate(imgs)))
-            for w in caught:
-                warnings.warn(w.message, stacklevel=2)
-        else:
-            results = [self.camera_cues(c, frame_index, img, pose) for c, img in enumerate(imgs)]
+        C = len(imgs)
+        priors = [self.prior(c, pose) for c in range(C)]
+        rois = [self.roi(c, priors[c]) for c in range(C)]
+        raws: list[Any] = [None] * C
+        floor = self.uses_floor_check()
+        if floor:
+            raws = self._map(lambda ci: self.raw_foreground(ci[0], frame_index, ci[1],
+                                                            rois[ci[0]]),
+                             list(enumerate(imgs)))
+            t1 = time.perf_counter()
+            usable = [r is not None for r in raws]
+            if sum(usable) >= 2:
+                if self._floor is None:
+                    self._floor = FloorMaps(self.rig, self.config.fg.floor_z)
+                confirm_floor_shadows(self._floor, [r[1] if r is not None else None
+                                                    for r in raws],
+                                      [r[2] if r is not None else None for r in raws],
+                                      _scaled(self.config.fg.floor_open_px, self.H), rois)
+            self.timings["floor"].append(1e3 * (time.perf_counter() - t1))
+        results = self._map(
+            lambda ci: (None if floor and raws[ci[0]] is None
+                        and self._raw_capable(ci[0])
+                        else self.camera_cues(ci[0], frame_index, ci[1], pose,
+                                              raws[ci[0]], priors[ci[0]])),
+            list(enumerate(imgs)))
         for c, res in enumerate(results):
             if res is None:
                 continue
@@ -494,6 +608,25 @@ class CueExtractor:
             out.valid[c] = True
         self.timings["total"].append(1e3 * (time.perf_counter() - t0))
         return out
+
+    def _raw_capable(self, c: int) -> bool:
+        m = self.models[c]
+        return m is not None and m.method in ("plate", "median")
+
+    def _map(self, fn: Any, items: list[Any]) -> list[Any]:
+        """``fn`` over ``items``, in ``threads`` threads (CueWarnings re-issued here)."""
+        if self.threads > 1 and len(items) > 1:
+            if self._pool is None:
+                from concurrent.futures import ThreadPoolExecutor
+
+                self._pool = ThreadPoolExecutor(self.threads)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", CueWarning)
+                results = list(self._pool.map(fn, items))
+            for w in caught:
+                warnings.warn(w.message, stacklevel=3)
+            return results
+        return [fn(x) for x in items]
 
     def read_images(self, capture: Any, i: int) -> list[np.ndarray | None]:
         """Frame ``i`` of every camera of a capture; None (and a warning) where unreadable."""

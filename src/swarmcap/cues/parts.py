@@ -16,8 +16,10 @@ perpendicular to ``d``.
   the ray misses the plane), and ``p`` splits the silhouette's extent along ``d`` at
   ``1 − leg_frac`` from the top (``leg_frac`` 0.5 ≈ hip height / stature, de Leva 1996).
 
-Skin pixels take label 2 wherever they are, also below the split (hands hang below the hips
-when walking); every other foreground pixel is 3.
+Skin pixels take label 2 wherever they are above the knees, also below the hip split (hands
+hang below the hips when walking); skin-coloured pixels below the higher knee
+(:func:`below_knees`: shoes, socks, bare shins and feet) are not skin.  Every other
+foreground pixel is 3.
 """
 
 from __future__ import annotations
@@ -94,6 +96,40 @@ def leg_mask(fg: NDArray[np.bool_], camera: object | None = None,
     box : (x0, y0, x1, y1), optional
         Bounding box of ``fg`` (computed when absent).
     """
+    point = None
+    if pose is not None and np.all(np.isfinite(pose[:3])):
+        point = np.asarray(pose[:3], np.float64) - np.array([0.0, 0.0, hip_offset])
+    return below_split(fg, camera, point, leg_frac, box)
+
+
+def below_knees(fg: NDArray[np.bool_], camera: object | None = None,
+                knees: np.ndarray | None = None, knee_frac: float = 0.285,
+                box: tuple[int, int, int, int] | None = None) -> NDArray[np.bool_]:
+    """Foreground pixels below the higher knee, ``(H, W)`` bool (same line rule as the legs).
+
+    With the knee centres (world, ``(2, 3)`` m) the line passes through the knee that is
+    higher along the image's down direction; without them it splits the silhouette's extent at
+    ``knee_frac`` from the bottom (knee height ≈ 0.285 × stature, Drillis & Contini 1966).
+    Skin found there is not skin (shoes, socks, bare feet and shins are legs in the part
+    labels; hands do not hang below the knees in walking or standing).
+    """
+    point = None
+    if knees is not None and camera is not None and np.all(np.isfinite(knees)):
+        k = np.asarray(knees, np.float64).reshape(-1, 3)
+        d, _ = down_direction(camera, point=k.mean(axis=0))
+        pts = camera.project(k)  # type: ignore[attr-defined]
+        if np.all(np.isfinite(pts)):
+            point = k[int(np.argmin(pts @ d))]
+    return below_split(fg, camera, point, knee_frac, box)
+
+
+def below_split(fg: NDArray[np.bool_], camera: object | None, point: np.ndarray | None,
+                frac: float, box: tuple[int, int, int, int] | None = None
+                ) -> NDArray[np.bool_]:
+    """Foreground pixels below the image line through the projection of a world ``point``,
+    perpendicular to the image direction of world down there (module docstring); without a
+    point (or camera), below ``frac`` of the silhouette's extent along that direction,
+    counted from the bottom."""
     H, W = fg.shape
     out = np.zeros((H, W), bool)
     if box is None:
@@ -108,16 +144,15 @@ def leg_mask(fg: NDArray[np.bool_], camera: object | None = None,
         return out
     p = None
     d = np.array([0.0, 1.0])
-    if pose is not None and camera is not None and np.all(np.isfinite(pose[:3])):
-        hip = np.asarray(pose[:3], np.float64) - np.array([0.0, 0.0, hip_offset])
-        d, p = down_direction(camera, point=hip)
+    if point is not None and camera is not None:
+        d, p = down_direction(camera, point=point)
     if p is None:
         ys, xs = np.nonzero(sub)
         if camera is not None:
             d, _ = down_direction(camera, pixel=(float(xs.mean() + x0), float(ys.mean() + y0)))
         s = (xs + x0) * d[0] + (ys + y0) * d[1]
         lo, hi = float(s.min()), float(s.max())
-        split = lo + (1.0 - leg_frac) * (hi - lo)
+        split = lo + (1.0 - frac) * (hi - lo)
     else:
         split = float(p[0] * d[0] + p[1] * d[1])
     cols = np.arange(x0, x1, dtype=np.float32) * np.float32(d[0])

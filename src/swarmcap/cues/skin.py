@@ -11,6 +11,8 @@ chromaticity, or are dark hair of skin-like hue, and are never skin.  Back-proje
 ``cv2.calcBackProject`` on the person's bounding box only; the result is thresholded at
 ``threshold``, masked by the foreground, and cleaned by a 3×3 closing and opening.
 The chromaticity is taken after a 3×3 box filter (less noise in dark pixels).
+Long sleeves put clothing into the forearm sample; :func:`decontaminated` subtracts the
+clothing's histogram (the non-skin sample's, scaled to the sleeves' share) before the ratio.
 
 Learning from the initial pose (:func:`skin_samples_from_pose`): the forearm cuboids (and
 the head when the forearms are hidden) of the tracker's body are projected into each camera
@@ -112,7 +114,8 @@ class SkinModel:
     def learn(cls, images: Sequence[np.ndarray], skin_masks: Sequence[np.ndarray],
               nonskin_masks: Sequence[np.ndarray | None] | None = None,
               min_bin_frac: float = 0.01, threshold: float = 0.5, min_sum: int = 60,
-              prior_nonskin: float = 1.0, dark_frac: float = 0.35) -> SkinModel:
+              prior_nonskin: float = 1.0, dark_frac: float = 0.35,
+              decontaminate: bool = True, max_contrast: float = 0.4) -> SkinModel:
         """Learn from sample images with skin (and optionally non-skin) masks.
 
         Parameters
@@ -129,6 +132,13 @@ class SkinModel:
         dark_frac : float
             Pixels darker than this fraction of the skin sample's median R+G+B are never
             skin (dark hair shares skin's chromaticity); ``min_sum`` is raised to it.
+        max_contrast : float
+            Sample pixels whose 3×3 neighbourhood varies by more than this share of their
+            brightness (:func:`uniform_pixels`) are left out: they mix two surfaces (a sleeve's
+            hem, the arm's outline) and their chromaticity is neither's.  0 = keep all.
+        decontaminate : bool
+            Remove the clothing share of the skin sample (sleeves on the forearms) with
+            :func:`decontaminated`, using the non-skin histogram as the clothing's.
 
         Returns
         -------
@@ -142,13 +152,17 @@ class SkinModel:
         S = np.zeros((BINS, BINS), np.float32)
         N = np.zeros((BINS, BINS), np.float32)
         for k, (img, m) in enumerate(zip(images, skin_masks, strict=True)):
-            S += rg_histogram(img, m, min_sum)
+            flat = uniform_pixels(img, max_contrast) if max_contrast > 0 else True
+            S += rg_histogram(img, np.asarray(m, bool) & flat, min_sum)
             if nonskin_masks is not None and nonskin_masks[k] is not None:
-                N += rg_histogram(img, np.asarray(nonskin_masks[k], bool) & ~np.asarray(m, bool),
-                                  min_sum)
+                N += rg_histogram(img, np.asarray(nonskin_masks[k], bool)
+                                  & ~np.asarray(m, bool) & flat, min_sum)
         total = float(S.sum())
         if total <= 0:
             raise ValueError("SkinModel.learn: no skin sample pixels")
+        if decontaminate and N.sum() > 0:
+            S = decontaminated(S, N)
+            total = float(S.sum())
         sums = np.concatenate([as_sum(img)[np.asarray(m, bool)] for img, m in
                                zip(images, skin_masks, strict=True)])
         min_sum = int(max(min_sum, dark_frac * float(np.median(sums))))
@@ -226,6 +240,45 @@ class SkinModel:
         return cls(prob, float(meta.get("threshold", 0.5)), int(meta.get("min_sum", 60)))
 
 
+def uniform_pixels(image: np.ndarray, max_contrast: float = 0.4) -> NDArray[np.bool_]:
+    """Pixels ``(H, W)`` bool whose 3×3 neighbourhood is nearly uniform in colour.
+
+    Contrast = largest per-channel morphological gradient (max − min over 3×3) divided by the
+    pixel's mean channel value; uniform where it is at most ``max_contrast``.
+    """
+    img = np.ascontiguousarray(np.asarray(image, np.uint8))
+    grad = cv2.morphologyEx(img, cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8))
+    g = grad.max(axis=2).astype(np.float32)
+    mean = img.astype(np.float32).sum(axis=2) / 3.0
+    return g <= max_contrast * np.maximum(mean, 1.0)
+
+
+def decontaminated(S: NDArray[np.float32], N: NDArray[np.float32], bulk: float = 0.8,
+                   keep_min: float = 0.02, keep_min_px: float = 30.0) -> NDArray[np.float32]:
+    """Skin-sample histogram with the clothing in it removed (counts, (16, 16) float32).
+
+    The forearm boxes hold sleeves as well as skin: ``S = skin + beta * N`` where ``N`` is the
+    histogram of the clothes on the trunk and thighs and ``beta`` the sleeves' share.  ``beta``
+    is the median of ``S / N`` over the bins that hold the ``bulk`` of ``N``'s mass (where
+    clothing dominates both samples); ``max(S - beta N, 0)`` is returned.  When that would
+    leave less than ``keep_min`` of the sample or fewer than ``keep_min_px`` pixels (skin and
+    clothes of the same chromaticity, which colour cannot separate), ``S`` is returned
+    unchanged.
+    """
+    S = np.asarray(S, np.float32)
+    N = np.asarray(N, np.float32)
+    if N.sum() <= 0 or S.sum() <= 0:
+        return S
+    order = np.argsort(N, axis=None)[::-1]
+    cum = np.cumsum(N.ravel()[order]) / float(N.sum())
+    top = order[: int(np.searchsorted(cum, bulk)) + 1]
+    beta = float(np.median(S.ravel()[top] / np.maximum(N.ravel()[top], 1e-12)))
+    out = np.maximum(S - beta * N, 0.0).astype(np.float32)
+    if out.sum() < max(keep_min * S.sum(), keep_min_px):
+        return S
+    return out
+
+
 def default_skin_model() -> SkinModel:
     """A generic skin model (no sample): a Gaussian blob around r ≈ 0.44, g ≈ 0.31.
 
@@ -253,6 +306,8 @@ def hull_mask(points: np.ndarray, shape: tuple[int, int]) -> NDArray[np.bool_]:
 
 SKIN_SEGMENTS = ("head", "forearm_l", "forearm_r")
 NONSKIN_SEGMENTS = ("pelvis", "torso", "thigh_l", "thigh_r")
+SKIN_REGION_SEGMENTS = ("head", "upper_arm_l", "upper_arm_r", "forearm_l", "forearm_r")
+"""Cuboids near which skin can be seen (face, neck, bare arms, hands)."""
 
 
 def segment_masks(camera: object, pose: np.ndarray, shape: object,

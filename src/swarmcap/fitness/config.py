@@ -35,7 +35,12 @@ Invalid poses (a NaN/inf value, or any DOF outside ``LOWER``/``UPPER``) score ``
 are never rasterised.  A cuboid with any corner at depth ``<= near`` in a camera, or with a
 projected corner beyond ±1e6 px, is not visible in that camera (no pixels, no edge samples
 there).  A frame whose cameras are all
-invalid scores 0 for every valid pose.
+invalid scores 0 for every valid pose, less the pose prior.
+
+Pose prior (:mod:`swarmcap.fitness.priors`, beyond the paper): ``f`` is reduced by a floor
+penalty (shin cuboids below the floor) and a weak pull of the hip rotations and the head
+twist toward neutral, the DOF the silhouettes of cuboids barely constrain.  Both are pure
+functions of the pose, identical in the engine and the reference.
 
 Default weights
 ---------------
@@ -138,6 +143,18 @@ class FitnessConfig:
         Switch a term off in every mode.
     leg_segments, skin_segments : tuple of str
         Segments whose union forms ``M_L`` (against leg labels) and ``M_S`` (against skin).
+    floor_weight : float
+        Floor prior (:mod:`swarmcap.fitness.priors`): fitness lost per metre that the shin
+        cuboids reach below ``floor_z − floor_tolerance``; 0 switches it off.
+    floor_tolerance, floor_z : float
+        [m].
+    neutral_weight : float
+        Weight of the pull of ``neutral_dofs`` toward 0 (:mod:`swarmcap.fitness.priors`);
+        0 switches it off.
+    neutral_dofs : tuple of str
+        DOF names the image barely constrains.
+    neutral_sigma_deg : float
+        Width of that pull [deg].
     """
 
     w1: float = 1.0
@@ -153,9 +170,18 @@ class FitnessConfig:
     leg_segments: tuple[str, ...] = field(
         default=("thigh_l", "shin_l", "thigh_r", "shin_r"))
     skin_segments: tuple[str, ...] = field(default=("forearm_l", "forearm_r"))
+    floor_weight: float = 3.0
+    floor_tolerance: float = 0.01
+    floor_z: float = 0.0
+    neutral_weight: float = 0.01
+    neutral_dofs: tuple[str, ...] = field(
+        default=("hip_l_rotation", "hip_r_rotation", "head_twist"))
+    neutral_sigma_deg: float = 25.0
 
     def __post_init__(self) -> None:
-        for name in ("w1", "w2", "w3", "part_weight", "edge_trunc", "edge_step", "near"):
+        for name in ("w1", "w2", "w3", "part_weight", "edge_trunc", "edge_step", "near",
+                     "floor_weight", "floor_tolerance", "floor_z", "neutral_weight",
+                     "neutral_sigma_deg"):
             v = float(getattr(self, name))
             if not np.isfinite(v):
                 raise ValueError(f"FitnessConfig.{name} must be finite, got {v}")
@@ -170,6 +196,14 @@ class FitnessConfig:
             if unknown:
                 raise ValueError(f"FitnessConfig.{name}: unknown segments {unknown}")
             object.__setattr__(self, name, segs)
+        from swarmcap.body.skeleton import DOF_NAMES
+
+        bad = [d for d in self.neutral_dofs if d not in DOF_NAMES]
+        if bad:
+            raise ValueError(f"FitnessConfig.neutral_dofs: unknown DOF {bad}")
+        if self.neutral_sigma_deg <= 0:
+            raise ValueError("FitnessConfig.neutral_sigma_deg must be > 0")
+        object.__setattr__(self, "neutral_dofs", tuple(self.neutral_dofs))
 
     def terms(self, mode: str) -> tuple[bool, bool, bool]:
         """Which of (f1, f2, f3) count in ``mode`` ("full", "legs" or "arms")."""

@@ -8,7 +8,7 @@ from numpy.typing import NDArray
 
 from swarmcap.body.kinematics import kinematic_tables
 from swarmcap.body.shape import BodyShape, local_corners
-from swarmcap.body.skeleton import LOWER, UPPER, check_poses
+from swarmcap.body.skeleton import DOF, LOWER, SEG, UPPER, check_poses
 from swarmcap.camera.model import Rig
 from swarmcap.errors import InputError
 from swarmcap.fitness.config import (
@@ -20,6 +20,7 @@ from swarmcap.fitness.config import (
     edge_score_lut,
 )
 from swarmcap.fitness.kernel import evaluate_swarm
+from swarmcap.fitness.priors import FOOT_SEGMENTS
 from swarmcap.fitness.reference import cue_masks
 
 FloatArray = NDArray[np.float64]
@@ -90,7 +91,12 @@ class FitnessEngine:
         self._upper = np.ascontiguousarray(UPPER, dtype=np.float64)
         cfg = self.config
         self._fparams = np.array([cfg.w1, cfg.w2, cfg.w3, cfg.part_weight, cfg.edge_trunc,
-                                  cfg.edge_step, cfg.near], dtype=np.float64)
+                                  cfg.edge_step, cfg.near, cfg.floor_weight,
+                                  cfg.floor_tolerance, cfg.floor_z, cfg.neutral_weight,
+                                  1.0 / np.deg2rad(cfg.neutral_sigma_deg) ** 2],
+                                 dtype=np.float64)
+        self._prior_idx = np.array([SEG[s] for s in FOOT_SEGMENTS]
+                                   + [DOF[d] for d in cfg.neutral_dofs], dtype=np.int64)
         self._lut = edge_score_lut(cfg.edge_trunc)
         self._scratch: tuple[np.ndarray, ...] | None = None
         self._frame: tuple[np.ndarray, ...] | None = None
@@ -163,7 +169,8 @@ class FitnessEngine:
             numba.set_num_threads(n_threads)
             evaluate_swarm(q, self._lower, self._upper, *self._kin, self._corners, self._groups,
                            K, dist, R, t, self._sizes, valid, cue_bits, cue_counts, edist,
-                           self._lut, self._fparams, flags, bits, wlo, whi, out, counts, esum)
+                           self._lut, self._fparams, flags, bits, wlo, whi, out, counts, esum,
+                           self._prior_idx)
         finally:
             numba.set_num_threads(old)
         return out, counts, esum

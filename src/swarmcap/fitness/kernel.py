@@ -331,7 +331,7 @@ def _raster_hull(hx, hy, nh, w, h, B, pa, pb, WL, WH):  # type: ignore[no-untype
 def evaluate_swarm(poses, lower, upper, offsets, parents, seg_dof, seg_axis,  # type: ignore[no-untyped-def]
                    seg_sign, corners_local, seg_groups, Ks, dists, Rs, ts, sizes, valid_cams,
                    cue_bits, cue_counts, edge_dist, lut, fparams, flags,
-                   bits, wlo, whi, out, counts, esum):
+                   bits, wlo, whi, out, counts, esum, prior_idx):
     """Score a swarm (numba, parallel over particle chunks).
 
     Parameters
@@ -355,8 +355,10 @@ def evaluate_swarm(poses, lower, upper, offsets, parents, seg_dof, seg_axis,  # 
         Edge-distance maps, rows flattened (row stride W).
     lut : (256,) float64
         Edge score per distance, ``1 − min(d, d_max) / d_max``.
-    fparams : (7,) float64
-        ``w1, w2, w3, part_weight, edge_trunc, edge_step, near``.
+    fparams : (12,) float64
+        ``w1, w2, w3, part_weight, edge_trunc, edge_step, near``, then the pose prior
+        (:mod:`swarmcap.fitness.priors`): ``floor_weight, floor_tolerance, floor_z,
+        neutral_weight, 1 / neutral_sigma²``.
     flags : (4,) int64
         ``use_f1, use_f2, use_f3, write_counts``.
     bits : (T, 3, H, NW) uint64, zero (bit planes: other cuboids, leg group, skin group);
@@ -366,20 +368,22 @@ def evaluate_swarm(poses, lower, upper, offsets, parents, seg_dof, seg_axis,  # 
         Fitness.
     counts : (P, C, 7) int64;  esum : (P, C) float64
         Raw counts, written when ``flags[3]``.
+    prior_idx : (2 + N,) int64
+        The two shin segments (floor prior), then the DOF indices of the neutral prior.
     """
     T = bits.shape[0]
     for chunk in prange(T):
         _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof, seg_axis, seg_sign,
                      corners_local, seg_groups, Ks, dists, Rs, ts, sizes, valid_cams, cue_bits,
                      cue_counts, edge_dist, lut, fparams, flags, bits, wlo, whi, out, counts,
-                     esum)
+                     esum, prior_idx)
 
 
 @njit(cache=True)
 def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type: ignore[no-untyped-def]
                  seg_axis, seg_sign, corners_local, seg_groups, Ks, dists, Rs, ts, sizes,
                  valid_cams, cue_bits, cue_counts, edge_dist, lut, fparams, flags, bits, wlo,
-                 whi, out, counts, esum):
+                 whi, out, counts, esum, prior_idx):
     """Score the particles ``chunk, chunk + T, …`` with scratch slot ``chunk`` (serial)."""
     P = poses.shape[0]
     D = poses.shape[1]
@@ -568,4 +572,21 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
                     counts[p, c, k] = cnt[k]
                 counts[p, c, 6] = n_samp
                 esum[p, c] = s_samp
-        out[p] = total / n_valid if n_valid > 0 else 0.0
+        pen = 0.0
+        if fparams[7] != 0.0:                 # floor: lowest shin corner below the floor
+            zmin = np.inf
+            for j in range(2):
+                sj = prior_idx[j]
+                for k in range(8):
+                    if wc[sj, k, 2] < zmin:
+                        zmin = wc[sj, k, 2]
+            gap = fparams[9] - fparams[8] - zmin
+            if gap > 0.0:
+                pen += fparams[7] * gap
+        if fparams[10] != 0.0:                # neutral pull of the flat DOF
+            acc = 0.0
+            for j in range(2, prior_idx.shape[0]):
+                v = q[prior_idx[j]]
+                acc += v * v
+            pen += fparams[10] * acc * fparams[11]
+        out[p] = (total / n_valid if n_valid > 0 else 0.0) - pen

@@ -49,6 +49,7 @@ from swarmcap.fitness.config import (
     fitness_from_counts,
 )
 from swarmcap.fitness.kernel import MAX_PX
+from swarmcap.fitness.priors import pose_penalty
 
 FloatArray = NDArray[np.float64]
 
@@ -257,5 +258,6 @@ def fitness_reference(poses: FloatArray, rig: Rig, shape: BodyShape, cues: Frame
     config = config or FitnessConfig()
     q = check_poses(poses)
     counts = raw_counts_reference(q, rig, shape, cues, config, mode)
-    return fitness_from_counts(counts, valid_poses(q), np.asarray(cues.valid, dtype=bool),
-                               config, mode)
+    f = fitness_from_counts(counts, valid_poses(q), np.asarray(cues.valid, dtype=bool),
+                            config, mode)
+    return f - pose_penalty(q, shape, config)

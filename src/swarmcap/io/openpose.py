@@ -1,0 +1,52 @@
+"""OpenPose 2D keypoint files (one JSON per frame, as OpenPose and Pose2Sim write them).
+
+Each file holds ``{"people": [{"pose_keypoints_2d": [u0, v0, c0, u1, v1, c1, ...]}, ...]}``
+in pixels of the video (top-left origin) with a confidence in [0, 1].  :data:`BODY25B` maps
+the keypoint names Pose2Sim uses (its ``.trc`` marker names) to the BODY_25B indices.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarmcap.errors import InputError
+
+BODY25B: dict[str, int] = {
+    "Nose": 0, "LShoulder": 5, "RShoulder": 6, "LElbow": 7, "RElbow": 8, "LWrist": 9,
+    "RWrist": 10, "LHip": 11, "RHip": 12, "LKnee": 13, "RKnee": 14, "LAnkle": 15,
+    "RAnkle": 16, "Neck": 17, "Head": 18, "LBigToe": 19, "LSmallToe": 20, "LHeel": 21,
+    "RBigToe": 22, "RSmallToe": 23, "RHeel": 24}
+"""BODY_25B keypoint index of each Pose2Sim keypoint name."""
+
+
+def read_openpose_json(path: str | Path, n_keypoints: int = 25
+                       ) -> list[NDArray[np.float64]]:
+    """The people of one OpenPose JSON file, each ``(n_keypoints, 3)``: u, v [px], confidence.
+
+    Raises
+    ------
+    InputError
+        The file is missing, not JSON, or a person's keypoint list has the wrong length.
+    """
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_text())
+    except OSError as exc:
+        raise InputError(f"{p}: cannot read ({exc.strerror or exc})") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{p}: not JSON ({exc.msg}, line {exc.lineno})") from None
+    people = []
+    for k, person in enumerate(doc.get("people", []) if isinstance(doc, dict) else []):
+        kp = person.get("pose_keypoints_2d") if isinstance(person, dict) else None
+        if not kp:
+            continue
+        a = np.asarray(kp, dtype=np.float64)
+        if a.size != 3 * n_keypoints:
+            raise InputError(f"{p}: person {k} has {a.size} pose_keypoints_2d values, expected "
+                             f"{3 * n_keypoints} ({n_keypoints} keypoints × u, v, confidence)")
+        people.append(a.reshape(n_keypoints, 3))
+    return people
