@@ -3,7 +3,8 @@
 Writes ``DIR/<cam>/{foreground,skin,parts,edges}/NNNNNN.png`` (foreground and skin 0/255,
 parts the label values 0..3, edges the uint8 distance map), ``DIR/<cam>/preview.png``
 (image, mask, parts in colour and distance map side by side, of the first frame written)
-and ``DIR/timing.json`` (mean milliseconds per camera and stage, per frame in total).
+and ``DIR/timing.json`` (mean milliseconds per camera and stage, per frame in total and for
+the multi-view floor-shadow check).
 """
 
 from __future__ import annotations
@@ -141,8 +142,10 @@ def cues_command(
         for wm in caught:
             n_warn += 1
             typer.echo(f"warning: {wm.message}", err=True)
-    timing = {"ms_per_camera": {k: v for k, v in ext.timing_summary().items() if k != "total"},
-              "ms_per_frame": ext.timing_summary().get("total", float("nan")),
+    summ = ext.timing_summary()
+    timing = {"ms_per_camera": {k: v for k, v in summ.items() if k not in ("total", "floor")},
+              "ms_per_frame": summ.get("total", float("nan")),
+              "floor_check_ms_per_frame": summ.get("floor", 0.0),
               "frames": [rng.start, rng.stop], "cameras": names, "method": method,
               "threads": ext.threads, "warnings": n_warn, "machine": platform.processor()
               or platform.machine(), "cache_key": ext.key()}

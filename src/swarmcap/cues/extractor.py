@@ -658,8 +658,8 @@ class CueExtractor:
         return cues
 
     def timing_summary(self) -> dict[str, float]:
-        """Mean milliseconds per call of each stage (foreground/skin/parts/edges per camera,
-        total per frame)."""
+        """Mean milliseconds per call of each stage (classify/foreground/skin/parts/edges per
+        camera; floor check and total per frame)."""
         return {k: float(np.mean(v)) for k, v in self.timings.items() if v}
 
 

@@ -39,7 +39,8 @@ invalid scores 0 for every valid pose, less the pose prior.
 
 Pose prior (:mod:`swarmcap.fitness.priors`, beyond the paper): ``f`` is reduced by a floor
 penalty (shin cuboids below the floor) and a weak pull of the hip rotations and the head
-twist toward neutral, the DOF the silhouettes of cuboids barely constrain.  Both are pure
+twist and the torso twist toward neutral, the DOF the silhouettes of cuboids barely
+constrain.  Both are pure
 functions of the pose, identical in the engine and the reference.
 
 Default weights
@@ -175,7 +176,7 @@ class FitnessConfig:
     floor_z: float = 0.0
     neutral_weight: float = 0.01
     neutral_dofs: tuple[str, ...] = field(
-        default=("hip_l_rotation", "hip_r_rotation", "head_twist"))
+        default=("hip_l_rotation", "hip_r_rotation", "head_twist", "torso_twist"))
     neutral_sigma_deg: float = 25.0
 
     def __post_init__(self) -> None:
