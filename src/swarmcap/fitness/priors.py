@@ -21,15 +21,15 @@ toe off).  Only penetration counts: feet in the air (swing, running, jumping) co
 Neutral
 -------
 Some DOF barely change the silhouettes of cuboids: the rotation of a thigh about its own axis
-while the knee is straight, the twist of the (nearly square) head box.  And the pelvis yaw is
-weakly seen (a 19 × 11 cm box): in a turn the estimate lagged 20–40° behind while the torso
-twist compensated (+25°) and kept the shoulders right; with the hips beside a pelvis turned
-that far, the legs swapped.  Pulling the torso twist toward 0 makes the pelvis follow the
-shoulders (GLPSO 200×20, gait capture, seed 1: 74.9 mm with a leg swap → 44.1 mm, none).  The image terms are
+while the knee is straight, the twist of the (nearly square) head box.  The image terms are
 flat in them, so the swarm lets them drift (measured: hip rotation errors of 24–34° on the
-Qualisys-driven benchmark capture with GLPSO 300×20, where flexion errors were 4°).  A weak
-Gaussian pull toward the neutral angle 0 fixes the flat directions and barely moves the
-observable ones:
+Qualisys-driven benchmark capture with GLPSO 300×20, where flexion errors were 4°).  The
+pelvis yaw is weakly seen too (a 19 × 11 cm box): in a turn its estimate lagged 20–40° while
+the torso twist compensated (+25°) and kept the shoulders right, and with the hips beside a
+pelvis turned that far the legs swapped; pulling the torso twist toward 0 makes the pelvis
+follow the shoulders (GLPSO 200×20, gait capture, seed 1: 74.9 mm with a leg swap → 44.1 mm
+without).  A weak Gaussian pull toward the neutral angle 0 fixes the flat directions and
+barely moves the observable ones:
 
 ``penalty = neutral_weight · Σ_k (q_k / neutral_sigma)²``  over ``neutral_dofs``.
 """
