@@ -71,6 +71,8 @@ def main() -> None:
     ap.add_argument("--work", type=Path, default=None)
     ap.add_argument("--captures", nargs="*", default=["gait", "qualisys"])
     ap.add_argument("--budgets", nargs="*", default=None, help="e.g. 300x20 100x10")
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the runs already in --out (same frames) and run only the rest")
     args = ap.parse_args()
     from swarmcap.evaluate.metrics import aggregate
 
@@ -94,6 +96,19 @@ def main() -> None:
             for s in range(seeds) for name, p in caps.items() for (n, it) in budgets
             for m in METHODS]
     rows: list[dict[str, Any]] = []
+    elapsed_before = 0.0
+    if args.resume and args.out.exists():
+        import json
+
+        old = json.loads(args.out.read_text())
+        if old.get("frames") != frames:
+            raise SystemExit(f"{args.out}: made with {old.get('frames')} frames, not {frames}")
+        rows = [r for cap_res in old.get("results", {}).values() for v in cap_res.values()
+                for r in v["per_seed"]]
+        elapsed_before = float(old.get("elapsed_s", 0.0))
+        done = {(r["capture"], r["label"], r["seed"]) for r in rows}
+        jobs = [j for j in jobs if (j[1], f"{j[2]}-{j[3]}x{j[4]}", j[5]) not in done]
+        print(f"resuming: {len(rows)} runs kept from {args.out}, {len(jobs)} to go", flush=True)
     t0 = time.perf_counter()
     doc: dict[str, Any] = {"machine": machine(), "frames": frames, "seeds": seeds,
                            "size": "960x540", "work": str(work)}
@@ -120,7 +135,7 @@ def main() -> None:
                               < r[f"pso-{n}x{it}"]["mean_error_mm"]["mean"])
                 for (n, it) in budgets if f"glpso-{n}x{it}" in r and f"pso-{n}x{it}" in r}
             for c, r in results.items()}
-        doc["elapsed_s"] = time.perf_counter() - t0
+        doc["elapsed_s"] = elapsed_before + time.perf_counter() - t0
         write_json(args.out, doc)
 
     if args.jobs > 1:

@@ -128,6 +128,39 @@ def test_threads_and_batch_size_do_not_change_results() -> None:
     assert two.evaluate(np.zeros((0, 26))).shape == (0,)
 
 
+@pytest.mark.parametrize("mode,group", [("legs", "legs"), ("arms", "arms"), ("full", "torso")])
+def test_swarm_sharing_cuboids_is_bit_identical(mode: str, group: str) -> None:
+    """A local-stage swarm (only one DOF group moves) draws the shared cuboids once per
+    call; fitness and counts equal those of the poses scored one by one, and the reference."""
+    from swarmcap.body import GROUPS
+    from swarmcap.body.kinematics import kinematic_tables
+    from swarmcap.fitness.kernel import shared_segments
+
+    rng = np.random.default_rng(14)
+    rig = mixed_rig()
+    cfg = FitnessConfig()
+    cues = model_cues(true_pose(), rig, SHAPE, rng, jitter=1, shift=2, flip=0.05)
+    eng = FitnessEngine(rig, SHAPE, cfg)
+    eng.set_frame(cues)
+    idx = GROUPS[group]
+    poses = np.repeat(true_pose()[None], 13, axis=0)
+    poses[1:, idx] += rng.normal(0.0, 0.3, size=(12, idx.size))
+    poses = np.clip(poses, LOWER, UPPER)
+    poses[4, 0] = np.nan  # an invalid pose does not spoil the sharing
+    fixed = np.zeros(len(SEG), dtype=np.bool_)
+    parents, seg_dof, _, _ = kinematic_tables()
+    assert shared_segments(poses, LOWER, UPPER, parents, seg_dof, fixed) == 0
+    moving = {"legs": {"thigh_l", "thigh_r", "shin_l", "shin_r"},
+              "arms": {"upper_arm_l", "upper_arm_r", "forearm_l", "forearm_r"},
+              "torso": set(SEG)}[group]
+    assert {s for s in SEG if not fixed[SEG[s]]} == moving
+    batch = eng.evaluate(poses, mode)
+    single = np.array([eng.evaluate(q, mode)[0] for q in poses])
+    np.testing.assert_array_equal(batch, single)
+    np.testing.assert_array_equal(eng.evaluate(poses, mode), batch)  # scratch left clean
+    assert_same_counts(eng, poses, rig, cues, cfg, mode)
+
+
 def test_invalid_poses_score_minus_inf() -> None:
     rng = np.random.default_rng(14)
     rig = demo_rig((160, 90))

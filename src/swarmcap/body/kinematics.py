@@ -125,23 +125,44 @@ def fk_pose_into(q: FloatArray, offsets: FloatArray, parents: NDArray[np.int64],
                     rot[s, r, c] = v
 
 
+@njit(cache=True)
+def _fk_into(q: FloatArray, p: int, offsets: FloatArray, parents: NDArray[np.int64],
+             seg_dof: NDArray[np.int64], seg_axis: NDArray[np.int64],
+             seg_sign: FloatArray, out: FloatArray) -> None:
+    """Transforms ``out[p]`` (S, 4, 4) of pose ``q[p]``."""
+    S = offsets.shape[0]
+    rot = np.empty((S, 3, 3))
+    pos = np.empty((S, 3))
+    fk_pose_into(q[p], offsets, parents, seg_dof, seg_axis, seg_sign, rot, pos)
+    for s in range(S):
+        for r in range(3):
+            for c in range(3):
+                out[p, s, r, c] = rot[s, r, c]
+            out[p, s, r, 3] = pos[s, r]
+            out[p, s, 3, r] = 0.0
+        out[p, s, 3, 3] = 1.0
+
+
 @njit(cache=True, parallel=True)
 def _fk_batch(q: FloatArray, offsets: FloatArray, parents: NDArray[np.int64],
               seg_dof: NDArray[np.int64], seg_axis: NDArray[np.int64],
               seg_sign: FloatArray, out: FloatArray) -> None:
-    P = q.shape[0]
-    S = offsets.shape[0]
-    for p in prange(P):
-        rot = np.empty((S, 3, 3))
-        pos = np.empty((S, 3))
-        fk_pose_into(q[p], offsets, parents, seg_dof, seg_axis, seg_sign, rot, pos)
-        for s in range(S):
-            for r in range(3):
-                for c in range(3):
-                    out[p, s, r, c] = rot[s, r, c]
-                out[p, s, r, 3] = pos[s, r]
-                out[p, s, 3, r] = 0.0
-            out[p, s, 3, 3] = 1.0
+    for p in prange(q.shape[0]):
+        _fk_into(q, p, offsets, parents, seg_dof, seg_axis, seg_sign, out)
+
+
+@njit(cache=True)
+def _fk_serial(q: FloatArray, offsets: FloatArray, parents: NDArray[np.int64],
+               seg_dof: NDArray[np.int64], seg_axis: NDArray[np.int64],
+               seg_sign: FloatArray, out: FloatArray) -> None:
+    for p in range(q.shape[0]):
+        _fk_into(q, p, offsets, parents, seg_dof, seg_axis, seg_sign, out)
+
+
+PARALLEL_FK_MIN = 64
+"""Fewer poses than this are solved serially: a parallel launch costs more than it saves,
+and a parallel region started from a worker thread (the cue extractor's cameras) makes
+OpenMP start another team whose spinning threads slow the fitness kernel down."""
 
 
 def kinematic_tables() -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64],
@@ -155,14 +176,16 @@ def kinematic_tables() -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np
 
 
 def forward_kinematics(poses: FloatArray, shape: BodyShape) -> FloatArray:
-    """Segment transforms ``(P, 11, 4, 4)`` for poses ``(P, 26)`` (numba, parallel).
+    """Segment transforms ``(P, 11, 4, 4)`` for poses ``(P, 26)`` (numba; parallel from
+    :data:`PARALLEL_FK_MIN` poses on).
 
     Same result as :func:`forward_kinematics_reference` to rounding (≤ 1e-12 m).
     """
     q = np.ascontiguousarray(check_poses(poses))
     out = np.empty((q.shape[0], N_SEGMENTS, 4, 4))
     parents, seg_dof, seg_axis, seg_sign = kinematic_tables()
-    _fk_batch(q, np.ascontiguousarray(shape.offsets), parents, seg_dof, seg_axis, seg_sign, out)
+    fk = _fk_batch if q.shape[0] >= PARALLEL_FK_MIN else _fk_serial
+    fk(q, np.ascontiguousarray(shape.offsets), parents, seg_dof, seg_axis, seg_sign, out)
     return out
 
 

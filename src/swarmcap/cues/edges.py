@@ -112,7 +112,11 @@ def dilate_disk(mask: NDArray[np.bool_], r: int) -> NDArray[np.bool_]:
     hs, ws = -(-h // f), -(-w // f)
     big = np.zeros((hs * f, ws * f), np.uint8)
     big[:h, :w] = crop
-    small = big.reshape(hs, f, ws, f).max(axis=(1, 3))
+    small = big[0::f, 0::f].copy()  # max-pool by f: f² strided maxima (a 4-D reduce is slow)
+    for a in range(f):
+        for b in range(f):
+            if a or b:
+                np.maximum(small, big[a::f, b::f], out=small)
     small = cv2.dilate(small, k, borderType=cv2.BORDER_CONSTANT, borderValue=0)
     up = np.repeat(np.repeat(small, f, axis=0), f, axis=1)[:h, :w]
     out[y0:y1, x0:x1] = up > 0

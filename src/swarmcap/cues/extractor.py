@@ -58,6 +58,7 @@ from swarmcap.cues.skin import (
     SKIN_REGION_SEGMENTS,
     SkinModel,
     default_skin_model,
+    project_cuboids,
     segment_masks,
     skin_samples_from_pose,
 )
@@ -256,6 +257,7 @@ class CueExtractor:
         self._pool: Any = None
         self._floor: FloorMaps | None = None
         self._knees: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        self._proj: tuple[NDArray[np.float64], list[NDArray[np.float64] | None]] | None = None
         self.config = config or CueConfig()
         self.skin = skin if skin is not None else default_skin_model()
         self.skin.threshold = self.config.skin_threshold
@@ -385,7 +387,21 @@ class CueExtractor:
             return None
         from swarmcap.body import SEGMENTS
 
-        return segment_masks(self.rig[c], pose, self.shape, SEGMENTS)
+        return segment_masks(self.rig[c], pose, self.shape, SEGMENTS, self.projected(c, pose))
+
+    def projected(self, c: int, pose: np.ndarray) -> NDArray[np.float64]:
+        """:func:`~swarmcap.cues.skin.project_cuboids` of ``pose`` in camera ``c``, (S, 8, 2)
+        [px] (kept for the last pose: the prior, skin region and leg split all ask)."""
+        p = np.asarray(pose, np.float64)
+        cached = self._proj
+        if cached is None or not np.array_equal(cached[0], p):
+            cached = (p.copy(), [None] * len(self.models))
+            self._proj = cached
+        got = cached[1][c]
+        if got is None:
+            got = project_cuboids(self.rig[c], p, self.shape)
+            cached[1][c] = got
+        return got
 
     def knees(self, pose: np.ndarray | None) -> NDArray[np.float64] | None:
         """World knee centres ``(2, 3)`` [m] of a pose (None without pose or body shape;
@@ -413,7 +429,7 @@ class CueExtractor:
         if pose is None or self.rig is None or self.shape is None:
             return None
         return self._dilated(c, segment_masks(self.rig[c], pose, self.shape,
-                                              SKIN_REGION_SEGMENTS))
+                                              SKIN_REGION_SEGMENTS, self.projected(c, pose)))
 
     def _dilated(self, c: int, m: NDArray[np.bool_] | None) -> NDArray[np.bool_] | None:
         if m is None:

@@ -310,30 +310,45 @@ SKIN_REGION_SEGMENTS = ("head", "upper_arm_l", "upper_arm_r", "forearm_l", "fore
 """Cuboids near which skin can be seen (face, neck, bare arms, hands)."""
 
 
-def segment_masks(camera: object, pose: np.ndarray, shape: object,
-                  segments: Sequence[str]) -> NDArray[np.bool_]:
+def project_cuboids(camera: object, pose: np.ndarray, shape: object) -> NDArray[np.float64]:
+    """Projected corners of all cuboids of ``pose`` in one camera, ``(S, 8, 2)`` [px]
+    (NaN where a corner cannot be projected)."""
+    from swarmcap.body import cuboid_corners
+
+    corners = cuboid_corners(np.asarray(pose, np.float64)[None], shape)[0]  # type: ignore[arg-type]
+    S = corners.shape[0]
+    return camera.project(corners.reshape(-1, 3)).reshape(S, 8, 2)  # type: ignore[attr-defined, no-any-return]
+
+
+def segment_masks(camera: object, pose: np.ndarray | None, shape: object,
+                  segments: Sequence[str],
+                  projected: NDArray[np.float64] | None = None) -> NDArray[np.bool_]:
     """Union of the projected hulls of the named cuboids of ``pose`` in one camera.
 
     Parameters
     ----------
     camera : swarmcap.camera.Camera
     pose : ndarray (26,)
+        Unused when ``projected`` is given.
     shape : swarmcap.body.BodyShape
     segments : names from :data:`swarmcap.body.SEGMENTS`
+    projected : ndarray (S, 8, 2), optional
+        :func:`project_cuboids` of the pose in this camera, when already computed.
 
     Returns
     -------
     ndarray (H, W) bool
     """
-    from swarmcap.body import SEG, cuboid_corners
+    from swarmcap.body import SEG
 
-    corners = cuboid_corners(np.asarray(pose, np.float64)[None], shape)[0]  # type: ignore[arg-type]
+    if projected is None:
+        assert pose is not None
+        projected = project_cuboids(camera, pose, shape)
     w, h = camera.size  # type: ignore[attr-defined]
     out = np.zeros((h, w), np.uint8)
     lim = 4 * max(h, w)
-    idx = [SEG[s] for s in segments]
-    px_all = camera.project(corners[idx].reshape(-1, 3)).reshape(len(idx), 8, 2)  # type: ignore[attr-defined]
-    for px in px_all:  # one image for all hulls: no full-size temporaries per segment
+    for s in segments:  # one image for all hulls: no full-size temporaries per segment
+        px = projected[SEG[s]]
         px = px[np.all(np.isfinite(px), axis=1)]
         if len(px) >= 3:
             hull = cv2.convexHull(np.round(np.clip(px, -lim, lim)).astype(np.int32))

@@ -24,6 +24,8 @@ from swarmcap.fitness.priors import FOOT_SEGMENTS
 from swarmcap.fitness.reference import cue_masks
 
 FloatArray = NDArray[np.float64]
+CHUNKS_PER_THREAD = 4
+"""Particle chunks per numba thread in one :meth:`FitnessEngine.evaluate` call."""
 
 
 def pack_rows(masks: NDArray[np.bool_], n_words: int) -> NDArray[np.uint64]:
@@ -99,6 +101,14 @@ class FitnessEngine:
                                    + [DOF[d] for d in cfg.neutral_dofs], dtype=np.int64)
         self._lut = edge_score_lut(cfg.edge_trunc)
         self._scratch: tuple[np.ndarray, ...] | None = None
+        C, S = len(rig), len(SEG)
+        # cuboids shared by a whole swarm (GLPSO's local stages), drawn once per call
+        self._base = (np.zeros(S, dtype=np.bool_),
+                      np.zeros((C, N_GROUPS, self.H, self.n_words), dtype=np.uint64),
+                      np.full((C, self.H), 1 << 40, dtype=np.int64),
+                      np.full((C, self.H), -1, dtype=np.int64),
+                      np.zeros((C, 2), dtype=np.int64), np.zeros((C, S), dtype=np.int64),
+                      np.zeros((C, S), dtype=np.float64))
         self._frame: tuple[np.ndarray, ...] | None = None
 
     # ------------------------------------------------------------------ frame
@@ -125,14 +135,14 @@ class FitnessEngine:
             raise InputError(f"fitness cues: field valid has shape {valid.shape}, expected ({C},)")
         masks = cue_masks(cues)[:, :, : self.H, : self.W]  # (C, 3, H, W), padding cleared
         bits = np.ascontiguousarray(pack_rows(masks, self.n_words))
-        counts = np.ascontiguousarray(masks.reshape(C, N_GROUPS, -1).sum(axis=2), dtype=np.int64)
+        counts = np.ascontiguousarray(np.bitwise_count(bits).sum(axis=(2, 3)), dtype=np.int64)
         edist = np.ascontiguousarray(np.asarray(cues.edge_dist)[:, : self.H, : self.W],
                                      dtype=np.uint8).reshape(C, self.H * self.W)
         self._frame = (bits, counts, edist, np.ascontiguousarray(valid))
 
     # ------------------------------------------------------------------ scoring
     def _get_scratch(self, n_threads: int) -> tuple[np.ndarray, ...]:
-        """Per-chunk scratch (views of the first ``n_threads`` slots; grown, never shrunk)."""
+        """Per-chunk scratch (views of the first ``n`` slots; grown, never shrunk)."""
         if self._scratch is None or self._scratch[0].shape[0] < n_threads:
             H = self.H
             self._scratch = (
@@ -161,17 +171,24 @@ class FitnessEngine:
             return out, counts, esum
         n_threads = self.threads or numba.get_num_threads()
         n_threads = max(1, min(n_threads, P))
-        bits, wlo, whi = self._get_scratch(n_threads)
+        # more chunks than threads, handed out one at a time: a thread slowed down by other
+        # work on the machine (image decoding, the cue threads) then holds up one small
+        # chunk, not half the swarm; results do not depend on the chunking
+        n_chunks = 1 if n_threads == 1 else min(P, CHUNKS_PER_THREAD * n_threads)
+        bits, wlo, whi = self._get_scratch(n_chunks)
         cue_bits, cue_counts, edist, valid = self._frame
         K, dist, R, t = self._cams
         old = numba.get_num_threads()
+        old_chunk = numba.get_parallel_chunksize()
         try:
             numba.set_num_threads(n_threads)
+            numba.set_parallel_chunksize(1)
             evaluate_swarm(q, self._lower, self._upper, *self._kin, self._corners, self._groups,
                            K, dist, R, t, self._sizes, valid, cue_bits, cue_counts, edist,
                            self._lut, self._fparams, flags, bits, wlo, whi, out, counts, esum,
-                           self._prior_idx)
+                           self._prior_idx, self._base)
         finally:
+            numba.set_parallel_chunksize(old_chunk)
             numba.set_num_threads(old)
         return out, counts, esum
 

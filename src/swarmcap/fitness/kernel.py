@@ -327,11 +327,163 @@ def _raster_hull(hx, hy, nh, w, h, B, pa, pb, WL, WH):  # type: ignore[no-untype
     return rr0, rr1
 
 
+@njit(cache=True)
+def _project_cuboid(wc, s, K, k1, k2, p1, p2, k3, Rc, tc, near, px, py):  # type: ignore[no-untyped-def]
+    """Project the 8 world corners ``wc[s]`` into ``px``, ``py`` (lens distortion on).
+
+    Returns False when the cuboid is not visible in this camera (a corner at depth
+    ``<= near``, or projected beyond ±MAX_PX px / NaN); same operation order as
+    :meth:`swarmcap.camera.Camera.project`."""
+    for k in range(8):
+        X0 = wc[s, k, 0]
+        X1 = wc[s, k, 1]
+        X2 = wc[s, k, 2]
+        # same operation order as Camera.to_camera (X @ R.T + t)
+        xc0 = X0 * Rc[0, 0] + X1 * Rc[0, 1] + X2 * Rc[0, 2] + tc[0]
+        xc1 = X0 * Rc[1, 0] + X1 * Rc[1, 1] + X2 * Rc[1, 2] + tc[1]
+        z = X0 * Rc[2, 0] + X1 * Rc[2, 1] + X2 * Rc[2, 2] + tc[2]
+        if not (z > near):
+            return False
+        x = xc0 / z
+        y = xc1 / z
+        r2 = x * x + y * y
+        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+        px[k] = K[0, 0] * xd + K[0, 1] * yd + K[0, 2]
+        py[k] = K[1, 1] * yd + K[1, 2]
+        if not (abs(px[k]) <= MAX_PX and abs(py[k]) <= MAX_PX):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _planes(gmask, use3):  # type: ignore[no-untyped-def]
+    """Bit planes of a cuboid with group mask ``gmask``: (first, second or -1).
+
+    Planes: 0 = neither legs nor skin, 1 = legs, 2 = skin; the model of all cuboids is
+    their OR."""
+    if not use3:
+        gmask &= 3
+    pa = 1 if gmask & 2 else (2 if gmask & 4 else 0)
+    pb = 2 if (gmask & 6) == 6 else -1
+    return pa, pb
+
+
+@njit(cache=True)
+def _cuboids_into(wc, s_from_fixed, fixed, seg_groups, c, w, h, Ks, dists, Rs, ts, edist,
+                  stride, step, lut, near, use2, use3, B, WL, WH, px, py, order, hx, hy,
+                  seg_ns, seg_ss):  # type: ignore[no-untyped-def]
+    """Rasterise the cuboids of one pose in camera ``c`` into planes ``B`` (rows ``WL``/``WH``).
+
+    Only the cuboids with ``fixed[s] == s_from_fixed`` are drawn.  The f2 samples of cuboid
+    ``s`` go to ``seg_ns[s]``, ``seg_ss[s]`` (0 when not visible).  Returns the first and
+    last row that got pixels (``2**40, -1`` when none)."""
+    S = wc.shape[0]
+    big = np.int64(1) << 40
+    K = Ks[c]
+    k1 = dists[c, 0]
+    k2 = dists[c, 1]
+    p1 = dists[c, 2]
+    p2 = dists[c, 3]
+    k3 = dists[c, 4]
+    Rc = Rs[c]
+    tc = ts[c]
+    ra = big
+    rb = np.int64(-1)
+    for s in range(S):
+        if fixed[s] != s_from_fixed:
+            continue
+        seg_ns[s] = 0
+        seg_ss[s] = 0.0
+        if not _project_cuboid(wc, s, K, k1, k2, p1, p2, k3, Rc, tc, near, px, py):
+            continue
+        nh = convex_hull_into(px, py, 8, order, hx, hy)
+        if use2:
+            ns, ss = _sample_edges(hx, hy, nh, w, h, edist, stride, step, lut)
+            seg_ns[s] = ns
+            seg_ss[s] = ss
+        if nh < 3:
+            continue
+        pa, pb = _planes(seg_groups[s], use3)
+        rr0, rr1 = _raster_hull(hx, hy, nh, w, h, B, pa, pb, WL, WH)
+        if rr1 >= 0:
+            if rr0 < ra:
+                ra = rr0
+            if rr1 > rb:
+                rb = rr1
+    return ra, rb
+
+
+@njit(cache=True)
+def _corners_into(q, offsets, parents, seg_dof, seg_axis, seg_sign, corners_local, rot, pos,
+                  wc):  # type: ignore[no-untyped-def]
+    """World corners ``wc`` (S, 8, 3) [m] of pose ``q`` (FK into ``rot``, ``pos``)."""
+    S = offsets.shape[0]
+    fk_pose_into(q, offsets, parents, seg_dof, seg_axis, seg_sign, rot, pos)
+    for s in range(S):
+        for k in range(8):
+            for r in range(3):
+                acc = pos[s, r]
+                for m in range(3):
+                    acc += rot[s, r, m] * corners_local[s, k, m]
+                wc[s, k, r] = acc
+
+
+@njit(cache=True)
+def _in_bounds(q, lower, upper):  # type: ignore[no-untyped-def]
+    """Every DOF within its bounds (False for NaN too)."""
+    for d in range(q.shape[0]):
+        v = q[d]
+        if not (v >= lower[d] and v <= upper[d]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def shared_segments(poses, lower, upper, parents, seg_dof, fixed):  # type: ignore[no-untyped-def]
+    """Mark in ``fixed`` (S,) the cuboids that are the same for every valid pose of a swarm.
+
+    A cuboid's corners depend on the root translation ``q[0:3]`` and the rotational DOF of
+    the segment and its ancestors; when all of those are equal across the valid poses its
+    corners are bit-identical, so it can be rasterised once for the whole call (the local
+    stages of GLPSO move the legs or the arms only).  Returns the index of the first valid
+    pose (-1: fewer than 2 valid poses, nothing marked)."""
+    P = poses.shape[0]
+    D = poses.shape[1]
+    S = parents.shape[0]
+    for s in range(S):
+        fixed[s] = False
+    p0 = -1
+    n_ok = 0
+    same = np.ones(D, dtype=np.bool_)
+    for p in range(P):
+        if not _in_bounds(poses[p], lower, upper):
+            continue
+        n_ok += 1
+        if p0 < 0:
+            p0 = p
+            continue
+        for d in range(D):
+            if poses[p, d] != poses[p0, d]:
+                same[d] = False
+    if n_ok < 2:
+        return -1
+    for s in range(S):  # parents come before their children
+        ok = same[0] and same[1] and same[2] if parents[s] < 0 else fixed[parents[s]]
+        for k in range(seg_dof.shape[1]):
+            d = seg_dof[s, k]
+            if d >= 0 and not same[d]:
+                ok = False
+        fixed[s] = ok
+    return p0
+
+
 @njit(cache=True, parallel=True)
 def evaluate_swarm(poses, lower, upper, offsets, parents, seg_dof, seg_axis,  # type: ignore[no-untyped-def]
                    seg_sign, corners_local, seg_groups, Ks, dists, Rs, ts, sizes, valid_cams,
                    cue_bits, cue_counts, edge_dist, lut, fparams, flags,
-                   bits, wlo, whi, out, counts, esum, prior_idx):
+                   bits, wlo, whi, out, counts, esum, prior_idx, base):
     """Score a swarm (numba, parallel over particle chunks).
 
     Parameters
@@ -370,23 +522,74 @@ def evaluate_swarm(poses, lower, upper, offsets, parents, seg_dof, seg_axis,  # 
         Raw counts, written when ``flags[3]``.
     prior_idx : (2 + N,) int64
         The two shin segments (floor prior), then the DOF indices of the neutral prior.
+    base : tuple
+        Scratch for the cuboids shared by the whole swarm (:func:`shared_segments`), drawn
+        once before the particles: ``(fixed (S,) bool, bits (C, 3, H, NW) uint64 zero,
+        wlo, whi (C, H) int64, rows (C, 2) int64, ns (C, S) int64, ss (C, S) float64)``,
+        left in its initial state on return.  The particles then draw only their own
+        cuboids and OR the shared planes in while counting; the shared cuboids' f2 samples
+        are added in the same cuboid order, so the result is bit-identical to drawing all.
     """
     T = bits.shape[0]
+    fixed, bbits, bwl, bwh, brows, bns, bss = base
+    C = Ks.shape[0]
+    S = offsets.shape[0]
+    p0 = shared_segments(poses, lower, upper, parents, seg_dof, fixed)
+    n_fixed = 0
+    for s in range(S):
+        if fixed[s]:
+            n_fixed += 1
+    big = np.int64(1) << 40
+    for c in range(C):
+        brows[c, 0] = big
+        brows[c, 1] = -1
+    if n_fixed > 0:
+        rot = np.empty((S, 3, 3))
+        pos = np.empty((S, 3))
+        wc = np.empty((S, 8, 3))
+        px = np.empty(8)
+        py = np.empty(8)
+        order = np.empty(8, dtype=np.int64)
+        hx = np.empty(16)
+        hy = np.empty(16)
+        stride = edge_dist.shape[1] // bits.shape[2]
+        _corners_into(poses[p0], offsets, parents, seg_dof, seg_axis, seg_sign, corners_local,
+                      rot, pos, wc)
+        for c in range(C):
+            if not valid_cams[c]:
+                continue
+            ra, rb = _cuboids_into(wc, True, fixed, seg_groups, c, sizes[c, 0], sizes[c, 1],
+                                   Ks, dists, Rs, ts, edge_dist[c], stride, fparams[5], lut,
+                                   fparams[6], flags[1] != 0, flags[2] != 0, bbits[c], bwl[c],
+                                   bwh[c], px, py, order, hx, hy, bns[c], bss[c])
+            brows[c, 0] = ra
+            brows[c, 1] = rb
     for chunk in prange(T):
         _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof, seg_axis, seg_sign,
                      corners_local, seg_groups, Ks, dists, Rs, ts, sizes, valid_cams, cue_bits,
                      cue_counts, edge_dist, lut, fparams, flags, bits, wlo, whi, out, counts,
-                     esum, prior_idx)
+                     esum, prior_idx, fixed, n_fixed, bbits, bwl, bwh, brows, bns, bss)
+    if n_fixed > 0:  # leave the shared scratch as found
+        for c in range(C):
+            for r in range(brows[c, 0], brows[c, 1] + 1):
+                for ww in range(bwl[c, r], bwh[c, r] + 1):
+                    bbits[c, 0, r, ww] = np.uint64(0)
+                    bbits[c, 1, r, ww] = np.uint64(0)
+                    bbits[c, 2, r, ww] = np.uint64(0)
+                bwl[c, r] = big
+                bwh[c, r] = -1
+        for s in range(S):
+            fixed[s] = False
 
 
 @njit(cache=True)
 def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type: ignore[no-untyped-def]
                  seg_axis, seg_sign, corners_local, seg_groups, Ks, dists, Rs, ts, sizes,
                  valid_cams, cue_bits, cue_counts, edge_dist, lut, fparams, flags, bits, wlo,
-                 whi, out, counts, esum, prior_idx):
+                 whi, out, counts, esum, prior_idx, fixed, n_fixed, bbits, bwl, bwh, brows,
+                 bns, bss):
     """Score the particles ``chunk, chunk + T, …`` with scratch slot ``chunk`` (serial)."""
     P = poses.shape[0]
-    D = poses.shape[1]
     S = offsets.shape[0]
     C = Ks.shape[0]
     T = bits.shape[0]
@@ -405,7 +608,6 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
     for c in range(C):
         if valid_cams[c]:
             n_valid += 1
-    big = np.int64(1) << 40
     rot = np.empty((S, 3, 3))
     pos = np.empty((S, 3))
     wc = np.empty((S, 8, 3))
@@ -415,17 +617,14 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
     hx = np.empty(16)
     hy = np.empty(16)
     cnt = np.empty(6, dtype=np.int64)
+    seg_ns = np.zeros(S, dtype=np.int64)
+    seg_ss = np.zeros(S)
     B = bits[chunk]
     WL = wlo[chunk]
     WH = whi[chunk]
     for p in range(chunk, P, T):
         q = poses[p]
-        ok = True
-        for d in range(D):
-            v = q[d]
-            if not (v >= lower[d] and v <= upper[d]):  # False for NaN too
-                ok = False
-        if not ok:
+        if not _in_bounds(q, lower, upper):
             out[p] = -np.inf
             if write:
                 for c in range(C):
@@ -433,14 +632,8 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
                         counts[p, c, k] = 0
                     esum[p, c] = 0.0
             continue
-        fk_pose_into(q, offsets, parents, seg_dof, seg_axis, seg_sign, rot, pos)
-        for s in range(S):
-            for k in range(8):
-                for r in range(3):
-                    acc = pos[s, r]
-                    for m in range(3):
-                        acc += rot[s, r, m] * corners_local[s, k, m]
-                    wc[s, k, r] = acc
+        _corners_into(q, offsets, parents, seg_dof, seg_axis, seg_sign, corners_local, rot,
+                      pos, wc)
         total = 0.0
         for c in range(C):
             if not valid_cams[c]:
@@ -449,68 +642,22 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
                         counts[p, c, k] = 0
                     esum[p, c] = 0.0
                 continue
-            w = sizes[c, 0]
-            h = sizes[c, 1]
-            K = Ks[c]
-            k1 = dists[c, 0]
-            k2 = dists[c, 1]
-            p1 = dists[c, 2]
-            p2 = dists[c, 3]
-            k3 = dists[c, 4]
-            Rc = Rs[c]
-            tc = ts[c]
-            ra = big
-            rb = np.int64(-1)
+            ra, rb = _cuboids_into(wc, False, fixed, seg_groups, c, sizes[c, 0], sizes[c, 1],
+                                   Ks, dists, Rs, ts, edge_dist[c], stride, step, lut, near,
+                                   use2, use3, B, WL, WH, px, py, order, hx, hy, seg_ns,
+                                   seg_ss)
+            # f2 samples summed in cuboid order, shared cuboids included (bit-identical to
+            # drawing every cuboid here)
             n_samp = 0
             s_samp = 0.0
             for s in range(S):
-                # bit planes: 0 = neither legs nor skin, 1 = legs, 2 = skin; the model
-                # of all cuboids is their OR
-                gmask = seg_groups[s]
-                if not use3:
-                    gmask &= 3
-                pa = 1 if gmask & 2 else (2 if gmask & 4 else 0)
-                pb = 2 if (gmask & 6) == 6 else -1
-                vis = True
-                for k in range(8):
-                    X0 = wc[s, k, 0]
-                    X1 = wc[s, k, 1]
-                    X2 = wc[s, k, 2]
-                    # same operation order as Camera.to_camera (X @ R.T + t)
-                    xc0 = X0 * Rc[0, 0] + X1 * Rc[0, 1] + X2 * Rc[0, 2] + tc[0]
-                    xc1 = X0 * Rc[1, 0] + X1 * Rc[1, 1] + X2 * Rc[1, 2] + tc[1]
-                    z = X0 * Rc[2, 0] + X1 * Rc[2, 1] + X2 * Rc[2, 2] + tc[2]
-                    if not (z > near):
-                        vis = False
-                        break
-                    x = xc0 / z
-                    y = xc1 / z
-                    r2 = x * x + y * y
-                    radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-                    xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
-                    yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
-                    px[k] = K[0, 0] * xd + K[0, 1] * yd + K[0, 2]
-                    py[k] = K[1, 1] * yd + K[1, 2]
-                    if not (abs(px[k]) <= MAX_PX and abs(py[k]) <= MAX_PX):
-                        vis = False
-                        break
-                if not vis:
-                    continue
-                nh = convex_hull_into(px, py, 8, order, hx, hy)
-                if use2:
-                    ns, ss = _sample_edges(hx, hy, nh, w, h, edge_dist[c], stride,
-                                           step, lut)
-                    n_samp += ns
-                    s_samp += ss
-                if nh < 3:
-                    continue
-                rr0, rr1 = _raster_hull(hx, hy, nh, w, h, B, pa, pb, WL, WH)
-                if rr1 >= 0:
-                    if rr0 < ra:
-                        ra = rr0
-                    if rr1 > rb:
-                        rb = rr1
-            # popcounts (and clearing of the scratch)
+                if fixed[s]:
+                    n_samp += bns[c, s]
+                    s_samp += bss[c, s]
+                else:
+                    n_samp += seg_ns[s]
+                    s_samp += seg_ss[s]
+            # popcounts (and clearing of the scratch); the shared planes OR-ed in
             n0 = np.int64(0)
             i0 = np.int64(0)
             n1 = np.int64(0)
@@ -520,24 +667,53 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
             CF = cue_bits[c, 0]
             CL = cue_bits[c, 1]
             CS = cue_bits[c, 2]
-            for r in range(ra, rb + 1):
-                for ww in range(WL[r], WH[r] + 1):
-                    b0 = B[0, r, ww]
-                    b1 = B[1, r, ww]
-                    b2 = B[2, r, ww]
-                    m = b0 | b1 | b2
-                    if m != 0:
-                        n0 += popcount(m)
-                        i0 += popcount(m & CF[r, ww])
-                        n1 += popcount(b1)
-                        i1 += popcount(b1 & CL[r, ww])
-                        n2 += popcount(b2)
-                        i2 += popcount(b2 & CS[r, ww])
-                        B[0, r, ww] = np.uint64(0)
-                        B[1, r, ww] = np.uint64(0)
-                        B[2, r, ww] = np.uint64(0)
-                WL[r] = big
-                WH[r] = -1
+            if n_fixed > 0:
+                BB = bbits[c]
+                BL = bwl[c]
+                BH = bwh[c]
+                if brows[c, 0] < ra:
+                    ra = brows[c, 0]
+                if brows[c, 1] > rb:
+                    rb = brows[c, 1]
+                for r in range(ra, rb + 1):
+                    lo = WL[r] if WL[r] < BL[r] else BL[r]
+                    hi = WH[r] if WH[r] > BH[r] else BH[r]
+                    for ww in range(lo, hi + 1):
+                        b0 = B[0, r, ww] | BB[0, r, ww]
+                        b1 = B[1, r, ww] | BB[1, r, ww]
+                        b2 = B[2, r, ww] | BB[2, r, ww]
+                        m = b0 | b1 | b2
+                        if m != 0:
+                            n0 += popcount(m)
+                            i0 += popcount(m & CF[r, ww])
+                            n1 += popcount(b1)
+                            i1 += popcount(b1 & CL[r, ww])
+                            n2 += popcount(b2)
+                            i2 += popcount(b2 & CS[r, ww])
+                            B[0, r, ww] = np.uint64(0)
+                            B[1, r, ww] = np.uint64(0)
+                            B[2, r, ww] = np.uint64(0)
+                    WL[r] = np.int64(1) << 40
+                    WH[r] = -1
+            else:
+                for r in range(ra, rb + 1):
+                    for ww in range(WL[r], WH[r] + 1):
+                        b0 = B[0, r, ww]
+                        b1 = B[1, r, ww]
+                        b2 = B[2, r, ww]
+                        m = b0 | b1 | b2
+                        if m != 0:
+                            n0 += popcount(m)
+                            i0 += popcount(m & CF[r, ww])
+                            n1 += popcount(b1)
+                            i1 += popcount(b1 & CL[r, ww])
+                            n2 += popcount(b2)
+                            i2 += popcount(b2 & CS[r, ww])
+                            B[0, r, ww] = np.uint64(0)
+                            B[1, r, ww] = np.uint64(0)
+                            B[2, r, ww] = np.uint64(0)
+                    WL[r] = np.int64(1) << 40
+                    WH[r] = -1
             cnt[0] = n0
             cnt[1] = i0
             cnt[2] = n1
