@@ -1,0 +1,74 @@
+"""Markdown tables for the README from the benchmark JSON files (nothing is measured here).
+
+Run: ``python benchmarks/tables.py [--accuracy bench/accuracy.json] [--track bench/track.json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+BUDGETS = ["100x10", "200x10", "300x10", "100x20", "200x20", "300x20"]
+
+
+def _ms(v: dict[str, Any]) -> str:
+    return f"{v['mean']:.1f} ± {v['sd']:.1f}"
+
+
+def accuracy_table(doc: dict[str, Any]) -> str:
+    """One row per capture and budget: PSO and GLPSO d̄, σ̄ (mean ± sd over seeds), swaps."""
+    lines = ["| capture | budget | PSO d̄ [mm] | PSO σ̄ [mm] | GLPSO d̄ [mm] | GLPSO σ̄ [mm] "
+             "| leg swaps PSO / GLPSO | seeds |", "|---|---|---|---|---|---|---|---|"]
+    for cap, res in doc["results"].items():
+        for b in BUDGETS:
+            p, g = res.get(f"pso-{b}"), res.get(f"glpso-{b}")
+            if p is None or g is None:
+                continue
+            n = min(len(p["per_seed"]), len(g["per_seed"]))
+            lines.append(f"| {cap} | {b} | {_ms(p['mean_error_mm'])} | {_ms(p['sigma_mm'])} "
+                         f"| {_ms(g['mean_error_mm'])} | {_ms(g['sigma_mm'])} "
+                         f"| {p['leg_swaps']['mean']:.1f} / {g['leg_swaps']['mean']:.1f} "
+                         f"| {n} |")
+    return "\n".join(lines)
+
+
+def worst_frames(doc: dict[str, Any], label: str = "glpso-300x20") -> str:
+    """Worst per-frame mean marker error of ``label`` over seeds, per capture."""
+    parts = []
+    for cap, res in doc["results"].items():
+        if label in res:
+            worst = max(r["max_frame_mean_mm"] for r in res[label]["per_seed"])
+            over = sum(r["frames_over_150mm"] for r in res[label]["per_seed"])
+            parts.append(f"{cap}: worst frame {worst:.0f} mm, {over} frames > 150 mm")
+    return "; ".join(parts)
+
+
+def track_table(doc: dict[str, Any]) -> str:
+    """Seconds per frame of each setting, PNG level 1 and uncompressed footage."""
+    lines = ["| setting | PNG footage | uncompressed footage | without cues (PNG) |",
+             "|---|---|---|---|"]
+    p1, p0 = doc["png1"], doc["png0"]
+    for label, s in p1["s_per_frame"].items():
+        lines.append(f"| {label} | {s:.3f} s | {p0['s_per_frame'][label]:.3f} s "
+                     f"| {p1['s_per_frame_no_cues'][label]:.3f} s |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--accuracy", type=Path, default=Path("bench/accuracy.json"))
+    ap.add_argument("--track", type=Path, default=Path("bench/track.json"))
+    args = ap.parse_args()
+    if args.accuracy.exists():
+        acc = json.loads(args.accuracy.read_text())
+        print(accuracy_table(acc), "\n")
+        print(worst_frames(acc), "\n")
+        print("GLPSO beats PSO:", acc.get("glpso_beats_pso"), "\n")
+    if args.track.exists():
+        print(track_table(json.loads(args.track.read_text())))
+
+
+if __name__ == "__main__":
+    main()
