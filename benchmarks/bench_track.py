@@ -45,7 +45,8 @@ def main() -> None:
     configs = [("glpso", 300, 20), ("glpso", 100, 10), ("pso", 300, 20), ("pso", 100, 10)]
     res: dict[str, object] = {"machine": machine(), "frames": frames, "size": "960x540",
                               "threads": numba.get_num_threads(), "repeats": args.repeats,
-                              "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY")}
+                              "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
+                              "gomp_spincount": os.environ.get("GOMP_SPINCOUNT")}
     for tag, level in (("png1", 1), ("png0", 0)):
         cap = open_capture(make_capture(work / f"gait_{tag}", "gait", frames, (960, 540), 11,
                                         png_level=level))

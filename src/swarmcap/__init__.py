@@ -5,12 +5,15 @@ Stable entry points: :func:`load_rig`, :class:`Rig`, :class:`Camera`.
 
 import os
 
-# numba's OpenMP threads sleep between parallel regions instead of spinning: the tracker
-# calls the fitness kernel some 60-200 times a frame with Python work (PSO updates, image
-# decoding, the cue threads) in between, and spinning threads take the cores that work
-# needs (measured: 10-20 % less CPU per frame, 10 % faster frames on 2 cores).  Set before
-# numba starts its threads; an explicit OMP_WAIT_POLICY in the environment wins.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# numba's OpenMP threads (GNU libgomp) spin for a short while after a parallel region, then
+# sleep: the tracker calls the fitness kernel some 60-200 times a frame with Python work (PSO
+# updates, image decoding, the cue threads) in between, and threads spinning for libgomp's
+# default 300,000 rounds take the cores that work needs; sleeping at once (a passive policy)
+# costs a wake-up per call instead (measured: 20-pose batches 60 → 102 µs per pose).  30,000
+# rounds cover back-to-back calls.  Set before numba starts its threads; OMP_WAIT_POLICY or
+# GOMP_SPINCOUNT in the environment win.
+if "OMP_WAIT_POLICY" not in os.environ:
+    os.environ.setdefault("GOMP_SPINCOUNT", "30000")
 
 from swarmcap.camera import Camera, Rig  # noqa: E402
 
