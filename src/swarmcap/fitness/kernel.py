@@ -695,7 +695,8 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
                             B[2, r, ww] = np.uint64(0)
                     WL[r] = np.int64(1) << 40
                     WH[r] = -1
-            else:
+            else:  # the same count without the shared planes: one loop OR-ing zero planes
+                # in measured 8-15 % slower per full evaluation, so it stays a second copy
                 for r in range(ra, rb + 1):
                     for ww in range(WL[r], WH[r] + 1):
                         b0 = B[0, r, ww]
