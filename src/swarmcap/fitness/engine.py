@@ -141,16 +141,16 @@ class FitnessEngine:
         self._frame = (bits, counts, edist, np.ascontiguousarray(valid))
 
     # ------------------------------------------------------------------ scoring
-    def _get_scratch(self, n_threads: int) -> tuple[np.ndarray, ...]:
+    def _get_scratch(self, n: int) -> tuple[np.ndarray, ...]:
         """Per-chunk scratch (views of the first ``n`` slots; grown, never shrunk)."""
-        if self._scratch is None or self._scratch[0].shape[0] < n_threads:
+        if self._scratch is None or self._scratch[0].shape[0] < n:
             H = self.H
             self._scratch = (
-                np.zeros((n_threads, N_GROUPS, H, self.n_words), dtype=np.uint64),
-                np.full((n_threads, H), 1 << 40, dtype=np.int64),
-                np.full((n_threads, H), -1, dtype=np.int64),
+                np.zeros((n, N_GROUPS, H, self.n_words), dtype=np.uint64),
+                np.full((n, H), 1 << 40, dtype=np.int64),
+                np.full((n, H), -1, dtype=np.int64),
             )
-        return tuple(a[:n_threads] for a in self._scratch)
+        return tuple(a[:n] for a in self._scratch)
 
     def _run(self, poses: FloatArray, mode: str, write_counts: bool
              ) -> tuple[FloatArray, NDArray[np.int64], FloatArray]:
