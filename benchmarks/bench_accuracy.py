@@ -10,7 +10,9 @@ For every capture, method (PSO, GLPSO), budget (100/200/300 particles × 10/20 i
 seed: the paper's d̄ (eq. 2) and σ̄ (eq. 3) over the 39 markers against the truth markers on the
 rendered body, leg swaps, frames with d̄ > 150 mm, and the right knee / right tibia rows of
 Table 2. Writes ``results[capture][method-budget] = {per_seed: [...], mean_error_mm: {mean, sd},
-sigma_mm: {mean, sd}, ...}``.
+sigma_mm: {mean, sd}, ...}``, and the same for ``holdout[holdout_S]``: 48-frame straight walks
+of the subjects of seeds ``--holdout-seeds`` (other clothes, skin and build), GLPSO and PSO
+300×20, one seed — a check that defaults chosen on the two captures carry over.
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_accuracy.py [--quick] --out FILE.json``
 (``--jobs 2`` runs two tracks at once with one numba thread each).
@@ -71,6 +73,8 @@ def main() -> None:
     ap.add_argument("--work", type=Path, default=None)
     ap.add_argument("--captures", nargs="*", default=["gait", "qualisys"])
     ap.add_argument("--budgets", nargs="*", default=None, help="e.g. 300x20 100x10")
+    ap.add_argument("--holdout-seeds", type=int, nargs="*", default=[7, 8, 9],
+                    help="extra 48-frame walks of other subjects, GLPSO and PSO 300×20, seed 0")
     ap.add_argument("--resume", action="store_true",
                     help="keep the runs already in --out (same frames) and run only the rest")
     args = ap.parse_args()
@@ -92,9 +96,16 @@ def main() -> None:
         else:
             print(f"skipping the qualisys capture: {QUALISYS} not found", flush=True)
     # seed-major order: every finished seed is a complete comparison of all settings
-    jobs = [(str(p), name, m, n, it, s, str(work), 1 if args.jobs > 1 else 2)
+    jobs_threads = 1 if args.jobs > 1 else 2
+    jobs = [(str(p), name, m, n, it, s, str(work), jobs_threads)
             for s in range(seeds) for name, p in caps.items() for (n, it) in budgets
             for m in METHODS]
+    # hold-out subjects (clothes, skin, build drawn from other seeds; straight walk): a check
+    # that the defaults, chosen on the two captures above, carry over; reported apart
+    for hs in args.holdout_seeds:
+        hp = make_capture(work / f"holdout_{hs}", "gait", 48, (960, 540), hs)
+        jobs += [(str(hp), f"holdout_{hs}", m, 300, 20, 0, str(work), jobs_threads)
+                 for m in METHODS]
     rows: list[dict[str, Any]] = []
     elapsed_before = 0.0
     if args.resume and args.out.exists():
@@ -103,8 +114,8 @@ def main() -> None:
         old = json.loads(args.out.read_text())
         if old.get("frames") != frames:
             raise SystemExit(f"{args.out}: made with {old.get('frames')} frames, not {frames}")
-        rows = [r for cap_res in old.get("results", {}).values() for v in cap_res.values()
-                for r in v["per_seed"]]
+        rows = [r for sec in ("results", "holdout") for cap_res in old.get(sec, {}).values()
+                for v in cap_res.values() for r in v["per_seed"]]
         elapsed_before = float(old.get("elapsed_s", 0.0))
         done = {(r["capture"], r["label"], r["seed"]) for r in rows}
         jobs = [j for j in jobs if (j[1], f"{j[2]}-{j[3]}x{j[4]}", j[5]) not in done]
@@ -115,10 +126,12 @@ def main() -> None:
 
     def summarise() -> None:
         results: dict[str, Any] = {}
+        holdout: dict[str, Any] = {}
         for r in rows:
-            results.setdefault(r["capture"], {}).setdefault(r["label"], {"per_seed": []})[
+            sec = holdout if r["capture"].startswith("holdout_") else results
+            sec.setdefault(r["capture"], {}).setdefault(r["label"], {"per_seed": []})[
                 "per_seed"].append(r)
-        for cap_res in results.values():
+        for cap_res in [*results.values(), *holdout.values()]:
             for v in cap_res.values():
                 ps = v["per_seed"]
                 for key in ("mean_error_mm", "sigma_mm", "rms_mm", "frames_over_150mm",
@@ -130,6 +143,7 @@ def main() -> None:
                     v[mk] = {k: aggregate([p[mk][k] for p in ps if p[mk] and p[mk][k]])
                              for k in ("mean_error_mm", "sigma_mm")}
         doc["results"] = results
+        doc["holdout"] = holdout
         doc["glpso_beats_pso"] = {
             c: {f"{n}x{it}": (r[f"glpso-{n}x{it}"]["mean_error_mm"]["mean"]
                               < r[f"pso-{n}x{it}"]["mean_error_mm"]["mean"])

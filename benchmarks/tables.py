@@ -34,6 +34,21 @@ def accuracy_table(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def holdout_table(doc: dict[str, Any], budget: str = "300x20") -> str:
+    """Hold-out subjects: PSO and GLPSO d̄ / σ̄ and leg swaps (one seed)."""
+    lines = ["| hold-out subject | PSO d̄ / σ̄ [mm] | GLPSO d̄ / σ̄ [mm] | leg swaps PSO / GLPSO |",
+             "|---|---|---|---|"]
+    for cap, res in doc.get("holdout", {}).items():
+        p, g = res.get(f"pso-{budget}"), res.get(f"glpso-{budget}")
+        if p is None or g is None:
+            continue
+        lines.append(f"| {cap.removeprefix('holdout_')} "
+                     f"| {p['mean_error_mm']['mean']:.1f} / {p['sigma_mm']['mean']:.1f} "
+                     f"| {g['mean_error_mm']['mean']:.1f} / {g['sigma_mm']['mean']:.1f} "
+                     f"| {p['leg_swaps']['mean']:.0f} / {g['leg_swaps']['mean']:.0f} |")
+    return "\n".join(lines)
+
+
 def worst_frames(doc: dict[str, Any], label: str = "glpso-300x20") -> str:
     """Worst per-frame mean marker error of ``label`` over seeds, per capture."""
     parts = []
@@ -65,6 +80,7 @@ def main() -> None:
         acc = json.loads(args.accuracy.read_text())
         print(accuracy_table(acc), "\n")
         print(worst_frames(acc), "\n")
+        print(holdout_table(acc), "\n")
         print("GLPSO beats PSO:", acc.get("glpso_beats_pso"), "\n")
     if args.track.exists():
         print(track_table(json.loads(args.track.read_text())))
