@@ -11,7 +11,7 @@ seed: the paper's d̄ (eq. 2) and σ̄ (eq. 3) over the 39 markers against the t
 rendered body, leg swaps, frames with d̄ > 150 mm, and the right knee / right tibia rows of
 Table 2. Writes ``results[capture][method-budget] = {per_seed: [...], mean_error_mm: {mean, sd},
 sigma_mm: {mean, sd}, ...}``, and the same for ``holdout[holdout_S]``: 48-frame straight walks
-of the subjects of seeds ``--holdout-seeds`` (other clothes, skin and build), GLPSO and PSO
+of the subjects of seeds ``--holdout-seeds`` (other clothes, skin, room and gait), GLPSO and PSO
 300×20, one seed — a check that defaults chosen on the two captures carry over.
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_accuracy.py [--quick] --out FILE.json``
@@ -100,7 +100,7 @@ def main() -> None:
     jobs = [(str(p), name, m, n, it, s, str(work), jobs_threads)
             for s in range(seeds) for name, p in caps.items() for (n, it) in budgets
             for m in METHODS]
-    # hold-out subjects (clothes, skin, build drawn from other seeds; straight walk): a check
+    # hold-out subjects (clothes, skin, room and gait from other seeds; straight walk): a check
     # that the defaults, chosen on the two captures above, carry over; reported apart
     for hs in args.holdout_seeds:
         hp = make_capture(work / f"holdout_{hs}", "gait", 48, (960, 540), hs)
