@@ -1,8 +1,10 @@
 """Automatic initial pose: success rate over synthetic captures with random heading/position.
 
-Each trial renders a 2-frame 4-camera capture (paper rig, 960×540 or --size) of a walking
-subject with a random heading and start position and random appearance, runs
-:func:`swarmcap.track.init.find_initial_pose` on frame 0 and compares with the truth.  A trial
+Each trial renders an 8-frame 4-camera capture (paper rig, 960×540 or --size) of a walking
+subject with a random heading and start position and random appearance, drops its
+``initial_pose.toml`` (so the skin model is the generic one, as for a user's footage), runs
+:func:`swarmcap.track.init.initial_pose_from_capture` on frame 0 (the direction of travel
+from frame 6) and compares with the truth.  A trial
 succeeds when the mean error of the 39 virtual markers is below ``--threshold`` mm (default
 80) — i.e. a pose the tracker can start from.
 
@@ -39,9 +41,9 @@ def main() -> None:
     from swarmcap.synth.motion import procedural_gait
     from swarmcap.synth.render import RenderSettings
     from swarmcap.synth.rigs import paper_rig, parse_size
-    from swarmcap.track.init import find_initial_pose
+    from swarmcap.track.init import initial_pose_from_capture
 
-    trials = args.trials or (3 if args.quick else 12)
+    trials = args.trials or (3 if args.quick else 24)
     work = Path(tempfile.mkdtemp(prefix="bench_init_"))
     rig = paper_rig(parse_size(args.size))
     rows = []
@@ -49,25 +51,26 @@ def main() -> None:
         rng = np.random.default_rng(1000 + k)
         heading = float(rng.uniform(-np.pi, np.pi))
         start = tuple(rng.uniform(-0.8, 0.8, 2))
-        mot = procedural_gait(2, 24.0, heading=heading, start=start, rng=rng)
+        mot = procedural_gait(8, 24.0, heading=heading, start=start, rng=rng)
         cap_dir = work / f"trial{k}"
         write_capture(cap_dir, mot, rig, seed=1000 + k, settings=RenderSettings())
+        (cap_dir / "initial_pose.toml").unlink()  # as a user's footage: no pose given
         cap = open_capture(cap_dir)
         truth = cap.truth_poses()
         assert truth is not None
-        ext = CueExtractor.from_capture(cap, CueConfig())
+        ext = CueExtractor.from_capture(cap, CueConfig())  # generic skin model (no pose)
         eng = FitnessEngine(cap.rig, cap.shape, FitnessConfig())
-        cues = ext(0, ext.read_images(cap, 0))
-        eng.set_frame(cues)
         t0 = time.perf_counter()
-        pose, info = find_initial_pose(eng.evaluate, cap.rig, cap.shape, cues,
-                                       np.random.default_rng(k))
+        pose, info = initial_pose_from_capture(cap, ext, eng, eng.evaluate, 0, cap.n_frames,
+                                               np.random.default_rng(k))
         dt = time.perf_counter() - t0
         err = 1e3 * float(np.linalg.norm(virtual_markers(pose[None], cap.shape)
                                          - virtual_markers(truth[:1], cap.shape), axis=-1).mean())
         dyaw = float(np.rad2deg(np.angle(np.exp(1j * (pose[3] - truth[0, 3])))))
+        walk = info["walk_direction"]
         rows.append({"trial": k, "heading_deg": float(np.rad2deg(heading)),
                      "mean_marker_error_mm": err, "yaw_error_deg": dyaw, "seconds": dt,
+                     "walk_direction_deg": None if walk is None else float(np.rad2deg(walk)),
                      "success": err < args.threshold})
         print(rows[-1], flush=True)
     ok = [r["success"] for r in rows]

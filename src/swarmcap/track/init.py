@@ -4,7 +4,10 @@
    volume that project into the foreground of every valid view; the pelvis goes to the hull's
    median x, y at standing height.
 2. Heading search: for 12 headings (30° apart) a short PSO over the torso/head DOF and the
-   legs, started from a neutral standing pose at that heading; the best few headings survive.
+   legs, started from a neutral standing pose at that heading; the best ``keep`` headings
+   survive, each with its opposite (front and back look alike in silhouettes) — or, when
+   the person walks (hull centres of a frame 0.25 s later), the best headings facing the
+   direction of travel.
 3. The survivors are refined with several GLPSO steps each; the fittest is the initial pose.
 """
 
@@ -59,10 +62,27 @@ def visual_hull_centre(rig: Rig, cues: Any, extent: float = 6.0, step: float = 0
     return np.median(hull[:, :2], axis=0), int(hull.shape[0])
 
 
+def walking_direction(rig: Rig, cues_a: Any, cues_b: Any, dt: float,
+                      min_speed: float = 0.4) -> float | None:
+    """Direction of travel [rad, world x → y] between two frames ``dt`` s apart, from the
+    visual hull centres; None when slower than ``min_speed`` m/s (standing, turning on the
+    spot) or when either frame has no hull."""
+    try:
+        ca, _ = visual_hull_centre(rig, cues_a)
+        cb, _ = visual_hull_centre(rig, cues_b)
+    except InputError:
+        return None
+    d = cb - ca
+    if not dt > 0 or float(np.hypot(d[0], d[1])) / dt < min_speed:
+        return None
+    return float(np.arctan2(d[1], d[0]))
+
+
 def find_initial_pose(objective: Any, rig: Rig, shape: BodyShape, cues: Any,
-                      rng: np.random.Generator, headings: int = 12, keep: int = 3,
+                      rng: np.random.Generator, headings: int = 12, keep: int = 2,
                       particles: int = 300, iterations: int = 20,
-                      refine_steps: int = 4) -> tuple[FloatArray, dict[str, Any]]:
+                      refine_steps: int = 4, walk_direction: float | None = None,
+                      ) -> tuple[FloatArray, dict[str, Any]]:
     """Initial pose (26,) for a frame whose cues are loaded in the objective's engine.
 
     Parameters
@@ -72,6 +92,10 @@ def find_initial_pose(objective: Any, rig: Rig, shape: BodyShape, cues: Any,
     rig, shape, cues
         The capture's rig, body shape and this frame's FrameCues.
     rng : numpy.random.Generator
+    walk_direction : float, optional
+        Direction of travel [rad] (:func:`walking_direction`): when given, only headings
+        facing within 90° of it are refined (people walk forwards; a silhouette alone looks
+        much the same from the front and from the back).
 
     Returns
     -------
@@ -109,16 +133,50 @@ def find_initial_pose(objective: Any, rig: Rig, shape: BodyShape, cues: Any,
         pso = PSO(x0, lo, hi, mask=free, rng=rng)
         pso.run(objective, max(5, iterations // 2))
         scores.append((float(pso.best_f), pso.best_x, float(yaw)))
-    scores.sort(key=lambda s: -s[0])
+    # the best headings and, for each, the opposite one: a silhouette looks much the same from
+    # the front and from the back, and which way the person faces is decided by the finer
+    # terms (skin of face and hands, the legs' bend), so both are refined
+    order = sorted(range(headings), key=lambda i: -scores[i][0])
+    picked: list[int] = []
+    if walk_direction is not None:
+        picked = [i for i in order
+                  if np.cos(scores[i][1][DOF["pelvis_yaw"]] - walk_direction) > 0.0][:2 * keep]
+    if not picked:
+        for i in order[:keep]:
+            for j in (i, (i + headings // 2) % headings):
+                if j not in picked:
+                    picked.append(j)
     best_f, best_x = -np.inf, base
     budgets = paper_budgets(particles)
-    for f0, x, _ in scores[:keep]:
+    for _, x, _ in (scores[i] for i in picked):
         prev = x
-        f = f0
         for _ in range(refine_steps):
+            # a GLPSO step re-spreads its swarm around the last estimate and need not improve
+            # on it: the fittest pose of all steps counts
             prev, info = glpso_frame(objective, prev, None, budgets, iterations, sigma, rng)
-            f = float(info["fitness"].get("final", f))
-        if f > best_f:
-            best_f, best_x = f, prev
-    return best_x, {"fitness": best_f, "hull_points": n_hull,
+            f = float(info["fitness"]["final"])
+            if f > best_f:
+                best_f, best_x = f, prev
+    return best_x, {"fitness": best_f, "hull_points": n_hull, "walk_direction": walk_direction,
                     "heading_scores": {f"{s[2]:.3f}": s[0] for s in scores}}
+
+
+def initial_pose_from_capture(capture: Any, extractor: Any, engine: Any, objective: Any,
+                              start: int, stop: int, rng: np.random.Generator,
+                              lookahead_s: float = 0.25) -> tuple[FloatArray, dict[str, Any]]:
+    """:func:`find_initial_pose` for frame ``start`` of a capture, with the direction of
+    travel from the frame ``lookahead_s`` later (when the range has it).
+
+    ``engine`` gets frame ``start``'s cues (left set on return); ``objective`` scores with
+    it.  Returns the pose (26,) and :func:`find_initial_pose`'s info dict.
+    """
+    cues0 = extractor(start, extractor.read_images(capture, start))
+    walk = None
+    k = max(1, int(round(lookahead_s * float(capture.info.fps))))
+    if start + k < stop:
+        cues1 = extractor(start + k, extractor.read_images(capture, start + k))
+        walk = walking_direction(capture.rig, cues0, cues1, k / float(capture.info.fps))
+    engine.set_frame(cues0)
+    pose, info = find_initial_pose(objective, capture.rig, capture.shape, cues0, rng,
+                                   walk_direction=walk)
+    return pose, info

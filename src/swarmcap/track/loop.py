@@ -190,12 +190,11 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
         if initial_pose is None:
             initial_pose = capture.initial_pose
         if initial_pose is None:
-            from swarmcap.track.init import find_initial_pose
+            from swarmcap.track.init import initial_pose_from_capture
 
             t0 = time.perf_counter()
-            cues0 = extractor(start, extractor.read_images(capture, start))
-            engine.set_frame(cues0)
-            initial_pose, init_info = find_initial_pose(objective, rig, shape, cues0, rng)
+            initial_pose, init_info = initial_pose_from_capture(capture, extractor, engine,
+                                                                objective, start, stop, rng)
             t_init = time.perf_counter() - t0
             rows_info = {"auto_init_fitness": float(init_info["fitness"])}
         else:
