@@ -4,7 +4,8 @@ Each trial renders an 8-frame 4-camera capture (paper rig, 960×540 or --size) o
 subject with a random heading and start position and random appearance, drops its
 ``initial_pose.toml`` (so the skin model is the generic one, as for a user's footage), runs
 :func:`swarmcap.track.init.initial_pose_from_capture` on frame 0 (the direction of travel
-from frame 6) and compares with the truth.  A trial
+from frame 6) and compares with the truth.  ``--standing`` more trials freeze the walk at
+frame 0 (no direction of travel: the fallback that refines each heading and its opposite).  A trial
 succeeds when the mean error of the 39 virtual markers is below ``--threshold`` mm (default
 80) — i.e. a pose the tracker can start from.
 
@@ -14,6 +15,7 @@ Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_init.py [--quick] --out FI
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import tempfile
 import time
@@ -30,6 +32,8 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--trials", type=int, default=None)
+    ap.add_argument("--standing", type=int, default=None,
+                    help="extra trials of a person standing still (default 8, --quick 2)")
     ap.add_argument("--threshold", type=float, default=80.0)
     ap.add_argument("--size", default="960x540")
     args = ap.parse_args()
@@ -44,14 +48,18 @@ def main() -> None:
     from swarmcap.track.init import initial_pose_from_capture
 
     trials = args.trials or (3 if args.quick else 24)
+    standing = args.standing if args.standing is not None else (2 if args.quick else 8)
     work = Path(tempfile.mkdtemp(prefix="bench_init_"))
     rig = paper_rig(parse_size(args.size))
     rows = []
-    for k in range(trials):
+    for k in range(trials + standing):
+        still = k >= trials  # frozen mid-stride: no direction of travel, the fallback
         rng = np.random.default_rng(1000 + k)
         heading = float(rng.uniform(-np.pi, np.pi))
         start = tuple(rng.uniform(-0.8, 0.8, 2))
         mot = procedural_gait(8, 24.0, heading=heading, start=start, rng=rng)
+        if still:
+            mot = dataclasses.replace(mot, poses=np.repeat(mot.poses[:1], len(mot.poses), 0))
         cap_dir = work / f"trial{k}"
         write_capture(cap_dir, mot, rig, seed=1000 + k, settings=RenderSettings())
         (cap_dir / "initial_pose.toml").unlink()  # as a user's footage: no pose given
@@ -68,16 +76,20 @@ def main() -> None:
                                          - virtual_markers(truth[:1], cap.shape), axis=-1).mean())
         dyaw = float(np.rad2deg(np.angle(np.exp(1j * (pose[3] - truth[0, 3])))))
         walk = info["walk_direction"]
-        rows.append({"trial": k, "heading_deg": float(np.rad2deg(heading)),
+        rows.append({"trial": k, "standing": still, "heading_deg": float(np.rad2deg(heading)),
                      "mean_marker_error_mm": err, "yaw_error_deg": dyaw, "seconds": dt,
                      "walk_direction_deg": None if walk is None else float(np.rad2deg(walk)),
                      "success": err < args.threshold})
         print(rows[-1], flush=True)
-    ok = [r["success"] for r in rows]
+    walks = [r for r in rows if not r["standing"]]
+    still_rows = [r for r in rows if r["standing"]]
     write_json(args.out, {"machine": machine(), "size": args.size, "threshold_mm": args.threshold,
-                          "trials": rows, "success_rate": float(np.mean(ok)),
+                          "trials": rows,
+                          "success_rate": float(np.mean([r["success"] for r in walks])),
+                          "success_rate_standing": float(np.mean([r["success"]
+                                                                  for r in still_rows]))
+                          if still_rows else None,
                           "median_seconds": float(np.median([r["seconds"] for r in rows]))})
-
 
 if __name__ == "__main__":
     main()
