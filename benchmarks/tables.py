@@ -17,20 +17,21 @@ def _ms(v: dict[str, Any]) -> str:
     return f"{v['mean']:.1f} ± {v['sd']:.1f}"
 
 
+def _pairs(sec: dict[str, Any], budgets: list[str]) -> list[tuple[str, str, Any, Any]]:
+    """``(capture, budget, pso, glpso)`` entries of a results section, where both ran."""
+    return [(cap, b, res[f"pso-{b}"], res[f"glpso-{b}"]) for cap, res in sec.items()
+            for b in budgets if f"pso-{b}" in res and f"glpso-{b}" in res]
+
+
 def accuracy_table(doc: dict[str, Any]) -> str:
     """One row per capture and budget: PSO and GLPSO d̄, σ̄ (mean ± sd over seeds), swaps."""
     lines = ["| capture | budget | PSO d̄ [mm] | PSO σ̄ [mm] | GLPSO d̄ [mm] | GLPSO σ̄ [mm] "
              "| leg swaps PSO / GLPSO | seeds |", "|---|---|---|---|---|---|---|---|"]
-    for cap, res in doc["results"].items():
-        for b in BUDGETS:
-            p, g = res.get(f"pso-{b}"), res.get(f"glpso-{b}")
-            if p is None or g is None:
-                continue
-            n = min(len(p["per_seed"]), len(g["per_seed"]))
-            lines.append(f"| {cap} | {b} | {_ms(p['mean_error_mm'])} | {_ms(p['sigma_mm'])} "
-                         f"| {_ms(g['mean_error_mm'])} | {_ms(g['sigma_mm'])} "
-                         f"| {p['leg_swaps']['mean']:.1f} / {g['leg_swaps']['mean']:.1f} "
-                         f"| {n} |")
+    for cap, b, p, g in _pairs(doc["results"], BUDGETS):
+        n = min(len(p["per_seed"]), len(g["per_seed"]))
+        lines.append(f"| {cap} | {b} | {_ms(p['mean_error_mm'])} | {_ms(p['sigma_mm'])} "
+                     f"| {_ms(g['mean_error_mm'])} | {_ms(g['sigma_mm'])} "
+                     f"| {p['leg_swaps']['mean']:.1f} / {g['leg_swaps']['mean']:.1f} | {n} |")
     return "\n".join(lines)
 
 
@@ -38,10 +39,7 @@ def holdout_table(doc: dict[str, Any], budget: str = "300x20") -> str:
     """Hold-out subjects: PSO and GLPSO d̄ / σ̄ and leg swaps (one seed)."""
     lines = ["| hold-out subject | PSO d̄ / σ̄ [mm] | GLPSO d̄ / σ̄ [mm] | leg swaps PSO / GLPSO |",
              "|---|---|---|---|"]
-    for cap, res in doc.get("holdout", {}).items():
-        p, g = res.get(f"pso-{budget}"), res.get(f"glpso-{budget}")
-        if p is None or g is None:
-            continue
+    for cap, _, p, g in _pairs(doc.get("holdout", {}), [budget]):
         lines.append(f"| {cap.removeprefix('holdout_')} "
                      f"| {p['mean_error_mm']['mean']:.1f} / {p['sigma_mm']['mean']:.1f} "
                      f"| {g['mean_error_mm']['mean']:.1f} / {g['sigma_mm']['mean']:.1f} "

@@ -582,6 +582,39 @@ def evaluate_swarm(poses, lower, upper, offsets, parents, seg_dof, seg_axis,  # 
             fixed[s] = False
 
 
+@njit(cache=True, inline="always")
+def _count_row(B, BB, shared, r, lo, hi, CF, CL, CS):  # type: ignore[no-untyped-def]
+    """Popcounts of row ``r``, words ``lo … hi``, of the particle's planes ``B`` (OR the
+    shared planes ``BB`` when ``shared``) against the cue rows: ``|M|, |M∩F|, |M_L|,
+    |M_L∩L|, |M_S|, |M_S∩S|``; clears those words of ``B``."""
+    n0 = np.int64(0)
+    i0 = np.int64(0)
+    n1 = np.int64(0)
+    i1 = np.int64(0)
+    n2 = np.int64(0)
+    i2 = np.int64(0)
+    for ww in range(lo, hi + 1):
+        b0 = B[0, r, ww]
+        b1 = B[1, r, ww]
+        b2 = B[2, r, ww]
+        if shared:
+            b0 |= BB[0, r, ww]
+            b1 |= BB[1, r, ww]
+            b2 |= BB[2, r, ww]
+        m = b0 | b1 | b2
+        if m != 0:
+            n0 += popcount(m)
+            i0 += popcount(m & CF[r, ww])
+            n1 += popcount(b1)
+            i1 += popcount(b1 & CL[r, ww])
+            n2 += popcount(b2)
+            i2 += popcount(b2 & CS[r, ww])
+            B[0, r, ww] = np.uint64(0)
+            B[1, r, ww] = np.uint64(0)
+            B[2, r, ww] = np.uint64(0)
+    return n0, i0, n1, i1, n2, i2
+
+
 @njit(cache=True)
 def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type: ignore[no-untyped-def]
                  seg_axis, seg_sign, corners_local, seg_groups, Ks, dists, Rs, ts, sizes,
@@ -667,54 +700,28 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
             CF = cue_bits[c, 0]
             CL = cue_bits[c, 1]
             CS = cue_bits[c, 2]
-            if n_fixed > 0:
-                BB = bbits[c]
-                BL = bwl[c]
-                BH = bwh[c]
+            BB = bbits[c]
+            shared = n_fixed > 0
+            if shared:
                 if brows[c, 0] < ra:
                     ra = brows[c, 0]
                 if brows[c, 1] > rb:
                     rb = brows[c, 1]
-                for r in range(ra, rb + 1):
-                    lo = WL[r] if WL[r] < BL[r] else BL[r]
-                    hi = WH[r] if WH[r] > BH[r] else BH[r]
-                    for ww in range(lo, hi + 1):
-                        b0 = B[0, r, ww] | BB[0, r, ww]
-                        b1 = B[1, r, ww] | BB[1, r, ww]
-                        b2 = B[2, r, ww] | BB[2, r, ww]
-                        m = b0 | b1 | b2
-                        if m != 0:
-                            n0 += popcount(m)
-                            i0 += popcount(m & CF[r, ww])
-                            n1 += popcount(b1)
-                            i1 += popcount(b1 & CL[r, ww])
-                            n2 += popcount(b2)
-                            i2 += popcount(b2 & CS[r, ww])
-                            B[0, r, ww] = np.uint64(0)
-                            B[1, r, ww] = np.uint64(0)
-                            B[2, r, ww] = np.uint64(0)
-                    WL[r] = np.int64(1) << 40
-                    WH[r] = -1
-            else:  # the same count without the shared planes: one loop OR-ing zero planes
-                # in measured 8-15 % slower per full evaluation, so it stays a second copy
-                for r in range(ra, rb + 1):
-                    for ww in range(WL[r], WH[r] + 1):
-                        b0 = B[0, r, ww]
-                        b1 = B[1, r, ww]
-                        b2 = B[2, r, ww]
-                        m = b0 | b1 | b2
-                        if m != 0:
-                            n0 += popcount(m)
-                            i0 += popcount(m & CF[r, ww])
-                            n1 += popcount(b1)
-                            i1 += popcount(b1 & CL[r, ww])
-                            n2 += popcount(b2)
-                            i2 += popcount(b2 & CS[r, ww])
-                            B[0, r, ww] = np.uint64(0)
-                            B[1, r, ww] = np.uint64(0)
-                            B[2, r, ww] = np.uint64(0)
-                    WL[r] = np.int64(1) << 40
-                    WH[r] = -1
+            for r in range(ra, rb + 1):
+                lo = WL[r]
+                hi = WH[r]
+                if shared:
+                    lo = min(lo, bwl[c, r])
+                    hi = max(hi, bwh[c, r])
+                a0, a1, a2, a3, a4, a5 = _count_row(B, BB, shared, r, lo, hi, CF, CL, CS)
+                n0 += a0
+                i0 += a1
+                n1 += a2
+                i1 += a3
+                n2 += a4
+                i2 += a5
+                WL[r] = np.int64(1) << 40
+                WH[r] = -1
             cnt[0] = n0
             cnt[1] = i0
             cnt[2] = n1

@@ -67,13 +67,15 @@ def walking_direction(rig: Rig, cues_a: Any, cues_b: Any, dt: float,
     """Direction of travel [rad, world x → y] between two frames ``dt`` s apart, from the
     visual hull centres; None when slower than ``min_speed`` m/s (standing, turning on the
     spot) or when either frame has no hull."""
+    if not dt > 0:
+        return None
     try:
         ca, _ = visual_hull_centre(rig, cues_a)
         cb, _ = visual_hull_centre(rig, cues_b)
     except InputError:
         return None
     d = cb - ca
-    if not dt > 0 or float(np.hypot(d[0], d[1])) / dt < min_speed:
+    if float(np.hypot(d[0], d[1])) / dt < min_speed:
         return None
     return float(np.arctan2(d[1], d[0]))
 
@@ -133,9 +135,9 @@ def find_initial_pose(objective: Any, rig: Rig, shape: BodyShape, cues: Any,
         pso = PSO(x0, lo, hi, mask=free, rng=rng)
         pso.run(objective, max(5, iterations // 2))
         scores.append((float(pso.best_f), pso.best_x, float(yaw)))
-    # the best headings and, for each, the opposite one: a silhouette looks much the same from
-    # the front and from the back, and which way the person faces is decided by the finer
-    # terms (skin of face and hands, the legs' bend), so both are refined
+    # a silhouette looks much the same from the front and from the back: a walking person
+    # faces the direction of travel; otherwise the best headings and, for each, the opposite
+    # one are refined and the finer terms (skin of face and hands, the legs' bend) decide
     order = sorted(range(headings), key=lambda i: -scores[i][0])
     picked: list[int] = []
     if walk_direction is not None:
