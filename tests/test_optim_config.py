@@ -17,9 +17,8 @@ from swarmcap.optim import APFConfig, GLPSOConfig, PSOConfig, SigmaConfig
         PSOConfig(coefficients="inertia", c1=1.5, topology="ring", ring_k=2, bounds="clamp"),
         SigmaConfig(knee_deg=12.0, scale=1.5),
         GLPSOConfig(),
-        GLPSOConfig(particles=100, budgets=(50, 25, 25), iterations=10,
-                    accept_if_not_worse=False, pso=PSOConfig(coefficients="inertia")),
-        APFConfig(layers=5, schedule="parsec"),
+        GLPSOConfig(accept_if_not_worse=False, pso=PSOConfig(coefficients="inertia")),
+        APFConfig(survival=0.4, schedule="parsec"),
     ],
 )
 def test_dict_and_toml_round_trip(cfg: object) -> None:
@@ -36,8 +35,14 @@ def test_from_dict_errors() -> None:
         PSOConfig.from_dict({"chii": 0.7})
     with pytest.raises(InputError, match="topology"):
         PSOConfig.from_dict({"topology": "star"})
-    with pytest.raises(InputError):
-        GLPSOConfig.from_dict({"budgets": [10, 5]})
+    with pytest.raises(InputError, match="did you mean 'accept_if_not_worse'"):
+        GLPSOConfig.from_dict({"accept_if_not_worse_": True})
+    with pytest.raises(InputError, match="expected true or false"):
+        GLPSOConfig.from_dict({"accept_if_not_worse": 1})
+    with pytest.raises(InputError, match="expected a table"):
+        GLPSOConfig.from_dict({"pso": 5})
+    with pytest.raises(InputError, match="expected a number, got 'x'"):
+        PSOConfig.from_dict({"chi": "x"})
     with pytest.raises(InputError):
         SigmaConfig.from_dict({"knee_deg": -1.0})
     assert GLPSOConfig.from_dict({"pso": {"bounds": "clamp"}}).pso.bounds == "clamp"

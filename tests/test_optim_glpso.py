@@ -77,7 +77,6 @@ def test_paper_budgets_table() -> None:
         b = paper_budgets(n)
         assert sum(b) == n and min(b) >= 1
     assert paper_budgets(2) == (2, 0, 0)
-    assert GLPSOConfig(particles=200).resolved_budgets() == (100, 50, 50)
     with pytest.raises(ValueError):
         paper_budgets(0)
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from swarmcap.cli import main
+from swarmcap.errors import InputError, Interrupted
 from swarmcap.io.poses import read_poses_csv
 from swarmcap.track import TrackerConfig, track
 
@@ -75,10 +76,17 @@ def test_same_seed_same_poses_and_resume(capture_dir: Path, tmp_path: Path) -> N
         if t == 2:
             raise KeyboardInterrupt
 
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(Interrupted, match="at frame 3 .*continue with --resume"):
         track(cap, _cfg(overlay_every=0), tmp_path / "r", progress=False, on_frame=stop_at_2)
     assert (tmp_path / "r" / "checkpoint.npz").exists()
-    r = track(cap, _cfg(overlay_every=0), tmp_path / "r", progress=False, resume=True).poses
+    assert not (tmp_path / "r" / "run.toml").exists()  # not complete
+    # another seed: refused, naming the setting; another thread count: accepted
+    with pytest.raises(InputError, match=r"tracker\.seed: 7 → 8"):
+        track(cap, _cfg(overlay_every=0, seed=8), tmp_path / "r", progress=False, resume=True)
+    with pytest.raises(InputError, match="not empty"):
+        track(cap, _cfg(overlay_every=0), tmp_path / "r", progress=False)
+    r = track(cap, _cfg(overlay_every=0, threads=1), tmp_path / "r", progress=False,
+              resume=True).poses
     np.testing.assert_array_equal(a, r)
 
 

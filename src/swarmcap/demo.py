@@ -13,8 +13,11 @@ from swarmcap.errors import InputError
 
 
 def run_demo(out: Path, *, frames: int = 48, particles: int = 300, iterations: int = 20,
-             size: str = "960x540", seed: int = 0, progress: bool = True) -> dict[str, Any]:
+             size: str = "960x540", seed: int = 0, progress: bool = True,
+             force: bool = False) -> dict[str, Any]:
     """Synthesise → cues → GLPSO → evaluation → HTML report, under ``out``.
+
+    ``out`` must be new or empty, unless ``force`` (then an earlier demo there is replaced).
 
     Returns
     -------
@@ -24,6 +27,7 @@ def run_demo(out: Path, *, frames: int = 48, particles: int = 300, iterations: i
     """
     from swarmcap.evaluate.run_eval import evaluate_run
     from swarmcap.io.capture import open_capture
+    from swarmcap.io.outdir import prepare_folder, staged_folder
     from swarmcap.report.html import write_run_report
     from swarmcap.synth.capture_writer import write_capture
     from swarmcap.synth.motion import build_motion
@@ -31,25 +35,27 @@ def run_demo(out: Path, *, frames: int = 48, particles: int = 300, iterations: i
     from swarmcap.synth.rigs import paper_rig, parse_size
     from swarmcap.track import TrackerConfig, track
 
-    if frames < 2:
-        raise InputError(f"--frames must be at least 2, got {frames}")
-    out = Path(out)
+    if not 2 <= frames <= 10_000:
+        raise InputError(f"--frames must be 2..10000, got {frames}")
+    wh = parse_size(size)
+    cfg = TrackerConfig(method="glpso", particles=particles, iterations=iterations, seed=seed,
+                        overlay_every=max(1, frames // 6))
+    out = prepare_folder(out, force=force, ours=("capture", "run"), kind="demo folder")
     cap_dir, run_dir = out / "capture", out / "run"
     timing: dict[str, float] = {}
     t0 = time.perf_counter()
     motion = build_motion("gait", frames, 24.0, seed=seed)
     from swarmcap.progress import progress_bar
 
-    with progress_bar("synth", disable=not progress) as bar:
+    with staged_folder(cap_dir, force=False) as stage, \
+            progress_bar("synth", disable=not progress) as bar:
         task = bar.add_task("", total=frames)
-        write_capture(cap_dir, motion, paper_rig(parse_size(size)), seed=seed,
+        write_capture(stage, motion, paper_rig(wh), seed=seed,
                       settings=RenderSettings(), overwrite=True,
                       progress=lambda done, total: bar.update(task, completed=done))
     timing["synth_s"] = time.perf_counter() - t0
     cap = open_capture(cap_dir)
     t0 = time.perf_counter()
-    cfg = TrackerConfig(method="glpso", particles=particles, iterations=iterations, seed=seed,
-                        overlay_every=max(1, frames // 6))
     track(cap, cfg, run_dir, progress=progress)
     timing["track_s"] = time.perf_counter() - t0
     ev = evaluate_run(run_dir)

@@ -36,6 +36,8 @@ def _load(path: Path, size: str | None, qca_distortion: str, units: str) -> Rig:
 
     if qca_distortion not in ("raw", "div64"):
         raise CalibrationError(f"--qca-distortion: expected raw or div64, got {qca_distortion!r}")
+    if units not in ("auto", "m", "mm"):
+        raise CalibrationError(f"--units: expected auto, m or mm, got {units!r}")
     return load_rig(path, size=_parse_size(size), qca_distortion=qca_distortion, units=units)
 
 
@@ -122,24 +124,30 @@ def show(
 ) -> None:
     """Print a table of the rig's cameras and write a top-view PNG of the rig."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
+    from swarmcap.io.outdir import check_writable
+
+    out = None if no_png else (png if png is not None else default_png_path(path))
+    if out is not None:
+        check_writable(out, folder=False, what="--png")
     rig = _load(path, size, qca_distortion, units)
     centroid = rig.centers.mean(axis=0)
-    table = Table(title=f"{path} — {len(rig)} cameras (world Z up, m)")
+    table = Table(title=escape(f"{path} — {len(rig)} cameras (world Z up, m)"))
     for col in ("camera", "size [px]", "fx, fy [px]", "centre x, y, z [m]", "to centroid [m]"):
-        table.add_column(col)
+        table.add_column(escape(col))
     for c in rig:
         ctr = c.center
-        table.add_row(c.name, f"{c.width}×{c.height}", f"{c.K[0, 0]:.1f}, {c.K[1, 1]:.1f}",
+        table.add_row(escape(c.name), f"{c.width}×{c.height}",
+                      f"{c.K[0, 0]:.1f}, {c.K[1, 1]:.1f}",
                       "(" + ", ".join(f"{v:.3f}" for v in ctr) + ")",
                       f"{float(np.linalg.norm(ctr - centroid)):.3f}")
     console = Console()
     console.print(table)
-    if not no_png:
-        out = png if png is not None else default_png_path(path)
+    if out is not None:
         plot_rig_top(rig, out, title=f"{path.name}: {len(rig)} cameras, top view (Z up)")
-        console.print(f"wrote {out}")
+        console.print(escape(f"wrote {out}"))
 
 
 def _output_kind(dst: Path) -> str:
@@ -166,8 +174,10 @@ def convert(
     """Convert a calibration to Pose2Sim Calib.toml or EasyMocap intri/extri.yml (metres)."""
     from swarmcap.io.calib_formats import write_easymocap
     from swarmcap.io.calibration import write_toml
+    from swarmcap.io.outdir import check_writable
 
     kind = _output_kind(dst)
+    check_writable(dst, folder=kind == "easymocap-dir", what="output")
     rig = _load(src, size, qca_distortion, units)
     written: Any
     if kind == "toml":

@@ -18,26 +18,7 @@ import numpy as np
 import typer
 
 from swarmcap.errors import InputError
-
-
-def parse_frames(text: str | None, n: int) -> range:
-    """``"A:B"`` (B exclusive, either may be empty) or ``"A"`` → a range within ``[0, n)``."""
-    if not text:
-        return range(n)
-    try:
-        if ":" in text:
-            a, b = text.split(":", 1)
-            lo = int(a) if a.strip() else 0
-            hi = int(b) if b.strip() else n
-        else:
-            lo = int(text)
-            hi = lo + 1
-    except ValueError as exc:
-        raise InputError(f"--frames: expected A:B, got {text!r}") from exc
-    lo, hi = max(0, lo), min(n, hi)
-    if hi <= lo:
-        raise InputError(f"--frames {text!r}: no frame in 0..{n - 1}")
-    return range(lo, hi)
+from swarmcap.io.frames import parse_range, resolve_range
 
 
 def preview(image: np.ndarray, fg: np.ndarray, parts: np.ndarray,
@@ -77,13 +58,17 @@ def cues_command(
     method: str = typer.Option("plate", "--method",
                                help="Background model: plate|median|mog2|knn (plate falls back "
                                     "to median where a camera has no clean plate)."),
-    out: Path = typer.Option(None, "--out", help="Output folder (default CAPTURE/cues)."),
+    out: Path = typer.Option(None, "--out", help="Output folder (default CAPTURE/cues; new "
+                             "or empty, see --force)."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing cue folder (the "
+                               "old one is kept until the new one is complete)."),
     grabcut: bool = typer.Option(False, "--grabcut/--no-grabcut",
                                  help="Graph-cut refinement of the foreground (slow)."),
     poses: Path = typer.Option(None, "--poses", help="A run's poses.csv: per-frame pose prior "
                                "(blob selection, leg split; needed by --method prior). Default: "
                                "the capture's initial pose for frame 0 only."),
-    threads: int = typer.Option(2, "--threads", help="Cameras processed concurrently."),
+    threads: int = typer.Option(2, "--threads", min=1, max=256,
+                                help="Cameras processed concurrently."),
     no_cache: bool = typer.Option(False, "--no-cache", help="Do not read/write the cue cache."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Progress bar."),
 ) -> None:
@@ -94,13 +79,16 @@ def cues_command(
 
     from swarmcap.cues import METHODS, CueConfig, CueExtractor, CueWarning
     from swarmcap.io.capture import open_capture
+    from swarmcap.io.outdir import check_writable, staged_folder
 
     if method not in METHODS:
         raise InputError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
+    out = Path(out) if out is not None else Path(capture) / "cues"
+    check_writable(out, folder=True, what="--out")
     cap = open_capture(capture)
     cfg = CueConfig()
     cfg = replace(cfg, fg=replace(cfg.fg, method=method, grabcut=grabcut))
-    rng = parse_frames(frames, int(cap.n_frames))
+    rng = resolve_range(*parse_range(frames), int(cap.n_frames), f"capture {capture}")
     prior_poses: dict[int, np.ndarray] = {}
     if poses is not None:
         from swarmcap.io.poses import read_poses_csv
@@ -109,9 +97,9 @@ def cues_command(
         prior_poses = {int(f): p for f, p in zip(pf, pp, strict=True) if np.all(np.isfinite(p))}
     elif cap.initial_pose is not None:
         prior_poses = {0: np.asarray(cap.initial_pose, np.float64)}
-    out = Path(out) if out is not None else Path(capture) / "cues"
     n_warn = 0
-    with warnings.catch_warnings(record=True) as caught:
+    with staged_folder(out, force=force, ours=("timing.json",), kind="cue folder") as stage, \
+            warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CueWarning)
         ext = CueExtractor.from_capture(cap, cfg, cache=not no_cache and method in
                                         ("plate", "median"))
@@ -129,7 +117,7 @@ def cues_command(
                     parts = cues.parts[c, :h, :w]
                     dist = cues.edge_dist[c, :h, :w]
                     skin = cues.skin[c, :h, :w] if cues.skin is not None else fg & False
-                    base = out / name
+                    base = stage / name
                     _png(base / "foreground" / f"{i:06d}.png", fg.astype(np.uint8) * 255)
                     _png(base / "skin" / f"{i:06d}.png", skin.astype(np.uint8) * 255)
                     _png(base / "parts" / f"{i:06d}.png", parts)
@@ -142,16 +130,17 @@ def cues_command(
         for wm in caught:
             n_warn += 1
             typer.echo(f"warning: {wm.message}", err=True)
-    summ = ext.timing_summary()
-    timing = {"ms_per_camera": {k: v for k, v in summ.items() if k not in ("total", "floor")},
-              "ms_per_frame": summ.get("total", float("nan")),
-              "floor_check_ms_per_frame": summ.get("floor", 0.0),
-              "frames": [rng.start, rng.stop], "cameras": names, "method": method,
-              "threads": ext.threads, "warnings": n_warn, "machine": platform.processor()
-              or platform.machine(), "cache_key": ext.key()}
-    from swarmcap.io.calibration import atomic_write_bytes
+        summ = ext.timing_summary()
+        timing = {"ms_per_camera": {k: v for k, v in summ.items()
+                                    if k not in ("total", "floor")},
+                  "ms_per_frame": summ.get("total", float("nan")),
+                  "floor_check_ms_per_frame": summ.get("floor", 0.0),
+                  "frames": [rng.start, rng.stop], "cameras": names, "method": method,
+                  "threads": ext.threads, "warnings": n_warn, "machine": platform.processor()
+                  or platform.machine(), "cache_key": ext.key()}
+        from swarmcap.io.calibration import atomic_write_bytes
 
-    atomic_write_bytes(out / "timing.json", json.dumps(timing, indent=1).encode())
+        atomic_write_bytes(stage / "timing.json", json.dumps(timing, indent=1).encode())
     typer.echo(f"wrote cues of {len(rng)} frames × {len(names)} cameras to {out} "
                f"({timing['ms_per_frame']:.1f} ms/frame, {n_warn} warnings)")
 

@@ -13,10 +13,13 @@ def register(app: typer.Typer) -> None:
     @app.command("ik")
     def ik(
         markers: Path = typer.Argument(..., help="Marker trial (.c3d or .trc)."),
-        out: Path = typer.Option(..., "--out", help="Output folder (poses.csv, ik.json)."),
+        out: Path = typer.Option(..., "--out", help="Output folder (poses.csv, ik.json; new or "
+                                 "empty, see --force)."),
+        force: bool = typer.Option(False, "--force", help="Replace an existing IK folder."),
         static: Path | None = typer.Option(None, "--static",
                                            help="Static trial of the same subject."),
-        height: float | None = typer.Option(None, "--height", help="Subject stature [m]."),
+        height: float | None = typer.Option(None, "--height", help="Subject stature [m], "
+                                            "0.5..2.5 (default: from the markers)."),
         up_axis: str | None = typer.Option(None, "--up-axis",
                                            help="C3D lab up axis x|y|z (default: from file)."),
     ) -> None:
@@ -25,27 +28,35 @@ def register(app: typer.Typer) -> None:
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
         from swarmcap.errors import InputError
+        from swarmcap.io.frames import check_range
         from swarmcap.io.markers import read_markers
+        from swarmcap.io.outdir import check_writable, staged_folder
         from swarmcap.synth.ik import fit_markers, write_ik_outputs
 
         if up_axis is not None and up_axis.lower() not in ("x", "y", "z"):
             raise InputError(f"--up-axis must be x, y or z, got {up_axis!r}")
+        if height is not None:
+            check_range("--height", height, 0.5, 2.5)
+        check_writable(out, folder=True, what="--out")
         kw = {"up_axis": up_axis.lower()} if up_axis and markers.suffix.lower() == ".c3d" else {}
         data = read_markers(markers, **kw)
         st = read_markers(static) if static is not None else None
         console = Console(stderr=True)
-        with Progress(TextColumn("{task.description}"), BarColumn(),
-                      TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
-                      console=console, transient=False) as bar:
-            tasks: dict[str, int] = {}
+        with staged_folder(out, force=force, ours=("ik.json", "poses.csv"),
+                           kind="IK folder") as folder:
+            with Progress(TextColumn("{task.description}"), BarColumn(),
+                          TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                          console=console, transient=False) as bar:
+                tasks: dict[str, int] = {}
 
-            def progress(stage: str, done: int, total: int) -> None:
-                if stage not in tasks:
-                    tasks[stage] = int(bar.add_task(stage, total=total))
-                bar.update(tasks[stage], completed=done)  # type: ignore[arg-type]
+                def progress(stage: str, done: int, total: int) -> None:
+                    if stage not in tasks:
+                        tasks[stage] = int(bar.add_task(stage, total=total))
+                    bar.update(tasks[stage], completed=done)  # type: ignore[arg-type]
 
-            res = fit_markers(data, static=st, height=height, progress=progress)
-        p_csv, p_json = write_ik_outputs(res, out)
+                res = fit_markers(data, static=st, height=height, progress=progress)
+            write_ik_outputs(res, folder)
+        p_csv, p_json = out / "poses.csv", out / "ik.json"
         rep = res.report
         console.print(f"IK RMS {rep['rms_mm']} mm over {res.valid.sum()}/{len(res.valid)} "
                       f"valid frames; wrote {p_csv} and {p_json}")

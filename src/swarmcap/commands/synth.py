@@ -7,6 +7,9 @@ from pathlib import Path
 
 import typer
 
+from swarmcap.errors import InputError
+from swarmcap.io.frames import check_range
+
 
 def register(app: typer.Typer) -> None:
     """Add the ``synth`` command to the top-level app."""
@@ -18,9 +21,10 @@ def synth(
                                "motion file: .bvh, .c3d or .trc (markers, solved by IK)."),
     rig: str = typer.Option("paper", "--rig", help="'paper' (4 lab cameras), 'ring-N' or a "
                             "calibration file."),
-    frames: int = typer.Option(48, "--frames", min=1, help="Number of frames."),
+    frames: int = typer.Option(48, "--frames", min=1, max=100_000, help="Number of frames."),
     fps: float = typer.Option(24.0, "--fps", help="Frame rate [Hz] (the paper's cameras: 24)."),
-    seed: int = typer.Option(0, "--seed", help="Random seed (appearance, scene, noise, gait)."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Random seed, >= 0 (appearance, scene, "
+                             "noise, gait)."),
     size: str = typer.Option("", "--size", help="Image size WxH, e.g. 960x540 (default: "
                              "960x540, or the calibration file's own)."),
     out: Path = typer.Option(..., "--out", help="Capture folder to write."),
@@ -38,8 +42,9 @@ def synth(
     occluders: int = typer.Option(0, "--occluders", min=0, help="Static boxes (clutter) placed "
                                   "around the capture area that can hide the body; they are in "
                                   "the clean plates too."),
-    force: bool = typer.Option(False, "--force", help="Overwrite an existing capture in --out."),
-    threads: int = typer.Option(2, "--threads", min=1, help="PNG writer threads."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing capture in --out "
+                               "(the old one is kept until the new one is complete)."),
+    threads: int = typer.Option(2, "--threads", min=1, max=256, help="PNG writer threads."),
     png_level: int = typer.Option(1, "--png-level", min=0, max=9,
                                   help="PNG compression of the footage: 1 (default) is "
                                        "small; 0 stores it uncompressed (1.5 MB per 960×540 "
@@ -51,17 +56,22 @@ def synth(
     import numpy as np
     from rich.console import Console
 
-    from swarmcap.errors import InputError
+    from swarmcap.io.outdir import check_writable, staged_folder
+    from swarmcap.synth.background import list_photos, readable_photos
     from swarmcap.synth.capture_writer import in_view, random_occluders, write_capture
     from swarmcap.synth.motion import build_motion
     from swarmcap.synth.render import RenderSettings
     from swarmcap.synth.rigs import parse_size, rig_from_spec
 
     console = Console(stderr=True)
-    if not fps > 0:
-        raise InputError(f"--fps must be positive, got {fps}")
-    if not 0 <= noise <= 100 or not 0 <= blur <= 20:
-        raise InputError(f"--noise must be 0..100 and --blur 0..20, got {noise}, {blur}")
+    check_range("--fps", fps, 1.0, 1000.0)
+    check_range("--noise", noise, 0.0, 100.0)
+    check_range("--blur", blur, 0.0, 20.0)
+    check_range("--speed", speed, 0.0, 10.0)
+    check_range("--turn", turn, -3600.0, 3600.0)
+    if height != 0.0:
+        check_range("--height", height, 0.5, 2.5)
+    check_writable(out, folder=True, what="--out")
     wh = parse_size(size) if size else None
     the_rig = rig_from_spec(rig, wh)
     bg_dir: Path | None = None
@@ -69,6 +79,12 @@ def synth(
         bg_dir = Path(backgrounds)
         if not bg_dir.is_dir():
             raise InputError(f"--backgrounds {backgrounds!r}: not a folder")
+        if not readable_photos(bg_dir):
+            n = len(list_photos(bg_dir))
+            raise InputError(f"--backgrounds {bg_dir}: no readable image of at least 16×16 px "
+                             f"in it ({n} image file{'s' if n != 1 else ''} found, none could "
+                             "be decoded); give a folder of photos, or 'none' for the "
+                             "procedural room")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         mot = build_motion(motion, frames, fps, height=height if height > 0 else None,
@@ -86,24 +102,21 @@ def synth(
     boxes = random_occluders(occluders, np.random.default_rng([seed, 7])) if occluders else ()
     settings = RenderSettings(shadows=shadows, noise_sigma=noise, blur_sigma=blur,
                               occluders=boxes)
-    if progress:
-        from swarmcap.progress import progress_bar
+    from swarmcap.progress import progress_bar
+    from swarmcap.synth.capture_writer import CAPTURE_MARKERS
 
-        with progress_bar("synth", console=console) as bar:
-            task = bar.add_task("", total=mot.n_frames)
+    with staged_folder(out, force=force, ours=CAPTURE_MARKERS, kind="capture folder") as stage, \
+            progress_bar("synth", console=console, disable=not progress) as bar:
+        task = bar.add_task("", total=mot.n_frames)
 
-            def tick(done: int, total: int) -> None:
-                bar.update(task, completed=done)
+        def tick(done: int, total: int) -> None:
+            bar.update(task, completed=done)
 
-            summary = write_capture(out, mot, the_rig, seed=seed, settings=settings,
-                                    backgrounds_dir=bg_dir, video=video,
-                                    requested_frames=frames, overwrite=force, threads=threads,
-                                    progress=tick, png_level=png_level)
-    else:
-        summary = write_capture(out, mot, the_rig, seed=seed, settings=settings,
+        summary = write_capture(stage, mot, the_rig, seed=seed, settings=settings,
                                 backgrounds_dir=bg_dir, video=video, requested_frames=frames,
-                                overwrite=force, threads=threads, png_level=png_level)
-    console.print(f"wrote {summary.root}: {summary.n_frames} frames × {len(summary.cameras)} "
+                                overwrite=True, threads=threads, progress=tick,
+                                png_level=png_level)
+    console.print(f"wrote {out}: {summary.n_frames} frames × {len(summary.cameras)} "
                   f"cameras in {summary.seconds:.1f} s ({summary.frames_per_second:.1f} frames/s)")
 
 

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
 
 import typer
 
 from swarmcap.errors import InputError
+from swarmcap.io.frames import parse_range
 
 
 def _print_errors(res: dict, title: str) -> None:  # type: ignore[type-arg]
@@ -37,53 +37,57 @@ def register(app: typer.Typer) -> None:
     @app.command("track")
     def track_cmd(
         capture: Path = typer.Argument(..., help="Capture folder (see README: file formats)."),
-        method: str = typer.Option("glpso", help="glpso (the paper's), pso or apf."),
-        particles: int = typer.Option(300, help="PSO particles; GLPSO total of the paper's "
-                                      "split (100→60+20+20, 200→100+50+50, 300→200+50+50)."),
-        iterations: int = typer.Option(20, help="Iterations per stage."),
+        method: str | None = typer.Option(None, help="glpso (the paper's; default), pso or "
+                                          "apf."),
+        particles: int | None = typer.Option(None, help="PSO particles (default 300); GLPSO "
+                                             "total of the paper's split (100→60+20+20, "
+                                             "200→100+50+50, 300→200+50+50)."),
+        iterations: int | None = typer.Option(None, help="Iterations per stage (default 20)."),
         global_particles: int | None = typer.Option(None, help="GLPSO global stage budget."),
         legs_particles: int | None = typer.Option(None, help="GLPSO legs stage budget."),
         arms_particles: int | None = typer.Option(None, help="GLPSO arms stage budget."),
-        apf_layers: int = typer.Option(5, help="APF annealing layers."),
-        seed: int = typer.Option(0, help="Random seed (same seed → identical poses)."),
-        threads: int | None = typer.Option(None, help="numba threads (default: all cores)."),
+        apf_layers: int | None = typer.Option(None, help="APF annealing layers (default 5)."),
+        seed: int | None = typer.Option(None, help="Random seed, >= 0 (default 0; same seed → "
+                                        "identical poses)."),
+        threads: int | None = typer.Option(None, help="numba threads (default: all cores; "
+                                           "results do not depend on it)."),
         frames: str | None = typer.Option(None, help="Frame range A:B (B exclusive)."),
-        overlay_every: int = typer.Option(10, help="Overlay every Nth frame (0: none)."),
-        config: Path | None = typer.Option(None, help="TOML with a [tracker] table "
-                                           "(overrides defaults; CLI options override it)."),
-        out: Path = typer.Option(..., help="Run folder to write."),
+        overlay_every: int | None = typer.Option(None, help="Overlay every Nth frame (0: none; "
+                                                 "default 10)."),
+        config: Path | None = typer.Option(None, help="TOML with a [tracker] table: its "
+                                           "settings replace the defaults, and only the options "
+                                           "given on the command line replace its settings."),
+        out: Path = typer.Option(..., help="Run folder to write (new or empty; see --force, "
+                                 "--resume)."),
         resume: bool = typer.Option(False, help="Continue from the run folder's checkpoint."),
+        force: bool = typer.Option(False, help="Replace an existing run folder."),
         progress: bool = typer.Option(True, help="Show a progress bar."),
     ) -> None:
         """Track a capture frame by frame; write poses, markers, joints, fitness, overlays."""
-        from dataclasses import replace
-
         from swarmcap.io.capture import open_capture
+        from swarmcap.io.outdir import check_writable
         from swarmcap.track import TrackerConfig, track
 
+        if resume and force:
+            raise InputError("--resume and --force exclude each other (continue the run, or "
+                             "replace it)")
+        check_writable(out, folder=True, what="--out")
+        base = TrackerConfig.from_file(config) if config is not None else TrackerConfig()
+        start, stop = parse_range(frames)
+        cfg = base.with_options(method=method, particles=particles, iterations=iterations,
+                                global_particles=global_particles,
+                                legs_particles=legs_particles, arms_particles=arms_particles,
+                                apf_layers=apf_layers, seed=seed, threads=threads,
+                                overlay_every=overlay_every, start=start, stop=stop)
         cap = open_capture(capture)
-        base = TrackerConfig()
-        if config is not None:
-            try:
-                doc = tomllib.loads(config.read_text())
-            except (OSError, tomllib.TOMLDecodeError) as exc:
-                raise InputError(f"{config}: cannot read tracker config: {exc}") from exc
-            base = TrackerConfig.from_dict(doc.get("tracker", doc))
-        start, stop = 0, None
-        if frames:
-            try:
-                a, b = frames.split(":")
-                start, stop = int(a or 0), (int(b) if b else None)
-            except ValueError as exc:
-                raise InputError(f"--frames must look like A:B, got {frames!r}") from exc
-        cfg = replace(base, method=method, particles=particles, iterations=iterations,
-                      global_particles=global_particles, legs_particles=legs_particles,
-                      arms_particles=arms_particles, apf_layers=apf_layers, seed=seed,
-                      threads=threads, overlay_every=overlay_every, start=start, stop=stop)
-        res = track(cap, cfg, out, progress=progress, resume=resume)
+        truth = cap.truth_markers()  # read (and checked) before the work
+        if truth is not None and truth.n_frames < (cfg.stop or cap.n_frames):
+            raise InputError(f"{truth.source}: has {truth.n_frames} frames, the capture "
+                             f"{cap.n_frames}")
+        res = track(cap, cfg, out, progress=progress, resume=resume, force=force)
         typer.echo(f"wrote {out}: {len(res.frames)} frames, "
                    f"{res.timing['s_per_frame']:.3f} s/frame")
-        if cap.truth_markers() is not None:
+        if truth is not None:
             from swarmcap.evaluate.run_eval import evaluate_run
             from swarmcap.report.html import write_run_report
 
@@ -120,13 +124,14 @@ def register(app: typer.Typer) -> None:
         particles: int = typer.Option(300, help="GLPSO particles (paper split)."),
         iterations: int = typer.Option(20, help="Iterations per stage."),
         size: str = typer.Option("960x540", help="Image size WxH."),
-        seed: int = typer.Option(0, help="Random seed."),
+        seed: int = typer.Option(0, help="Random seed (>= 0)."),
+        force: bool = typer.Option(False, help="Replace an earlier demo in --out."),
     ) -> None:
         """Generate a 4-camera walking scene, track it with GLPSO, print errors, write a report."""
         from swarmcap.demo import run_demo
 
         res = run_demo(out, frames=frames, particles=particles, iterations=iterations,
-                       size=size, seed=seed)
+                       size=size, seed=seed, force=force)
         _print_errors(res["evaluation"], f"demo: GLPSO {particles}×{iterations} vs truth")
         typer.echo(f"report: {res['report']}")
         typer.echo(json.dumps(res["timing"], indent=None))

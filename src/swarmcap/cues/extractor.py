@@ -316,7 +316,7 @@ class CueExtractor:
             models.append(build_model(capture, c, name, cfg.fg, train_frames))
         ext = cls(models, cfg, None, rig, getattr(capture, "shape", None), names)
         root = Path(getattr(capture, "root", "."))
-        skin_path = root / "cache" / "cues" / f"skin_{ext._base_key()}.npy"
+        skin_path = root / "cache" / "cues" / f"skin_{ext.skin_key(capture)}.npy"
         if skin is None and cache and skin_path.exists():
             skin = SkinModel.load(skin_path)
         if skin is None:
@@ -340,6 +340,21 @@ class CueExtractor:
         h = hashlib.sha1(json.dumps(self.config.to_dict(), sort_keys=True).encode())
         for m in self.models:
             h.update(b"none" if m is None else m.fingerprint().encode())
+        return h.hexdigest()[:12]
+
+    def skin_key(self, capture: Any) -> str:
+        """Hash of what a skin model learned from ``capture`` is made of: the cue settings,
+        the background models, the initial pose it is learned at and the body shape."""
+        h = hashlib.sha1(self._base_key().encode())
+        pose = getattr(capture, "initial_pose", None)
+        h.update(b"no pose" if pose is None else
+                 np.ascontiguousarray(pose, dtype=np.float64).tobytes())
+        shape = getattr(capture, "shape", None)
+        if shape is None:
+            h.update(b"no shape")
+        else:
+            for arr in (shape.offsets, shape.box_lo, shape.box_hi):
+                h.update(np.ascontiguousarray(arr, dtype=np.float64).tobytes())
         return h.hexdigest()[:12]
 
     def key(self) -> str:

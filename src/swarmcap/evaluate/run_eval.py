@@ -8,8 +8,6 @@ TRC/C3D given with ``--truth`` whose marker names match.
 
 from __future__ import annotations
 
-import json
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -21,17 +19,23 @@ from swarmcap.errors import InputError
 from swarmcap.evaluate.metrics import leg_swaps, marker_errors
 from swarmcap.io.calibration import atomic_write_bytes
 from swarmcap.io.poses import read_poses_csv
+from swarmcap.io.runfiles import json_text, read_toml_file
 
 
 def _run_capture(run_dir: Path) -> Any:
     from swarmcap.io.capture import open_capture
 
     rt = run_dir / "run.toml"
+    if not run_dir.is_dir():
+        raise InputError(f"{run_dir}: run folder not found")
     if not rt.exists():
-        raise InputError(f"{run_dir}: not a run folder (no run.toml)")
-    doc = tomllib.loads(rt.read_text())
-    path = Path(doc.get("capture", {}).get("path", ""))
-    if not path.exists():
+        raise InputError(f"{run_dir}: not a run folder, or an unfinished run (no run.toml)")
+    doc = read_toml_file(rt, "run.toml")
+    cap = doc.get("capture")
+    path = cap.get("path") if isinstance(cap, dict) else None
+    if not isinstance(path, str) or not path:
+        raise InputError(f"{rt}: field capture.path missing (expected the capture folder)")
+    if not Path(path).exists():
         raise InputError(f"{rt}: capture folder {path} not found")
     return open_capture(path)
 
@@ -56,8 +60,14 @@ def evaluate_run(run_dir: Path, truth: Path | None = None, json_out: Path | None
         ``frame_mean_mm``, ``leg_swaps`` (synthetic truth only), ``frames_over_150mm``.
     """
     run_dir = Path(run_dir)
-    frames, poses, _, _ = read_poses_csv(run_dir / "poses.csv")
+    if json_out is not None:
+        from swarmcap.io.outdir import check_writable
+
+        check_writable(json_out, folder=False, what="--json")
     cap = _run_capture(run_dir)
+    if not (run_dir / "poses.csv").is_file():
+        raise InputError(f"{run_dir / 'poses.csv'}: missing (the run folder is incomplete)")
+    frames, poses, _, _ = read_poses_csv(run_dir / "poses.csv")
     shape = cap.shape
     ok = np.all(np.isfinite(poses), axis=1)
     est = virtual_markers(np.where(ok[:, None], poses, 0.0), shape)
@@ -86,6 +96,11 @@ def evaluate_run(run_dir: Path, truth: Path | None = None, json_out: Path | None
         raise InputError(f"{md.source}: has {md.xyz.shape[0]} frames, the run reaches frame "
                          f"{int(frames.max())}")
     ref = md.xyz[frames][:, idx_ref]
+    if not np.any(np.isfinite(ref)):
+        raise InputError(f"{md.source}: no valid marker position in the run's frames "
+                         f"{int(frames.min())}..{int(frames.max())} (all missing/NaN)")
+    if not np.any(ok):
+        raise InputError(f"{run_dir / 'poses.csv'}: no valid pose (all NaN)")
     errs = marker_errors(est[:, idx_est], ref, names)
     res: dict[str, Any] = errs.to_dict()
     groups: dict[str, Any] = {}
@@ -106,7 +121,7 @@ def evaluate_run(run_dir: Path, truth: Path | None = None, json_out: Path | None
         ej = joint_positions(np.where(ok[:, None], poses, 0.0), shape)
         res["leg_swaps"] = leg_swaps(ej, tj)
     res["truth"] = str(md.source)
-    text = json.dumps(res, indent=2)
+    text = json_text(res)
     atomic_write_bytes(run_dir / "evaluation.json", text.encode())
     if json_out is not None:
         atomic_write_bytes(Path(json_out), text.encode())

@@ -37,6 +37,9 @@ variant is available as ``schedule="parsec"``, see :mod:`swarmcap.optim.apf`).
 from __future__ import annotations
 
 import dataclasses
+import types
+import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
@@ -56,11 +59,73 @@ def _plain(v: Any) -> Any:
     return v
 
 
+def _type_name(tp: Any) -> str:
+    names = {int: "an integer", float: "a number", bool: "true or false", str: "a string"}
+    if tp in names:
+        return names[tp]
+    args = typing.get_args(tp)
+    if typing.get_origin(tp) is tuple:
+        return f"a list of {len(args)} " + ("integers" if args and args[0] is int else "numbers")
+    if dataclasses.is_dataclass(tp):
+        return "a table"
+    if args:
+        return " or ".join(_type_name(a) for a in args if a is not type(None))
+    return getattr(tp, "__name__", str(tp))
+
+
+def _coerce(value: Any, tp: Any, where: str) -> Any:
+    """``value`` checked against the annotation ``tp`` (int, float, bool, str, X | None,
+    tuple[int, ...], a nested config); raises InputError naming ``where``."""
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        rest = [a for a in args if a is not type(None)]
+        if len(rest) == 1:
+            return _coerce(value, rest[0], where)
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+    elif tp is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return int(value)
+    elif tp is float:
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            if not np.isfinite(float(value)):
+                raise InputError(f"{where}: expected a finite number, got {value!r}")
+            return float(value)
+    elif tp is str:
+        if isinstance(value, str):
+            return value
+    elif origin is tuple:
+        if isinstance(value, list | tuple) and len(value) == len(args):
+            return tuple(_coerce(v, a, f"{where}[{i}]")
+                         for i, (v, a) in enumerate(zip(value, args, strict=True)))
+    elif isinstance(tp, type) and dataclasses.is_dataclass(tp):
+        if isinstance(value, tp):
+            return value
+        if isinstance(value, dict) and hasattr(tp, "from_dict"):
+            return tp.from_dict(value, where=where)
+    else:  # pragma: no cover - an annotation this helper does not know
+        return value
+    raise InputError(f"{where}: expected {_type_name(tp)}, got {value!r}")
+
+
+def unknown_keys_message(where: str, unknown: list[str], known: list[str]) -> str:
+    """``"<where>: unknown key 'x' (did you mean 'y'?); expected some of [...]"``."""
+    import difflib
+
+    parts = []
+    for k in unknown:
+        close = difflib.get_close_matches(k, known, n=1)
+        parts.append(f"{k!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    return (f"{where}: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(parts)}; "
+            f"expected some of {sorted(known)}")
+
+
 class _DictMixin:
     """``to_dict``/``from_dict`` for flat frozen dataclasses (nested configs by name)."""
-
-    _nested: dict[str, type] = {}
-    _tuples: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (TOML-ready); ``None`` values are left out."""
@@ -73,28 +138,30 @@ class _DictMixin:
         return out
 
     @classmethod
-    def from_dict(cls: type[_T], d: dict[str, Any] | None) -> _T:
-        """Build from a dict such as a TOML table; unknown keys raise ``InputError``."""
-        d = dict(d or {})
-        names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-        unknown = sorted(set(d) - names)
+    def from_dict(cls: type[_T], d: Mapping[str, Any] | None, where: str = "") -> _T:
+        """Build from a dict such as a TOML table.
+
+        Unknown keys (with a did-you-mean), values of the wrong type (``particles = "many"``,
+        ``sigma = 5``) and values out of range raise :class:`InputError`; the message starts
+        with ``where`` (e.g. ``"run.toml: [tracker.glpso]"``).  Missing keys take the defaults.
+        """
+        where = where or cls.__name__
+        if d is None:
+            d = {}
+        if not isinstance(d, Mapping):
+            raise InputError(f"{where}: expected a table, got {d!r}")
+        fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+        unknown = sorted(set(d) - set(fields))
         if unknown:
-            raise InputError(
-                f"{cls.__name__}: unknown key(s) {unknown}; expected some of {sorted(names)}"
-            )
-        nested: dict[str, type] = getattr(cls, "_nested", {})
-        tuples: tuple[str, ...] = getattr(cls, "_tuples", ())
-        kw: dict[str, Any] = {}
-        for k, v in d.items():
-            if k in nested and isinstance(v, dict):
-                v = nested[k].from_dict(v)  # type: ignore[attr-defined]
-            elif k in tuples and isinstance(v, list):
-                v = tuple(v)
-            kw[k] = v
+            raise InputError(unknown_keys_message(where, unknown, list(fields)))
+        hints = typing.get_type_hints(cls)
+        kw = {k: _coerce(v, hints[k], f"{where} {k}") for k, v in d.items()}
         try:
             return cls(**kw)
         except (TypeError, ValueError) as e:
-            raise InputError(f"{cls.__name__}: {e}") from e
+            if isinstance(e, InputError):
+                raise
+            raise InputError(f"{where}: {e}") from e
 
 
 def _check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
@@ -261,16 +328,12 @@ class SigmaConfig(_DictMixin):
 class GLPSOConfig(_DictMixin):
     """Per-frame schedule of PSO and GLPSO (paper §2.3).
 
+    The swarm sizes and iterations are the run's (``swarmcap.track.TrackerConfig``:
+    ``particles``, ``iterations`` and the three stage budgets), passed to
+    :func:`~swarmcap.optim.glpso.glpso_frame` as arguments.
+
     Attributes
     ----------
-    particles : int
-        Total particles per frame (PSO: the swarm; GLPSO: global + legs + arms).
-    budgets : tuple of 3 int or None
-        GLPSO ``(global, legs, arms)`` swarm sizes; ``None`` =
-        :func:`~swarmcap.optim.glpso.paper_budgets` of ``particles``.
-    iterations : int
-        PSO iterations in every stage (the paper: 10 or 20). One iteration = one evaluation
-        of the whole swarm; the first evaluates the initial swarm.
     accept_if_not_worse : bool
         Keep a legs/arms refinement only if the full-mode fitness of the pose does not drop
         (costs one extra full evaluation per local stage). The paper does not say; True is
@@ -292,50 +355,26 @@ class GLPSOConfig(_DictMixin):
         Swarm settings of every stage.
     """
 
-    particles: int = 300
-    budgets: tuple[int, int, int] | None = None
-    iterations: int = 20
     accept_if_not_worse: bool = True
     seed_with_current: bool = True
     predicted_sigma_scale: float = 0.5
     linear_half_in_pso: bool = True
     pso: PSOConfig = field(default_factory=PSOConfig)
 
-    _nested = {"pso": PSOConfig}
-    _tuples = ("budgets",)
-
     def __post_init__(self) -> None:
-        if self.particles < 1:
-            raise ValueError(f"particles must be >= 1, got {self.particles}")
-        if self.iterations < 1:
-            raise ValueError(f"iterations must be >= 1, got {self.iterations}")
-        if self.budgets is not None:
-            b = tuple(self.budgets)
-            if len(b) != 3 or b[0] < 1 or min(b) < 0:
-                raise ValueError(f"budgets must be (global >= 1, legs >= 0, arms >= 0), got {b}")
-            object.__setattr__(self, "budgets", tuple(int(x) for x in b))
         if self.predicted_sigma_scale < 0:
             raise ValueError("predicted_sigma_scale must be >= 0")
-
-    def resolved_budgets(self) -> tuple[int, int, int]:
-        """``budgets``, or the paper's split of ``particles`` when None."""
-        if self.budgets is not None:
-            return self.budgets
-        from swarmcap.optim.glpso import paper_budgets
-
-        return paper_budgets(self.particles)
 
 
 @dataclass(frozen=True)
 class APFConfig(_DictMixin):
     """Annealed particle filter settings (Deutscher & Reid 2005).
 
+    The particle count and the number of layers are the run's (``swarmcap.track.TrackerConfig``:
+    ``apf_layers`` and a particle count that spends ``particles × iterations`` evaluations).
+
     Attributes
     ----------
-    particles : int
-        N particles; the cost per frame is ``particles × layers`` evaluations.
-    layers : int
-        L annealing layers per frame.
     survival : float
         Target survival rate α = (Σw)²/(N Σw²) of every layer, in (0, 1] (0.5: Deutscher &
         Reid; PARSEC bodytrack).
@@ -351,8 +390,6 @@ class APFConfig(_DictMixin):
         Bisection stops when the survival rate is within this of α.
     """
 
-    particles: int = 600
-    layers: int = 10
     survival: float = 0.5
     schedule: str = "geometric"
     decay: float = 0.5
@@ -361,8 +398,6 @@ class APFConfig(_DictMixin):
 
     def __post_init__(self) -> None:
         _check_choice("schedule", self.schedule, ("geometric", "parsec"))
-        if self.particles < 1 or self.layers < 1:
-            raise ValueError("particles and layers must be >= 1")
         if not 0.0 < self.survival <= 1.0:
             raise ValueError(f"survival must be in (0, 1], got {self.survival}")
         if not 0.0 < self.decay <= 1.0:

@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import html
 import json
-import tomllib
 from pathlib import Path
 from typing import Any
 
+from swarmcap.errors import InputError
 from swarmcap.io.calibration import atomic_write_bytes
+from swarmcap.io.runfiles import read_json_file, read_toml_file
 
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em auto;
@@ -50,12 +51,13 @@ def write_run_report(run_dir: Path) -> Path:
     parts: list[str] = []
     run: dict[str, Any] = {}
     if (run_dir / "run.toml").exists():
-        run = tomllib.loads((run_dir / "run.toml").read_text())
+        run = read_toml_file(run_dir / "run.toml", "run.toml")
     title = f"swarmcap run — {run_dir.name}"
     parts.append(f"<h1>{html.escape(title)}</h1>")
-    tr = run.get("tracker", {})
-    cap = run.get("capture", {})
-    tim = run.get("timing", {})
+    tr, cap, tim = (run.get(k, {}) for k in ("tracker", "capture", "timing"))
+    if not all(isinstance(t, dict) for t in (tr, cap, tim)):
+        raise InputError(f"{run_dir / 'run.toml'}: not a run.toml written by swarmcap track "
+                         "(tracker, capture and timing must be tables)")
     parts.append("<p class=small>" + html.escape(
         f"capture {cap.get('path', '?')} · method {tr.get('method', '?')} · particles "
         f"{tr.get('particles', '?')} · iterations {tr.get('iterations', '?')} · seed "
@@ -64,7 +66,11 @@ def write_run_report(run_dir: Path) -> Path:
 
     ev_path = run_dir / "evaluation.json"
     if ev_path.exists():
-        ev = json.loads(ev_path.read_text())
+        ev = read_json_file(ev_path, "evaluation.json")
+        if not isinstance(ev, dict) or not all(isinstance(ev.get(k, {}), dict)
+                                               for k in ("groups", "per_marker", "leg_swaps")):
+            raise InputError(f"{ev_path}: not an evaluation written by swarmcap evaluate "
+                             "(expected a JSON object with groups, per_marker)")
         parts.append("<h2>Accuracy (paper eq. 2 and 3)</h2>")
         rows = [["all 39 markers", _num(ev.get("mean_error_mm")), _num(ev.get("sigma_mm")),
                  _num(ev.get("rms_mm")), _num(ev.get("max_frame_mean_mm"))]]

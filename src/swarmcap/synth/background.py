@@ -44,6 +44,16 @@ def list_photos(photos_dir: Path | str | None) -> list[Path]:
                   and p.name not in PHOTOS_WITH_PEOPLE)
 
 
+def readable_photos(photos_dir: Path | str | None) -> list[NDArray[np.uint8]]:
+    """The photos of ``photos_dir`` that decode as colour images of at least 16×16 px."""
+    images: list[NDArray[np.uint8]] = []
+    for p in list_photos(photos_dir):
+        im = cv2.imread(str(p), cv2.IMREAD_COLOR)
+        if im is not None and im.ndim == 3 and min(im.shape[:2]) >= 16:
+            images.append(np.asarray(im, dtype=np.uint8))
+    return images
+
+
 def make_backgrounds(rig: Rig, rng: np.random.Generator,
                      photos_dir: Path | str | None = None) -> list[NDArray[np.uint8]]:
     """One clean plate per camera.
@@ -62,12 +72,7 @@ def make_backgrounds(rig: Rig, rng: np.random.Generator,
     list of ndarray, each (H_c, W_c, 3) uint8
         BGR images in rig order, each of its camera's size.
     """
-    photos = list_photos(photos_dir)
-    images: list[NDArray[np.uint8]] = []
-    for p in photos:
-        im = cv2.imread(str(p), cv2.IMREAD_COLOR)
-        if im is not None and im.ndim == 3 and min(im.shape[:2]) >= 16:
-            images.append(np.asarray(im, dtype=np.uint8))
+    images = readable_photos(photos_dir)
     if images:
         return _photo_plates(rig, rng, images)
     return room_backgrounds(rig, rng)

@@ -48,6 +48,8 @@ from swarmcap.synth.motion import EXTRA_DOFS, Motion
 U8 = NDArray[np.uint8]
 _OWNED = ("images", "videos", "background", "truth")
 _OWNED_FILES = (CAPTURE_TOML, CALIBRATION_TOML, INITIAL_POSE_TOML, "contact_sheet.png")
+CAPTURE_MARKERS = (CAPTURE_TOML, CALIBRATION_TOML)
+"""Files of which one marks a folder as a capture (``synth --force`` replaces only those)."""
 
 
 @dataclass(frozen=True)

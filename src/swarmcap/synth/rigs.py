@@ -79,11 +79,16 @@ def ring_rig(n: int, radius: float = 4.0, height: float = 2.2,
     return Rig(tuple(cams), f"ring-{int(n)}")
 
 
+MAX_SIDE = 8192
+"""Largest image side [px] ``--size`` accepts (8K video is 7680 wide)."""
+
+
 def parse_size(text: str) -> tuple[int, int]:
-    """``"960x540"`` → ``(960, 540)``; raises InputError otherwise."""
+    """``"960x540"`` → ``(960, 540)``; raises InputError otherwise (sides 8..8192 px)."""
     m = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", text)
-    if not m or int(m.group(1)) < 8 or int(m.group(2)) < 8:
-        raise InputError(f"--size: expected WIDTHxHEIGHT with both ≥ 8, e.g. 960x540, got {text!r}")
+    if not m or not (8 <= int(m.group(1)) <= MAX_SIDE and 8 <= int(m.group(2)) <= MAX_SIDE):
+        raise InputError(f"--size: expected WIDTHxHEIGHT with both sides 8..{MAX_SIDE} px, "
+                         f"e.g. 960x540, got {text!r}")
     return int(m.group(1)), int(m.group(2))
 
 
@@ -104,7 +109,10 @@ def rig_from_spec(spec: str, size: tuple[int, int] | None = None) -> Rig:
         return paper_rig(size or (960, 540))
     m = re.fullmatch(r"ring-(\d+)", s.lower())
     if m:
-        return ring_rig(int(m.group(1)), size=size or (960, 540))
+        n = int(m.group(1))
+        if not 1 <= n <= 64:
+            raise InputError(f"--rig {spec!r}: a ring of 1..64 cameras, got {n}")
+        return ring_rig(n, size=size or (960, 540))
     p = Path(s)
     if not p.exists():
         raise InputError(f"--rig {spec!r}: neither 'paper', 'ring-N' nor an existing "

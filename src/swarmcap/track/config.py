@@ -2,18 +2,20 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, replace
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 from swarmcap.errors import InputError
 from swarmcap.optim import APFConfig, GLPSOConfig, SigmaConfig, paper_budgets
+from swarmcap.optim.config import _DictMixin
 
 METHODS = ("glpso", "pso", "apf")
 
 
 @dataclass(frozen=True)
-class TrackerConfig:
+class TrackerConfig(_DictMixin):
     """Everything that decides a tracking run's result (with the capture and the seed).
 
     Attributes
@@ -66,47 +68,74 @@ class TrackerConfig:
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
-            raise InputError(f"tracker method must be one of {METHODS}, got {self.method!r}")
-        if self.particles < 3:
-            raise InputError(f"--particles must be at least 3, got {self.particles}")
-        if self.iterations < 1:
-            raise InputError(f"--iterations must be at least 1, got {self.iterations}")
-        if self.apf_layers < 1:
-            raise InputError(f"--apf-layers must be at least 1, got {self.apf_layers}")
+            raise InputError(f"tracker method must be one of {', '.join(METHODS)}, "
+                             f"got {self.method!r}")
+        _at_least("particles", self.particles, 3, MAX_PARTICLES)
+        _at_least("iterations", self.iterations, 1, MAX_ITERATIONS)
+        _at_least("apf-layers", self.apf_layers, 1, MAX_ITERATIONS)
+        for name in ("legs_particles", "arms_particles"):
+            v = getattr(self, name)
+            if v is not None:
+                _at_least(name.replace("_", "-"), v, 0, MAX_PARTICLES)
+        if self.global_particles is not None:
+            _at_least("global-particles", self.global_particles, 2, MAX_PARTICLES)
+        _at_least("seed", self.seed, 0, 2**63 - 1)
+        if self.threads is not None:
+            _at_least("threads", self.threads, 1, 1024)
+        _at_least("overlay-every", self.overlay_every, 0, 2**31)
+        _at_least("checkpoint-every", self.checkpoint_every, 1, 2**31)
+        _at_least("start", self.start, 0, 2**31)
+        if self.stop is not None and self.stop <= self.start:
+            raise InputError(f"--frames {self.start}:{self.stop}: the range is empty "
+                             "(B must be larger than A)")
 
     def budgets(self) -> tuple[int, int, int]:
         """GLPSO (global, legs, arms) particle counts."""
-        given = (self.global_particles, self.legs_particles, self.arms_particles)
-        if all(v is None for v in given):
-            return paper_budgets(self.particles)
         base = paper_budgets(self.particles)
-        out = tuple(int(v) if v is not None else b for v, b in zip(given, base, strict=True))
-        if out[0] < 2:
-            raise InputError(f"--global-particles must be at least 2, got {out[0]}")
-        return out  # type: ignore[return-value]
+        given = (self.global_particles, self.legs_particles, self.arms_particles)
+        return tuple(int(v) if v is not None else b  # type: ignore[return-value]
+                     for v, b in zip(given, base, strict=True))
 
     def label(self) -> str:
         """Short name such as ``glpso-300x20``."""
         return f"{self.method}-{self.particles}x{self.iterations}"
 
-    def to_dict(self) -> dict[str, Any]:
-        d = {k: v for k, v in asdict(self).items() if v is not None
-             and k not in ("glpso", "apf", "sigma")}
-        d["glpso"] = self.glpso.to_dict()
-        d["apf"] = self.apf.to_dict()
-        d["sigma"] = self.sigma.to_dict()
+    def result_dict(self) -> dict[str, Any]:
+        """The settings a run's poses depend on (what a resumed run must share).
+
+        Leaves out ``threads`` (results do not depend on it), ``overlay_every``,
+        ``checkpoint_every`` (outputs only) and ``stop`` (a resumed run may go further).
+        """
+        d = self.to_dict()
+        for k in ("threads", "overlay_every", "checkpoint_every", "stop"):
+            d.pop(k, None)
         return d
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> TrackerConfig:
-        d = dict(d)
-        sub: dict[str, Any] = {}
-        for key, kind in (("glpso", GLPSOConfig), ("apf", APFConfig),
-                          ("sigma", SigmaConfig)):
-            if key in d:
-                sub[key] = kind.from_dict(d.pop(key))
-        known = {f for f in cls.__dataclass_fields__}
-        unknown = set(d) - known
-        if unknown:
-            raise InputError(f"unknown tracker settings {sorted(unknown)}")
-        return replace(cls(), **d, **sub)
+    def from_file(cls, path: Path) -> TrackerConfig:
+        """A tracker TOML: the ``[tracker]`` table (or the whole file when it has none)."""
+        try:
+            doc = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise InputError(f"{path}: cannot read tracker config: {exc}") from exc
+        tbl = doc.get("tracker", doc)
+        return cls.from_dict(tbl, where=f"{path}: [tracker]" if "tracker" in doc else str(path))
+
+    def with_options(self, **options: Any) -> TrackerConfig:
+        """A copy with the given options replaced; ``None`` means "not given", so only what
+        the user typed overrides the file (``--frames`` gives ``start``/``stop`` together)."""
+        given = {k: v for k, v in options.items() if v is not None}
+        if "stop" in options and "start" in given:
+            given["stop"] = options["stop"]
+        return replace(self, **given)
+
+
+MAX_PARTICLES = 100_000
+MAX_ITERATIONS = 10_000
+
+
+def _at_least(name: str, value: Any, lo: int, hi: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise InputError(f"--{name}: expected a whole number, got {value!r}")
+    if not lo <= value <= hi:
+        raise InputError(f"--{name} must be {lo}..{hi}, got {value}")

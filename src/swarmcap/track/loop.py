@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from swarmcap import __version__
 from swarmcap.body import LOWER, N_DOF, UPPER
-from swarmcap.errors import InputError
+from swarmcap.errors import InputError, Interrupted
 from swarmcap.io.calibration import atomic_write_bytes
 from swarmcap.io.poses import write_poses_csv
 from swarmcap.optim import (
@@ -90,9 +90,82 @@ def _save_checkpoint(out: Path, frames: list[int], poses: list[FloatArray],
     atomic_write_bytes(out / CHECKPOINT, buf.getvalue())
 
 
-def _fingerprint(capture: Any, cfg: TrackerConfig) -> str:
-    return json.dumps({"capture": str(Path(capture.root).resolve()), "config": cfg.to_dict()},
+def _config_dict(cfg: Any) -> dict[str, Any]:
+    if cfg is None:
+        return {}
+    import dataclasses
+
+    return json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
+
+
+def _fingerprint(capture: Any, cfg: TrackerConfig, cue_config: Any = None,
+                 fitness_config: Any = None, initial_pose: FloatArray | None = None) -> str:
+    """JSON of everything a run's poses depend on (threads and output settings left out)."""
+    return json.dumps({"capture": str(Path(capture.root).resolve()),
+                       "tracker": cfg.result_dict(), "cues": _config_dict(cue_config),
+                       "fitness": _config_dict(fitness_config),
+                       "initial_pose": None if initial_pose is None
+                       else [float(v) for v in np.asarray(initial_pose).ravel()]},
                       sort_keys=True, default=str)
+
+
+def _flatten(d: Any, prefix: str = "") -> dict[str, Any]:
+    if not isinstance(d, dict):
+        return {prefix: d}
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        out.update(_flatten(v, f"{prefix}.{k}" if prefix else str(k)))
+    return out
+
+
+def fingerprint_differences(old: str, new: str) -> list[str]:
+    """``["tracker.seed: 0 → 1", ...]``: the settings in which two fingerprints differ."""
+    try:
+        a, b = _flatten(json.loads(old)), _flatten(json.loads(new))
+    except (ValueError, TypeError):
+        return ["(the checkpoint's settings cannot be read)"]
+    diffs = []
+    for k in sorted(set(a) | set(b)):
+        if a.get(k) != b.get(k):
+            diffs.append(f"{k}: {a.get(k, '(not set)')!r} → {b.get(k, '(not set)')!r}")
+    return diffs
+
+
+def load_checkpoint(path: Path) -> dict[str, Any]:
+    """Read ``checkpoint.npz`` → frames, poses, rows, rng, apf state, fingerprint.
+
+    Raises
+    ------
+    InputError
+        When the file is not a checkpoint this version can read (naming it).
+    """
+    import zipfile
+
+    try:
+        with np.load(path, allow_pickle=False) as ck:
+            frames = [int(f) for f in ck["frames"]]
+            poses = [np.asarray(p, np.float64).copy() for p in ck["poses"]]
+            rows = json.loads(str(ck["rows"]))
+            rng = _rng_from_json(str(ck["rng"]))
+            apf_p = np.asarray(ck["apf_particles"], np.float64).copy()
+            apf_w = np.asarray(ck["apf_weights"], np.float64).copy()
+            fingerprint = str(ck["fingerprint"])
+    except (OSError, ValueError, KeyError, TypeError, EOFError, AttributeError,
+            zipfile.BadZipFile) as exc:
+        raise InputError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc}); "
+                         "run without --resume (and with --force) to start again") from None
+    if (len(frames) != len(poses) or len(rows) != len(frames)
+            or any(p.shape != (N_DOF,) for p in poses)
+            or any(b - a != 1 for a, b in zip(frames, frames[1:], strict=False))):
+        raise InputError(f"{path}: inconsistent checkpoint ({len(frames)} frames, "
+                         f"{len(poses)} poses, {len(rows)} rows)")
+    return {"frames": frames, "poses": poses, "rows": rows, "rng": rng,
+            "apf": APFState(apf_p, apf_w) if apf_p.shape[0] else None,
+            "fingerprint": fingerprint}
+
+
+RUN_FOLDER_MARKERS = ("run.toml", CHECKPOINT, "poses.csv", "fitness.csv")
+"""Files of which one marks a folder as a swarmcap run folder (``--force`` clears only those)."""
 
 
 class _Objective:
@@ -113,7 +186,8 @@ class _Objective:
 
 def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
           initial_pose: FloatArray | None = None, progress: bool = True,
-          resume: bool = False, cue_config: Any = None, fitness_config: Any = None,
+          resume: bool = False, force: bool = False, cue_config: Any = None,
+          fitness_config: Any = None,
           on_frame: Callable[[int, FloatArray], None] | None = None) -> TrackResult:
     """Track a capture; write the run folder.
 
@@ -130,30 +204,56 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
         Show a rich progress bar.
     resume : bool
         Continue from ``out_dir/checkpoint.npz`` (must have been made with the same capture and
-        settings).
+        settings; the thread count may differ).
+    force : bool
+        Clear an existing, non-empty run folder first (without ``force`` or ``resume`` a
+        non-empty ``out_dir`` is refused).
 
     Returns
     -------
     TrackResult
+
+    Raises
+    ------
+    InputError
+        Bad settings or input, a refused output folder or checkpoint (nothing written then).
+    swarmcap.errors.Interrupted
+        On Ctrl-C or SIGTERM during the frame loop, after saving the checkpoint; the message
+        names the frame and says to continue with ``--resume``.
     """
     import numba
 
     from swarmcap.cues import CueConfig, CueExtractor
     from swarmcap.fitness import FitnessConfig, FitnessEngine
+    from swarmcap.io.outdir import prepare_folder
     from swarmcap.report.overlay import overlay_views
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
+    from swarmcap.io.frames import resolve_range
+
+    n_total = int(capture.n_frames)
+    span = resolve_range(config.start, config.stop, n_total, f"capture {capture.root}")
+    start, stop = span.start, span.stop
+    if initial_pose is None:
+        initial_pose = capture.initial_pose  # read (and checked) before anything is written
+    fingerprint = _fingerprint(capture, config, cue_config, fitness_config, initial_pose)
+    ck: dict[str, Any] | None = None
+    if resume and (out / CHECKPOINT).exists():
+        ck = load_checkpoint(out / CHECKPOINT)
+        if ck["fingerprint"] != fingerprint:
+            diffs = fingerprint_differences(ck["fingerprint"], fingerprint)
+            raise InputError(f"{out / CHECKPOINT}: made with other settings ("
+                             + "; ".join(diffs[:4]) + (" …" if len(diffs) > 4 else "")
+                             + "); resume with the same settings, or start again with --force")
+    elif resume and out.is_dir() and any(out.iterdir()):
+        raise InputError(f"--resume: {out} has no {CHECKPOINT} to continue from (use --force "
+                         "to start again there)")
+    prepare_folder(out, force=force, resume=ck is not None, ours=RUN_FOLDER_MARKERS,
+                   kind="run folder")
     if config.threads is not None:
         numba.set_num_threads(max(1, min(int(config.threads),
                                          int(numba.config.NUMBA_NUM_THREADS))))  # type: ignore[attr-defined]
-    n_total = int(capture.n_frames)
-    start = int(config.start)
-    stop = n_total if config.stop is None else min(int(config.stop), n_total)
-    if not (0 <= start < stop):
-        raise InputError(f"{capture.root}: frame range {start}:{stop} is empty "
-                         f"(the capture has {n_total} frames)")
     fps = float(capture.info.fps)
     shape = capture.shape
     rig = capture.rig
@@ -167,28 +267,17 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     engine = FitnessEngine(rig, shape, fitness_config or FitnessConfig(), threads=config.threads)
     objective = _Objective(engine)
 
-    fingerprint = _fingerprint(capture, config)
     frames: list[int] = []
     poses: list[FloatArray] = []
     rows: list[dict[str, float]] = []
     rng = np.random.default_rng(config.seed)
     apf: APFState | None = None
-    if resume and (out / CHECKPOINT).exists():
-        ck = np.load(out / CHECKPOINT, allow_pickle=False)
-        if str(ck["fingerprint"]) != fingerprint:
-            raise InputError(f"{out / CHECKPOINT}: checkpoint was made with another capture or "
-                             "other settings; run without --resume or use a new --out")
-        frames = [int(f) for f in ck["frames"]]
-        poses = [p.copy() for p in ck["poses"]]
-        rows = json.loads(str(ck["rows"]))
-        rng = _rng_from_json(str(ck["rng"]))
-        if ck["apf_particles"].shape[0]:
-            apf = APFState(ck["apf_particles"].copy(), ck["apf_weights"].copy())
+    if ck is not None:
+        frames, poses, rows, rng, apf = (ck["frames"], ck["poses"], ck["rows"], ck["rng"],
+                                         ck["apf"])
 
     t_init = 0.0
     if not poses:
-        if initial_pose is None:
-            initial_pose = capture.initial_pose
         if initial_pose is None:
             from swarmcap.track.init import initial_pose_from_capture
 
@@ -294,7 +383,9 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
                 bar.update(task, advance=1)
     except KeyboardInterrupt:
         _save_checkpoint(out, frames, poses, rows, rng, apf, fingerprint)
-        raise
+        done = f"frames {frames[0]}..{frames[-1]} saved" if frames else "no frame finished"
+        raise Interrupted(f"at frame {frames[-1] + 1 if frames else first} ({done} in "
+                          f"{out / CHECKPOINT}); continue with --resume") from None
     finally:
         reader.shutdown(wait=True, cancel_futures=True)
     _save_checkpoint(out, frames, poses, rows, rng, apf, fingerprint)
@@ -316,22 +407,29 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     write_poses_csv(out / "poses.csv", P, frames=frames)
     write_marker_files(out, P, shape, fps)
     write_fitness_csv(out / "fitness.csv", rows)
-    write_run_toml(out, capture, config, timing, rng_seed=config.seed)
+    write_run_toml(out, capture, config, timing, rng_seed=config.seed, cue_config=cue_config,
+                   fitness_config=fitness_config)
     return TrackResult(frames, P, rows, timing, out, {"budgets": budgets})
 
 
 def write_run_toml(out: Path, capture: Any, config: TrackerConfig, timing: dict[str, float],
-                   rng_seed: int) -> None:
-    """``run.toml``: full config, versions, seed, timings, capture."""
+                   rng_seed: int, cue_config: Any = None, fitness_config: Any = None) -> None:
+    """``run.toml``: the settings that ran (tracker, cues, fitness), versions, seed, timings,
+    capture.  Written last: a run folder with ``run.toml`` is complete."""
     import cv2
     import numba
     import scipy
+
+    from swarmcap.cues import CueConfig
+    from swarmcap.fitness import FitnessConfig
 
     doc = {
         "swarmcap": {"version": __version__},
         "capture": {"path": str(Path(capture.root).resolve()), "n_frames": int(capture.n_frames),
                     "fps": float(capture.info.fps), "cameras": list(capture.rig.names)},
         "tracker": config.to_dict(),
+        "cues": _toml_ready(_config_dict(cue_config or CueConfig())),
+        "fitness": _toml_ready(_config_dict(fitness_config or FitnessConfig())),
         "seed": int(rng_seed),
         "timing": {k: float(v) for k, v in timing.items()},
         "versions": {"python": platform.python_version(), "numpy": np.__version__,
@@ -339,3 +437,12 @@ def write_run_toml(out: Path, capture: Any, config: TrackerConfig, timing: dict[
                      "opencv": cv2.__version__, "platform": platform.platform()},
     }
     atomic_write_bytes(out / "run.toml", tomli_w.dumps(doc).encode())
+
+
+def _toml_ready(d: Any) -> Any:
+    """Drop None values (TOML has no null), recursively."""
+    if isinstance(d, dict):
+        return {k: _toml_ready(v) for k, v in d.items() if v is not None}
+    if isinstance(d, list | tuple):
+        return [_toml_ready(v) for v in d]
+    return d
