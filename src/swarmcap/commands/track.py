@@ -81,7 +81,7 @@ def register(app: typer.Typer) -> None:
                                 overlay_every=overlay_every, start=start, stop=stop)
         cap = open_capture(capture)
         truth = cap.truth_markers()  # read (and checked) before the work
-        if truth is not None and truth.n_frames < (cfg.stop or cap.n_frames):
+        if truth is not None and truth.n_frames < cap.n_frames:
             raise InputError(f"{truth.source}: has {truth.n_frames} frames, the capture "
                              f"{cap.n_frames}")
         res = track(cap, cfg, out, progress=progress, resume=resume, force=force)

@@ -8,6 +8,7 @@ TRC/C3D given with ``--truth`` whose marker names match.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -59,7 +60,15 @@ def evaluate_run(run_dir: Path, truth: Path | None = None, json_out: Path | None
         ``mean_error_mm``, ``sigma_mm``, ``rms_mm``, ``per_marker``, ``groups``,
         ``frame_mean_mm``, ``leg_swaps`` (synthetic truth only), ``frames_over_150mm``.
     """
-    run_dir = Path(run_dir)
+    with warnings.catch_warnings():  # all-NaN markers are handled (null in the JSON)
+        warnings.filterwarnings("ignore", "Mean of empty slice", RuntimeWarning)
+        warnings.filterwarnings("ignore", "Degrees of freedom", RuntimeWarning)
+        warnings.filterwarnings("ignore", "All-NaN slice", RuntimeWarning)
+        return _evaluate_run(Path(run_dir), truth, json_out, plots)
+
+
+def _evaluate_run(run_dir: Path, truth: Path | None, json_out: Path | None,
+                  plots: bool) -> dict[str, Any]:
     if json_out is not None:
         from swarmcap.io.outdir import check_writable
 
