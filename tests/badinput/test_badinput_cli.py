@@ -478,3 +478,79 @@ def test_bad_input(case: Case, tmp_path: Path, tiny_capture: Path, tiny_run: Pat
     assert snapshot(out) == before, f"output location changed\n{where}"
     assert leftovers(out.parent) == [], where
     assert (snapshot(tiny_capture), snapshot(tiny_run)) == shared_before, where
+
+
+def _warnings(res_err: str) -> list[str]:
+    return [ln for ln in res_err.splitlines() if ln.startswith("warning:")]
+
+
+def test_bad_later_frame_is_one_warning_and_an_empty_cue(tmp_path: Path,
+                                                         tiny_capture: Path) -> None:
+    """A frame after the first that cannot be read: one warning naming camera and frame, the
+    run goes on (README, "Errors")."""
+    cap = tmp_path / "cap"
+    shutil.copytree(tiny_capture, cap)
+    (cap / "images" / "cam02" / "000001.png").write_bytes(b"garbage")
+    res = run_cli(["track", str(cap), "--particles", "6", "--iterations", "1", "--no-progress",
+                   "--overlay-every", "0", "--out", str(tmp_path / "run")])
+    assert res.rc == 0 and "Traceback" not in res.text, res.text
+    bad = [w for w in _warnings(res.err) if "cam02" in w]
+    assert len(bad) == 1 and "frame 1" in bad[0] and "000001.png" in bad[0], res.err
+    assert (tmp_path / "run" / "run.toml").is_file()
+
+
+def test_damaged_video_gives_our_warnings_only(tmp_path: Path) -> None:
+    """FFmpeg's and OpenCV's own log lines stay off the terminal; our warning names the frame."""
+    cap = tmp_path / "cap"
+    r = run_cli(["synth", "--rig", "ring-3", "--size", "96x64", "--frames", "6", "--video",
+                 "--no-progress", "--out", str(cap)])
+    assert r.rc == 0, r.text
+    p = cap / "videos" / "cam02.mp4"
+    b = bytearray(p.read_bytes())
+    b[len(b) // 2: len(b) // 2 + 400] = b"\x55" * 400
+    p.write_bytes(bytes(b))
+    res = run_cli(["track", str(cap), "--particles", "6", "--iterations", "1", "--no-progress",
+                   "--overlay-every", "0", "--out", str(tmp_path / "run")])
+    assert res.rc == 0 and "Traceback" not in res.text, res.text
+    noise = [ln for ln in res.err.splitlines() if ln.startswith("[") or "@ 0x" in ln]
+    assert noise == [], res.err
+    assert all(ln.startswith("warning:") for ln in res.err.splitlines() if ln.strip()), res.err
+
+
+def test_interrupt_exits_130_and_resumes(tmp_path: Path) -> None:
+    """SIGINT during tracking: exit 130, "interrupted at frame N; continue with --resume",
+    and --resume finishes the run to the same poses as an uninterrupted one."""
+    import signal
+    import subprocess
+    import time
+
+    from .conftest import swarmcap_command
+
+    cap = tmp_path / "cap"
+    r = run_cli(["synth", "--rig", "ring-3", "--size", "320x240", "--frames", "12",
+                 "--no-progress", "--out", str(cap)])
+    assert r.rc == 0, r.text
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text("[tracker]\ncheckpoint_every = 1\n")
+    args = ["track", str(cap), "--particles", "300", "--iterations", "10", "--no-progress",
+            "--overlay-every", "0", "--seed", "4", "--config", str(cfg)]
+    full = run_cli([*args, "--out", str(tmp_path / "full")])
+    assert full.rc == 0, full.text
+    run = tmp_path / "run"
+    p = subprocess.Popen([swarmcap_command(), *args, "--out", str(run)], text=True,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while not (run / "checkpoint.npz").exists() and time.time() < deadline:
+        time.sleep(0.01)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=120)
+    if p.returncode == 0:  # it finished before the signal landed: nothing to check
+        pytest.skip("the run finished before the interrupt")
+    assert p.returncode == 130, err
+    assert "Traceback" not in err
+    line = [ln for ln in err.splitlines() if ln.startswith("interrupted")]
+    assert len(line) == 1 and "continue with --resume" in line[0], err
+    assert not (run / "run.toml").exists()
+    res = run_cli([*args, "--out", str(run), "--resume"])
+    assert res.rc == 0, res.text
+    assert (run / "poses.csv").read_bytes() == (tmp_path / "full" / "poses.csv").read_bytes()

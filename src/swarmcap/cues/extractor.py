@@ -283,6 +283,7 @@ class CueExtractor:
         self.W = int(self.sizes[:, 0].max()) if C else 0
         self.cache_dir = Path(cache_dir) if cache_dir is not None else None
         self.timings: dict[str, list[float]] = defaultdict(list)
+        self._unreadable: dict[tuple[int, int], str] = {}
 
     # ------------------------------------------------------------------ building
     @classmethod
@@ -375,7 +376,8 @@ class CueExtractor:
             self._warn(c, frame, "no background model (no frames could be read)")
             return None
         if image is None:
-            self._warn(c, frame, "no image")
+            why = self._unreadable.pop((c, int(frame)), None)
+            self._warn(c, frame, f"cannot read ({why})" if why else "no image")
             return None
         try:
             img = as_bgr(np.asarray(image))
@@ -666,8 +668,8 @@ class CueExtractor:
             try:
                 imgs.append(capture.frame(c, i))
             except Exception as exc:  # noqa: BLE001 - any reader failure → empty cue
-                warnings.warn(CueWarning(f"camera {self.names[c]!r} frame {i}: cannot read "
-                                         f"({exc}); empty cue"), stacklevel=2)
+                # said once, when the cues of this frame are made (check_image)
+                self._unreadable[(c, int(i))] = " ".join(str(exc).split())
                 imgs.append(None)
         return imgs
 
@@ -724,12 +726,14 @@ def build_model(capture: Any, c: int, name: str, cfg: ForegroundConfig,
             return None
         return prior_model(frames[0].shape[:2])
     if method == "plate":
+        why = "no clean plate"
         try:
             plate = capture.background(c)
-        except Exception:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - an unreadable plate is reported, not fatal
             plate = None
+            why = f"clean plate unusable ({' '.join(str(exc).split())})"
         if plate is None:
-            warnings.warn(CueWarning(f"camera {name!r}: no clean plate; using the temporal "
+            warnings.warn(CueWarning(f"camera {name!r}: {why}; using the temporal "
                                      "median of the footage"), stacklevel=3)
             method = "median"
     if method == "plate":

@@ -404,11 +404,15 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
         "cues_s_per_frame": float(np.mean([r["cues_s"] for r in rows[-done_here:]]))
         if done_here else 0.0,
     }
-    write_poses_csv(out / "poses.csv", P, frames=frames)
-    write_marker_files(out, P, shape, fps)
-    write_fitness_csv(out / "fitness.csv", rows)
-    write_run_toml(out, capture, config, timing, rng_seed=config.seed, cue_config=cue_config,
-                   fitness_config=fitness_config)
+    try:
+        write_poses_csv(out / "poses.csv", P, frames=frames)
+        write_marker_files(out, P, shape, fps)
+        write_fitness_csv(out / "fitness.csv", rows)
+        write_run_toml(out, capture, config, timing, rng_seed=config.seed,
+                       cue_config=cue_config, fitness_config=fitness_config)
+    except KeyboardInterrupt:
+        raise Interrupted(f"after the last frame ({frames[-1]}), while writing the run files; "
+                          "continue with --resume to write them") from None
     return TrackResult(frames, P, rows, timing, out, {"budgets": budgets})
 
 
