@@ -318,3 +318,22 @@ def test_camera_without_frames_is_empty(scene):
         warnings.simplefilter("error", CueWarning)
         with pytest.raises(CueWarning):
             ext(1, [frame])                        # fewer images than cameras
+
+
+def test_skin_cache_key_follows_the_initial_pose() -> None:
+    """The skin model is learned at the initial pose: its cache key must change with it."""
+    from types import SimpleNamespace
+
+    from swarmcap.body import shape_from_height
+    from swarmcap.cues import CueExtractor
+
+    ext = CueExtractor([None], sizes=[(32, 24)])
+    pose = np.zeros(26)
+    a = SimpleNamespace(initial_pose=pose, shape=shape_from_height(1.75))
+    b = SimpleNamespace(initial_pose=pose + 0.01, shape=shape_from_height(1.75))
+    c = SimpleNamespace(initial_pose=pose, shape=shape_from_height(1.60))
+    d = SimpleNamespace(initial_pose=None, shape=shape_from_height(1.75))
+    keys = {ext.skin_key(x) for x in (a, b, c, d)}
+    assert len(keys) == 4
+    assert ext.skin_key(a) == ext.skin_key(SimpleNamespace(initial_pose=pose.copy(),
+                                                           shape=shape_from_height(1.75)))

@@ -112,3 +112,69 @@ def test_cli_track_and_bad_input(capture_dir: Path, tmp_path: Path) -> None:
     assert main(["track", str(capture_dir), "--method", "sgd", "--out", str(run)]) == 2
     assert main(["track", str(capture_dir), "--frames", "9:12", "--out", str(run)]) == 2
     assert main(["evaluate", str(tmp_path)]) == 2
+
+
+def test_config_file_wins_over_defaults_and_options_over_file(capture_dir: Path,
+                                                              tmp_path: Path) -> None:
+    """Only the options typed on the command line override the --config file; run.toml shows
+    what ran (and no unused particle counts of the optimiser tables)."""
+    import tomllib
+
+    cfg = tmp_path / "t.toml"
+    cfg.write_text("[tracker]\nmethod = 'pso'\nparticles = 10\niterations = 2\nseed = 5\n"
+                   "overlay_every = 0\n")
+    run = tmp_path / "r1"
+    assert main(["track", str(capture_dir), "--config", str(cfg), "--frames", "0:2",
+                 "--no-progress", "--out", str(run)]) == 0
+    doc = tomllib.loads((run / "run.toml").read_text())
+    tr = doc["tracker"]
+    assert (tr["method"], tr["particles"], tr["iterations"], tr["seed"]) == ("pso", 10, 2, 5)
+    assert "particles" not in tr["glpso"] and "iterations" not in tr["glpso"]
+    assert "particles" not in tr["apf"] and "layers" not in tr["apf"]
+    assert "cues" in doc and "fitness" in doc
+    run2 = tmp_path / "r2"
+    assert main(["track", str(capture_dir), "--config", str(cfg), "--seed", "6",
+                 "--frames", "0:2", "--no-progress", "--out", str(run2)]) == 0
+    tr2 = tomllib.loads((run2 / "run.toml").read_text())["tracker"]
+    assert (tr2["method"], tr2["particles"], tr2["seed"]) == ("pso", 10, 6)
+
+
+def test_tracker_config_round_trips_through_run_toml(tmp_path: Path) -> None:
+    import tomllib
+
+    import tomli_w
+
+    cfg = TrackerConfig(method="apf", particles=50, iterations=4, legs_particles=7, seed=3,
+                        threads=2, stop=9)
+    p = tmp_path / "c.toml"
+    p.write_text(tomli_w.dumps({"tracker": cfg.to_dict()}))
+    assert TrackerConfig.from_file(p) == cfg
+    assert TrackerConfig.from_dict(tomllib.loads(p.read_text())["tracker"]) == cfg
+    with pytest.raises(InputError, match=r"c\.toml: \[tracker\] particles: expected an "
+                                         r"integer, got 'many'"):
+        p.write_text("[tracker]\nparticles = 'many'\n")
+        TrackerConfig.from_file(p)
+
+
+def test_evaluation_json_is_strict_with_missing_markers(capture_dir: Path,
+                                                        tmp_path: Path) -> None:
+    """A truth with a marker missing throughout gives null, not a bare NaN token."""
+    import json
+
+    from swarmcap.evaluate.run_eval import evaluate_run
+    from swarmcap.io.capture import open_capture
+    from swarmcap.io.markers import write_trc
+
+    cap = open_capture(capture_dir)
+    run = tmp_path / "run"
+    track(cap, _cfg(overlay_every=0, stop=2), run, progress=False)
+    md = cap.truth_markers()
+    assert md is not None
+    xyz = np.array(md.xyz)
+    xyz[:, 0] = np.nan
+    write_trc(tmp_path / "t.trc", md.names, xyz, md.fps)
+    evaluate_run(run, tmp_path / "t.trc", plots=False)
+    text = (run / "evaluation.json").read_text()
+    assert "NaN" not in text
+    doc = json.loads(text)
+    assert doc["per_marker"][md.names[0]]["mean_error_mm"] is None
