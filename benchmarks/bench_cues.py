@@ -89,7 +89,7 @@ def bench_speed(synth: Path | None, repeats: int) -> dict:
         cap = open_capture(synth)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", CueWarning)
-            ext = CueExtractor.from_capture(cap, CueConfig(), cache=False)
+            ext = CueExtractor.from_capture(cap, CueConfig())
         i = cap.n_frames // 2
         images = ext.read_images(cap, i)
         src = str(synth)
@@ -129,7 +129,7 @@ def bench_synthetic(synth: Path, step: int) -> dict:
     cap = open_capture(synth)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", CueWarning)
-        ext = CueExtractor.from_capture(cap, CueConfig(), cache=False)
+        ext = CueExtractor.from_capture(cap, CueConfig())
     truth = cap.truth_poses()
     names = ext.names
     res: dict = {"capture": str(synth), "frames": list(range(0, cap.n_frames, step))}

@@ -51,14 +51,14 @@ def test_cues_command_bad_method_exit_2(tiny_capture):
     assert main(["cues", str(tiny_capture), "--method", "nope", "--no-progress"]) == 2
 
 
-def test_extractor_from_capture_accuracy_and_cache(tiny_capture):
+def test_extractor_from_capture_accuracy_and_cache(tiny_capture, tmp_path):
     from swarmcap.cues import CueExtractor, CueWarning
     from swarmcap.io.capture import open_capture
 
     cap = open_capture(tiny_capture)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", CueWarning)
-        ext = CueExtractor.from_capture(cap)
+        ext = CueExtractor.from_capture(cap, cache_dir=tmp_path / "cache")
     assert ext.cache_dir is not None and ext.models[0] is not None
     a = ext.cached(cap, 1)
     assert (ext.cache_dir / "000001.npz").exists()
@@ -82,7 +82,7 @@ def _ext(cap, **kw):
         cfg = replace(cfg, fg=replace(cfg.fg, **kw["fg"]))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", CueWarning)
-        return CueExtractor.from_capture(cap, cfg, cache=False)
+        return CueExtractor.from_capture(cap, cfg)
 
 
 def test_floor_check_roi_and_threads_on_a_rendered_capture(tiny_capture):

@@ -67,9 +67,10 @@ def cues_command(
     poses: Path = typer.Option(None, "--poses", help="A run's poses.csv: per-frame pose prior "
                                "(blob selection, leg split; needed by --method prior). Default: "
                                "the capture's initial pose for frame 0 only."),
+    calibration: Path = typer.Option(None, "--calibration", help="Calibration file to use "
+                                     "(when the folder has several, or none of its own)."),
     threads: int = typer.Option(2, "--threads", min=1, max=256,
                                 help="Cameras processed concurrently."),
-    no_cache: bool = typer.Option(False, "--no-cache", help="Do not read/write the cue cache."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Progress bar."),
 ) -> None:
     """Foreground, skin, part labels and edge distance maps of every camera and frame."""
@@ -85,7 +86,7 @@ def cues_command(
         raise InputError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
     out = Path(out) if out is not None else Path(capture) / "cues"
     check_writable(out, folder=True, what="--out")
-    cap = open_capture(capture)
+    cap = open_capture(capture, calibration)
     cfg = CueConfig()
     cfg = replace(cfg, fg=replace(cfg.fg, method=method, grabcut=grabcut))
     rng = resolve_range(*parse_range(frames), int(cap.n_frames), f"capture {capture}")
@@ -101,8 +102,7 @@ def cues_command(
     with staged_folder(out, force=force, ours=("timing.json",), kind="cue folder") as stage, \
             warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CueWarning)
-        ext = CueExtractor.from_capture(cap, cfg, cache=not no_cache and method in
-                                        ("plate", "median"))
+        ext = CueExtractor.from_capture(cap, cfg)
         ext.threads = max(1, threads)
         names = ext.names
         first: dict[int, bool] = {}

@@ -54,6 +54,8 @@ def register(app: typer.Typer) -> None:
         frames: str | None = typer.Option(None, help="Frame range A:B (B exclusive)."),
         overlay_every: int | None = typer.Option(None, help="Overlay every Nth frame (0: none; "
                                                  "default 10)."),
+        calibration: Path | None = typer.Option(None, help="Calibration file to use (when the "
+                                                "folder has several, or none of its own)."),
         config: Path | None = typer.Option(None, help="TOML with a [tracker] table: its "
                                            "settings replace the defaults, and only the options "
                                            "given on the command line replace its settings."),
@@ -79,7 +81,7 @@ def register(app: typer.Typer) -> None:
                                 legs_particles=legs_particles, arms_particles=arms_particles,
                                 apf_layers=apf_layers, seed=seed, threads=threads,
                                 overlay_every=overlay_every, start=start, stop=stop)
-        cap = open_capture(capture)
+        cap = open_capture(capture, calibration)
         truth = cap.truth_markers()  # read (and checked) before the work
         if truth is not None and truth.n_frames < cap.n_frames:
             raise InputError(f"{truth.source}: has {truth.n_frames} frames, the capture "

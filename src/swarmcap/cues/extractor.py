@@ -289,7 +289,7 @@ class CueExtractor:
     @classmethod
     def from_capture(cls, capture: Any, config: CueConfig | None = None,
                      skin: SkinModel | None = None, train_frames: Sequence[int] | None = None,
-                     cache: bool = True) -> CueExtractor:
+                     cache_dir: str | Path | None = None) -> CueExtractor:
         """Build background models and the skin model for a capture.
 
         Parameters
@@ -302,8 +302,10 @@ class CueExtractor:
         train_frames : sequence of int, optional
             Frames for the median / MOG2 / KNN models (default: ``median_frames`` evenly
             spaced over the capture).
-        cache : bool
-            Use ``<capture>/cache/cues/<key>/``.
+        cache_dir : path, optional
+            Folder for the skin model and :meth:`cached` frames (``<cache_dir>/cues/<key>/``);
+            None = no cache.  Never inside the capture: source folders are read only (a run
+            keeps its cache in ``RUN/cache``).
         """
         cfg = config or CueConfig()
         rig = capture.rig
@@ -317,12 +319,16 @@ class CueExtractor:
             models.append(build_model(capture, c, name, cfg.fg, train_frames))
         ext = cls(models, cfg, None, rig, getattr(capture, "shape", None), names)
         root = Path(getattr(capture, "root", "."))
-        skin_path = root / "cache" / "cues" / f"skin_{ext.skin_key(capture)}.npy"
-        if skin is None and cache and skin_path.exists():
-            skin = SkinModel.load(skin_path)
+        cache = Path(cache_dir) / "cues" if cache_dir is not None else None
+        skin_path = (cache / f"skin_{ext.skin_key(capture)}.npy") if cache else None
+        if skin is None and skin_path is not None and skin_path.exists():
+            try:
+                skin = SkinModel.load(skin_path)
+            except (OSError, ValueError, KeyError):
+                skin = None  # a damaged cache entry is rebuilt
         if skin is None:
             skin = learn_skin_from_capture(ext, capture, cfg)
-            if skin is not None and cache:
+            if skin is not None and skin_path is not None:
                 try:
                     skin.save(skin_path)
                 except OSError:
@@ -333,8 +339,8 @@ class CueExtractor:
             skin = default_skin_model()
         ext.skin = skin
         ext.skin.threshold = cfg.skin_threshold
-        if cache:
-            ext.cache_dir = root / "cache" / "cues" / ext.key()
+        if cache is not None:
+            ext.cache_dir = cache / ext.key()
         return ext
 
     def _base_key(self) -> str:

@@ -192,24 +192,91 @@ def initial_pose_text(pose: FloatArray, comment: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
-def read_initial_pose(path: str | os.PathLike[str]) -> FloatArray:
-    """Read ``initial_pose.toml`` → ``(26,)`` (m, rad); every DOF must be present."""
-    p = Path(path)
+def _did_you_mean(key: str, known: Any) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``known``, or ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(str(key), [str(k) for k in known], n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _load_toml(p: Path, what: str) -> dict[str, Any]:
+    """Parse a TOML file; every failure (unreadable, not UTF-8, bad syntax) is an InputError."""
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p}: not valid TOML: {exc}") from exc
-    tbl = data.get("pose", data)
+        text = p.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise InputError(f"{p}: cannot read {what} ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{p}: not valid TOML: not UTF-8 text (byte {exc.start})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{p}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(f"{p}: not valid TOML: nested too deeply") from None
+
+
+_INITIAL_POSE_TOLERANCE = 1e-6
+"""How far [m or rad] an ``initial_pose.toml`` value may lie outside its DOF's bounds (it is
+clipped onto the bound); further out is an error."""
+
+
+def read_initial_pose(path: str | os.PathLike[str]) -> FloatArray:
+    """Read ``initial_pose.toml`` → ``(26,)`` (m, rad).
+
+    The file holds a ``[pose]`` table (or top-level keys) with every one of the 26 DOF by name
+    (:data:`swarmcap.body.DOF_NAMES`), pelvis translation in metres and angles in radians.
+
+    Raises
+    ------
+    InputError
+        Unreadable or invalid TOML; a missing or unknown DOF name (with a did-you-mean); a
+        value that is not a number (booleans included), not finite, or outside the DOF's
+        bounds (:data:`swarmcap.body.LOWER` / :data:`~swarmcap.body.UPPER`) by more than
+        ``_INITIAL_POSE_TOLERANCE`` (1e-6 m or rad) (the message gives the bound and unit).
+    """
+    from swarmcap.body import DOFS
+
+    p = Path(path)
+    data = _load_toml(p, "initial pose")
+    if "pose" in data:
+        tbl = data["pose"]
+        if not isinstance(tbl, dict):
+            raise InputError(f"{p}: [pose] must be a table of the {N_DOF} DOF by name, got "
+                             f"{type(tbl).__name__}")
+        others = [k for k in data if k != "pose"]
+        if others:
+            raise InputError(f"{p}: unknown top-level key {others[0]!r} (an initial pose file "
+                             f"holds only [pose]){_did_you_mean(others[0], ['pose'])}")
+        where = f"{p}: [pose]"
+    else:
+        tbl, where = data, f"{p}:"
+    for key in tbl:
+        if key not in DOF_NAMES:
+            raise InputError(f"{where} unknown DOF {key!r}{_did_you_mean(key, DOF_NAMES)}")
+    missing = [n for n in DOF_NAMES if n not in tbl]
+    if missing:
+        raise InputError(f"{where} missing DOF {', '.join(missing[:6])}"
+                         f"{' ...' if len(missing) > 6 else ''} (all {N_DOF} are needed)")
     q = np.empty(N_DOF)
-    for i, name in enumerate(DOF_NAMES):
-        if name not in tbl:
-            raise InputError(f"{p}: field {name!r} missing in [pose]")
+    for i, d in enumerate(DOFS):
+        v = tbl[d.name]
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise InputError(f"{where} {d.name}: expected a number in {d.unit}, got {v!r}")
         try:
-            q[i] = float(tbl[name])
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"{p}: field {name!r}: expected a number, got {tbl[name]!r}") from exc
-    if not np.all(np.isfinite(q)):
-        raise InputError(f"{p}: NaN or infinite value in [pose]")
+            x = float(v)
+        except OverflowError:
+            x = math.inf
+        if not math.isfinite(x):
+            raise InputError(f"{where} {d.name}: expected a finite number in {d.unit}, "
+                             f"got {v!r}")
+        if not d.lower - _INITIAL_POSE_TOLERANCE <= x <= d.upper + _INITIAL_POSE_TOLERANCE:
+            rng = f"{d.lower:.6g} to {d.upper:.6g} {d.unit}"
+            if d.unit == "rad":
+                rng += f" ({math.degrees(d.lower):.4g}° to {math.degrees(d.upper):.4g}°)"
+            raise InputError(f"{where} {d.name} = {x:.6g} {d.unit} is outside its bounds "
+                             f"{rng}")
+        q[i] = min(max(x, d.lower), d.upper)
     return q
 
 
@@ -233,6 +300,7 @@ class Capture:
         self.shape = info.shape()
         self._sources = sources
         self.n_frames = sources[0].n_frames
+        self.layout: Any = None  # swarmcap.io.layouts.Layout, set by open_capture
 
     # -------------------------------------------------------------- footage
     def _cam(self, cam: int | str) -> int:
@@ -352,52 +420,132 @@ class Capture:
                 f"n_frames={self.n_frames}, fps={self.info.fps:g})")
 
 
+_INFO_KEYS: dict[str, tuple[str, ...]] = {
+    "capture": ("fps", "cameras", "n_frames", "footage", "seed", "generator", "version"),
+    "subject": ("height", "sex", "mass", "shape"),
+}
+"""The keys ``capture.toml``'s own tables may hold (what :func:`capture_toml_text` writes)."""
+_OTHER_TABLES = ("motion", "render", "not_in_view", "tracker")
+"""``capture.toml`` tables owned by other modules (kept in ``CaptureInfo.tables``, unchecked)."""
+
+
+def _shape_override_keys() -> list[str]:
+    lengths = sorted(shape_from_height(1.75).lengths)
+    return lengths + [f"{k}_{w}" for k in _SHAPE_KINDS for w in ("breadth", "depth")]
+
+
+def _info_number(p: Path, tbl: Mapping[str, Any], table: str, key: str, *, integer: bool = False,
+                 lo: float | None = None, hi: float | None = None, unit: str = "") -> Any:
+    """``tbl[key]`` checked as a number (None when absent)."""
+    if key not in tbl:
+        return None
+    v = tbl[key]
+    kind = "a whole number" if integer else "a number"
+    ok = isinstance(v, int) if integer else isinstance(v, int | float)
+    if isinstance(v, bool) or not ok:
+        raise InputError(f"{p}: [{table}] {key}: expected {kind}{f' in {unit}' if unit else ''}"
+                         f", got {v!r}")
+    if not integer and not math.isfinite(float(v)):
+        raise InputError(f"{p}: [{table}] {key}: expected a finite number, got {v!r}")
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        rng = (f"between {lo:g} and {hi:g}" if lo is not None and hi is not None
+               else f"at least {lo:g}" if lo is not None else f"at most {hi:g}")
+        raise InputError(f"{p}: [{table}] {key} must be {rng}{f' {unit}' if unit else ''}, "
+                         f"got {v!r}")
+    return v
+
+
 def _read_info(root: Path) -> CaptureInfo | None:
+    """``root/capture.toml`` → :class:`CaptureInfo` (None without the file).
+
+    Raises
+    ------
+    InputError
+        Naming the file, table and key: invalid TOML; an unknown table or key (with a
+        did-you-mean; the tables other modules own, ``[motion]``, ``[render]``,
+        ``[not_in_view]`` and ``[tracker]``, are not checked);
+        wrong types; ``fps`` not positive; ``height`` outside 0.5-2.5 m; ``mass`` outside
+        10-300 kg; ``sex`` not male/female; ``footage`` not images/videos; bad shape
+        overrides.
+    """
     p = root / CAPTURE_TOML
     if not p.is_file():
         return None
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p}: not valid TOML: {exc}") from exc
-    cap = data.get("capture", {})
-    subj = data.get("subject", {})
+    data = _load_toml(p, "capture info")
+    known_tables = (*_INFO_KEYS, *_OTHER_TABLES)
+    for key, val in data.items():
+        if key not in known_tables:
+            raise InputError(f"{p}: unknown {'table' if isinstance(val, dict) else 'key'} "
+                             f"{'[' + key + ']' if isinstance(val, dict) else repr(key)} at the "
+                             f"top level{_did_you_mean(key, known_tables)} (tables: "
+                             f"{', '.join('[' + t + ']' for t in known_tables)})")
+        if not isinstance(val, dict):
+            raise InputError(f"{p}: [{key}] must be a table, got {key} = {val!r}")
+    tabs: dict[str, dict[str, Any]] = {t: data.get(t, {}) for t in _INFO_KEYS}
+    for table, keys in _INFO_KEYS.items():
+        for key in tabs[table]:
+            if key not in keys:
+                raise InputError(f"{p}: [{table}] unknown key {key!r}"
+                                 f"{_did_you_mean(key, keys)}")
+    cap, subj = tabs["capture"], tabs["subject"]
 
-    def num(tbl: Mapping[str, Any], key: str, table: str, default: Any) -> Any:
-        v = tbl.get(key, default)
-        if v is None:
-            return None
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise InputError(f"{p}: field {table}.{key}: expected a number, got {v!r}")
-        return v
-
-    try:
-        overrides = {str(k): float(v) for k, v in dict(subj.get("shape", {})).items()}
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{p}: field subject.shape: expected numbers in m: {exc}") from exc
+    shape_tbl = subj.get("shape", {})
+    if not isinstance(shape_tbl, dict):
+        raise InputError(f"{p}: [subject] shape must be a table of lengths in m, got "
+                         f"{shape_tbl!r}")
+    known_shape = _shape_override_keys()
+    overrides: dict[str, float] = {}
+    for key in shape_tbl:
+        if key not in known_shape:
+            raise InputError(f"{p}: [subject.shape] unknown key {key!r}"
+                             f"{_did_you_mean(key, known_shape)}")
+        v = _info_number(p, shape_tbl, "subject.shape", key, unit="m")
+        if not 0.0 < float(v) < 2.5:
+            raise InputError(f"{p}: [subject.shape] {key} must be a length in m between 0 and "
+                             f"2.5, got {v!r}")
+        overrides[str(key)] = float(v)
     cams = cap.get("cameras", [])
-    if not isinstance(cams, list) or not all(isinstance(c, str) for c in cams):
-        raise InputError(f"{p}: field capture.cameras: expected a list of names, got {cams!r}")
-    n_frames = num(cap, "n_frames", "capture", None)
-    seed = num(cap, "seed", "capture", None)
-    footage = str(cap.get("footage", ""))
+    if not isinstance(cams, list) or not all(isinstance(c, str) and c.strip() for c in cams):
+        raise InputError(f"{p}: [capture] cameras: expected a list of names, got {cams!r}")
+    dup = sorted({c for c in cams if cams.count(c) > 1})
+    if dup:
+        raise InputError(f"{p}: [capture] cameras: {dup[0]!r} is listed twice")
+    fps = _info_number(p, cap, "capture", "fps", lo=1e-9, hi=1e5, unit="Hz")
+    n_frames = _info_number(p, cap, "capture", "n_frames", integer=True, lo=1)
+    seed = _info_number(p, cap, "capture", "seed", integer=True)
+    strings: dict[str, str] = {}
+    for table, key in (("capture", "footage"), ("capture", "generator"),
+                       ("capture", "version"), ("subject", "sex")):
+        v = tabs[table].get(key)
+        if v is not None and not isinstance(v, str):
+            raise InputError(f"{p}: [{table}] {key}: expected text, got {v!r}")
+        strings[key] = v or ""
+    footage = strings["footage"]
+    if footage and footage not in ("images", "videos"):
+        raise InputError(f"{p}: [capture] footage must be 'images' or 'videos', got "
+                         f"{footage!r}{_did_you_mean(footage, ('images', 'videos'))}")
+    sex = strings["sex"].strip().lower() or "male"
+    if sex not in ("male", "female"):
+        raise InputError(f"{p}: [subject] sex must be 'male' or 'female', got "
+                         f"{strings['sex']!r}")
+    height = _info_number(p, subj, "subject", "height", lo=0.5, hi=2.5, unit="m")
+    mass = _info_number(p, subj, "subject", "mass", lo=10.0, hi=300.0, unit="kg")
+    motion = data.get("motion", {})
     info = CaptureInfo(
-        height=float(num(subj, "height", "subject", 1.75)),
-        mass=None if subj.get("mass") is None else float(num(subj, "mass", "subject", None)),
-        sex=str(subj.get("sex", "male")),
+        height=1.75 if height is None else float(height),
+        mass=None if mass is None else float(mass),
+        sex=sex,
         shape_overrides=overrides,
-        fps=float(num(cap, "fps", "capture", DEFAULT_FPS)),
+        fps=DEFAULT_FPS if fps is None else float(fps),
         cameras=tuple(cams),
         n_frames=None if n_frames is None else int(n_frames),
         footage=footage,
         seed=None if seed is None else int(seed),
-        generator=str(cap.get("generator", "")),
-        version=str(cap.get("version", "")),
-        motion_source=str(data.get("motion", {}).get("source", "")),
+        generator=strings["generator"],
+        version=strings["version"],
+        motion_source=str(motion.get("source", "")),
         tables=data,
     )
-    if not info.fps > 0:
-        raise InputError(f"{p}: field capture.fps must be positive, got {info.fps}")
     try:
         info.shape()
     except ValueError as exc:
@@ -405,53 +553,84 @@ def _read_info(root: Path) -> CaptureInfo | None:
     return info
 
 
-def open_capture(path: str | os.PathLike[str]) -> Capture:
-    """Open a capture folder and check it.
+def open_capture(path: str | os.PathLike[str],
+                 calibration: str | os.PathLike[str] | None = None) -> Capture:
+    """Open a capture folder as users have it, in place, and check it.
 
-    Checks: ``calibration.toml`` present and valid; every camera has its footage
-    (``images/<cam>/`` or ``videos/<cam>.<ext>``); all cameras have the same number of frames
-    (and ``capture.toml``'s ``n_frames`` when stated); frame sizes match the calibration.
+    ``path`` is our capture folder, a Pose2Sim trial, a FreeMoCap recording or an anipose
+    session (:mod:`swarmcap.io.layouts`; nothing in it is written).  Checks: the calibration
+    is present and valid; every camera has its footage; the first frame of every camera can
+    be read and its size matches the calibration (within 1 %, with one warning: then the
+    camera takes the footage's size, intrinsics unchanged); all cameras have the same number
+    of frames (and ``capture.toml``'s ``n_frames`` when stated).
+
+    Parameters
+    ----------
+    path : path-like
+    calibration : path-like, optional
+        Calibration file to use instead of the one the folder's layout points to.
 
     Raises
     ------
     InputError
         Naming the file, camera and frame that is wrong.
     """
+    import warnings
+
+    from swarmcap.io.calibration import load_rig
+    from swarmcap.io.layouts import LayoutWarning, find_layout, footage_in, match_cameras
+
     root = Path(path)
-    if not root.is_dir():
-        raise InputError(f"{root}: capture folder not found")
-    calib = root / CALIBRATION_TOML
+    layout = find_layout(root, calibration)
+    calib = layout.calibration
     if not calib.is_file():
         raise InputError(f"{calib}: calibration file missing (a capture folder needs "
                          f"{CALIBRATION_TOML})")
-    from swarmcap.io.calibration import load_rig
-
     rig = load_rig(calib)
-    info = _read_info(root)
+    info = _read_info(root) if layout.kind == "swarmcap" else None
     names = list(info.cameras) if info is not None and info.cameras else rig.names
     unknown = [n for n in names if n not in rig.names]
     if unknown:
         raise InputError(f"{root / CAPTURE_TOML}: camera {unknown[0]!r} is not in {calib} "
                          f"(cameras there: {rig.names})")
     rig = rig.subset(names)
+    footage: dict[str, Path] = dict(layout.footage)
+    notes = list(layout.notes)
+    if layout.kind == "swarmcap":
+        for cam in rig:
+            folder = root / "images" / cam.name
+            vids = (sorted((root / "videos").glob(f"{cam.name}.*"))
+                    if (root / "videos").is_dir() else [])
+            if folder.is_dir():
+                footage[cam.name] = folder
+            elif vids:
+                footage[cam.name] = vids[0]
+        if not footage and footage_in(root):  # footage named otherwise: pair it
+            pairs, note = match_cameras(rig.names, footage_in(root), str(root))
+            footage = dict(pairs)
+            notes += [note] if note else []
+    for note in notes:
+        warnings.warn(note, LayoutWarning, stacklevel=2)
     sources: list[FrameSource] = []
+    cams = []
     for cam in rig:
-        folder = root / "images" / cam.name
-        vids = sorted((root / "videos").glob(f"{cam.name}.*")) if (root / "videos").is_dir() else []
-        src: FrameSource
-        if folder.is_dir():
-            src = ImageSequence(folder, f"camera {cam.name!r}")
-        elif vids:
-            src = VideoFile(vids[0], f"camera {cam.name!r}")
-        else:
+        fp = footage.get(cam.name)
+        if fp is None:
             raise InputError(f"{root}: camera {cam.name!r}: no footage (expected "
                              f"images/{cam.name}/000000.png … or videos/{cam.name}.mp4)")
-        w, h = src.size()
-        if (w, h) != cam.size:
-            raise InputError(f"{getattr(src, 'folder', getattr(src, 'path', root))}: camera "
-                             f"{cam.name!r} frame 0: image is {w}×{h}, calibration says "
-                             f"{cam.width}×{cam.height}")
+        src: FrameSource = (ImageSequence(fp, f"camera {cam.name!r}") if fp.is_dir()
+                            else VideoFile(fp, f"camera {cam.name!r}"))
+        try:
+            first = src.read(0)
+        except InputError as exc:
+            raise InputError(f"camera {cam.name!r} frame 0: {exc} (the first frame of every "
+                             "camera must be readable)") from None
+        h, w = first.shape[:2]
+        cams.append(_fit_size(cam, (w, h), fp, calib))
         sources.append(src)
+    from swarmcap.camera import Rig
+
+    rig = Rig(tuple(cams), rig.source)
     counts = [s.n_frames for s in sources]
     if len(set(counts)) > 1:
         detail = ", ".join(f"{n}: {c}" for n, c in zip(rig.names, counts, strict=True))
@@ -461,9 +640,39 @@ def open_capture(path: str | os.PathLike[str]) -> Capture:
                          f"{rig.names[0]!r} has {counts[0]} frames")
     if info is None:
         fps = DEFAULT_FPS
-        if isinstance(sources[0], VideoFile) and sources[0].fps > 0:
+        if layout.fps is not None:
+            fps = layout.fps
+        elif isinstance(sources[0], VideoFile) and sources[0].fps > 0:
             fps = sources[0].fps
-        footage = "videos" if isinstance(sources[0], VideoFile) else "images"
-        info = CaptureInfo(fps=fps, cameras=tuple(rig.names), n_frames=counts[0],
-                           footage=footage)
-    return Capture(root, info, rig, sources)
+        footage_kind = "videos" if isinstance(sources[0], VideoFile) else "images"
+        info = CaptureInfo(height=layout.height or CaptureInfo.height, fps=fps,
+                           cameras=tuple(rig.names), n_frames=counts[0], footage=footage_kind)
+    cap = Capture(root, info, rig, sources)
+    cap.layout = layout
+    return cap
+
+
+def _fit_size(cam: Any, size: tuple[int, int], footage: Path, calib: Path) -> Any:
+    """The camera, with the footage's size when it is within 1 % of the calibration's."""
+    from swarmcap.camera import CalibrationError, Camera
+    from swarmcap.io.calibration import SIZE_TOLERANCE
+
+    w, h = size
+    if (w, h) == cam.size:
+        return cam
+    ok = (abs(w - cam.width) <= SIZE_TOLERANCE * cam.width
+          and abs(h - cam.height) <= SIZE_TOLERANCE * cam.height)
+    if not ok:
+        raise InputError(f"{footage}: camera {cam.name!r} frame 0: image is {w}×{h}, "
+                         f"calibration {calib.name} says {cam.width}×{cam.height}")
+    import warnings
+
+    from swarmcap.io.calibration import CalibrationWarning
+
+    warnings.warn(f"{footage}: camera {cam.name!r}: footage is {w}×{h} px, the calibration "
+                  f"{calib.name} is for {cam.width}×{cam.height}; within 1 %, the calibration "
+                  "is used as is", CalibrationWarning, stacklevel=3)
+    try:
+        return Camera(cam.name, (w, h), cam.K, cam.dist, cam.R, cam.t)
+    except CalibrationError as exc:  # pragma: no cover - principal point outside the image
+        raise InputError(f"{calib}: camera {cam.name!r}: {exc}") from None

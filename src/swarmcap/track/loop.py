@@ -260,7 +260,8 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     sigma = config.sigma.vector(fps)
 
     t0 = time.perf_counter()
-    extractor = CueExtractor.from_capture(capture, cue_config or CueConfig())
+    extractor = CueExtractor.from_capture(capture, cue_config or CueConfig(),
+                                          cache_dir=out / "cache")
     # cameras in parallel (OpenCV and numba release the GIL; results do not depend on it)
     extractor.threads = max(1, int(config.threads or numba.get_num_threads()))
     t_cue_setup = time.perf_counter() - t0
