@@ -157,7 +157,7 @@ def test_anipose_session(tiny: Path, tmp_path: Path) -> None:
         text = text.replace(f'"cam0{i}"', f'"{x}"')
     (proj / "calibration" / "calibration.toml").write_text(text)
     (proj / "config.toml").write_text('[triangulation]\ncam_regex = "-cam([A-Z])$"\n')
-    for i, x in zip((1, 2, 3), "CAB", strict=True):  # names shuffled against the sorted order
+    for x in "CAB":  # names shuffled against the sorted order
         shutil.copy(tiny / "videos" / f"cam0{'ABC'.index(x) + 1}.mp4",
                     sess / "videos-raw" / f"trial-cam{x}.mp4")
     with warnings.catch_warnings():

@@ -20,6 +20,10 @@ from swarmcap.errors import InputError
 FloatArray = NDArray[np.float64]
 
 
+MAX_IMAGE_SIDE = 100_000
+"""Largest image width or height [px] a :class:`Camera` accepts (larger is a corrupt file)."""
+
+
 class CalibrationError(InputError):
     """A calibration value is malformed; the message names the file, camera and field."""
 
@@ -27,7 +31,7 @@ class CalibrationError(InputError):
 def _to_float(value: object, what: str) -> FloatArray:
     try:
         return np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise CalibrationError(f"{what}: expected numbers, got {value!r}") from exc
 
 
@@ -108,6 +112,9 @@ class Camera:
             raise CalibrationError(f"{where}: size must be whole pixels, got {self.size!r}")
         if w <= 0 or h <= 0:
             raise CalibrationError(f"{where}: size must be positive, got {(w, h)}")
+        if w > MAX_IMAGE_SIDE or h > MAX_IMAGE_SIDE:
+            raise CalibrationError(f"{where}: size {(w, h)} px is implausible (at most "
+                                   f"{MAX_IMAGE_SIDE} px a side)")
         K = _as_float_array(self.K, (3, 3), f"{where}: matrix K")
         if K[0, 0] <= 0 or K[1, 1] <= 0 or not np.allclose(K[2], [0, 0, 1]):
             raise CalibrationError(f"{where}: matrix K is not an intrinsic matrix: {K.tolist()}")

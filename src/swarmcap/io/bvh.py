@@ -20,6 +20,7 @@ segment), rather than converting Euler angles between different rest poses.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass
@@ -79,20 +80,39 @@ class BvhData:
 _CHANNELS = {"xposition", "yposition", "zposition", "xrotation", "yrotation", "zrotation"}
 
 
+_MAX_ABS = 1e7
+"""Largest magnitude accepted for an offset or channel value (file units or degrees)."""
+
+
+def _bvh_number(tok: str, where: str) -> float:
+    try:
+        v = float(tok)
+    except ValueError:
+        raise InputError(f"{where}: {tok[:40]!r} is not a number") from None
+    if not (math.isfinite(v) and abs(v) <= _MAX_ABS):
+        raise InputError(f"{where}: {tok[:40]!r} is not a finite number of at most "
+                         f"{_MAX_ABS:g} in magnitude")
+    return v
+
+
 def read_bvh(path: str | os.PathLike[str]) -> BvhData:
     """Parse a BVH file (hierarchy and motion).
 
     Raises
     ------
     InputError
-        On a malformed file (the message names the file and line).
+        On an unreadable or malformed file (the message names the file and line): unbalanced
+        braces, a joint without ``{``, bad ``OFFSET``/``CHANNELS``, a motion row with the wrong
+        number of values, non-finite numbers, fewer rows than ``Frames:`` says.
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8", errors="replace")
+        raw = p.read_bytes()
     except OSError as exc:
-        raise FileNotFoundError(f"{p}: cannot read BVH file ({exc})") from exc
-    lines = text.splitlines()
+        raise InputError(f"{p}: cannot read BVH file ({exc.strerror or exc})") from None
+    if b"\x00" in raw:
+        raise InputError(f"{p}: not a BVH text file (holds NUL bytes)")
+    lines = raw.decode("utf-8", errors="replace").splitlines()
     names: list[str] = []
     parents: list[int] = []
     offsets: list[list[float]] = []
@@ -104,7 +124,7 @@ def read_bvh(path: str | os.PathLike[str]) -> BvhData:
     def err(msg: str) -> InputError:
         return InputError(f"{p}: line {i + 1}: {msg}")
 
-    if not lines or lines[0].strip().upper() != "HIERARCHY":
+    if not lines or lines[0].strip().lstrip("\ufeff").upper() != "HIERARCHY":
         raise InputError(f"{p}: line 1: a BVH file starts with HIERARCHY")
     i = 1
     while i < len(lines):
@@ -113,6 +133,13 @@ def read_bvh(path: str | os.PathLike[str]) -> BvhData:
             i += 1
             continue
         key = tok[0].upper()
+        if key in ("ROOT", "JOINT", "END"):
+            if pending is not None:
+                raise err(f"expected '{{' after {names[pending]!r}, got {tok[0][:40]!r}")
+            if key == "ROOT" and stack:
+                raise err("ROOT inside another joint (missing '}'?)")
+            if key != "ROOT" and not stack:
+                raise err(f"{tok[0]} outside a ROOT joint")
         if key in ("ROOT", "JOINT"):
             name = " ".join(tok[1:]) or f"joint{len(names)}"
             pending = len(names)
@@ -121,8 +148,8 @@ def read_bvh(path: str | os.PathLike[str]) -> BvhData:
             offsets.append([0.0, 0.0, 0.0])
             channels.append(())
         elif key == "END":
-            par = stack[-1] if stack else -1
-            base = f"{names[par]}_End" if par >= 0 else "End"
+            par = stack[-1]
+            base = f"{names[par]}_End"
             name, k = base, 2
             while name in names:
                 name, k = f"{base}{k}", k + 1
@@ -137,56 +164,74 @@ def read_bvh(path: str | os.PathLike[str]) -> BvhData:
             stack.append(pending)
             pending = None
         elif key == "}":
-            if not stack:
+            if not stack or pending is not None:
                 raise err("unbalanced '}'")
             stack.pop()
         elif key == "OFFSET":
-            try:
-                if len(tok) != 4:
-                    raise ValueError
-                offsets[stack[-1]] = [float(v) for v in tok[1:4]]
-            except (ValueError, IndexError):
-                raise err(f"bad OFFSET {tok[1:]}") from None
+            if not stack or pending is not None:
+                raise err("OFFSET outside a joint's braces")
+            if len(tok) != 4:
+                raise err(f"bad OFFSET {' '.join(tok[1:])[:80]!r} (expected 3 numbers)")
+            offsets[stack[-1]] = [_bvh_number(v, f"{p}: line {i + 1}: OFFSET")
+                                  for v in tok[1:4]]
         elif key == "CHANNELS":
-            try:
-                n = int(tok[1])
-            except (ValueError, IndexError):
-                raise err("bad CHANNELS line") from None
-            ch = tuple(tok[2:2 + n])
+            if not stack or pending is not None:
+                raise err("CHANNELS outside a joint's braces")
+            if len(tok) < 2 or not tok[1].isdigit() or int(tok[1]) > 6:
+                raise err("bad CHANNELS line (expected 'CHANNELS n' with n ≤ 6 names)")
+            n = int(tok[1])
+            ch = tuple(tok[2:])
             if len(ch) != n or any(c.lower() not in _CHANNELS for c in ch):
-                raise err(f"bad channels {ch}")
+                raise err(f"bad channels {' '.join(ch)[:80]!r} (expected {n} of Xposition, "
+                          "Yposition, Zposition, Xrotation, Yrotation, Zrotation)")
+            if channels[stack[-1]]:
+                raise err(f"second CHANNELS line for {names[stack[-1]]!r}")
             channels[stack[-1]] = ch
         elif key == "MOTION":
             break
         else:
-            raise err(f"unexpected {tok[0]!r}")
+            raise err(f"unexpected {tok[0][:40]!r}")
         i += 1
     if not names:
         raise InputError(f"{p}: no joints in HIERARCHY")
     if i >= len(lines):
         raise InputError(f"{p}: no MOTION section")
+    if stack or pending is not None:
+        raise InputError(f"{p}: line {i + 1}: MOTION before the hierarchy is closed "
+                         f"({len(stack)} '{{' without '}}')")
+    head = [ln for ln in range(i + 1, len(lines)) if lines[ln].strip()][:2]
+    m1 = re.fullmatch(r"\s*frames\s*:\s*(\d{1,9})\s*", lines[head[0]], re.I) if head else None
+    m2 = (re.fullmatch(r"\s*frame\s+time\s*:\s*(\S+)\s*", lines[head[1]], re.I)
+          if len(head) > 1 else None)
+    if m1 is None or m2 is None:
+        raise InputError(f"{p}: line {i + 2}: expected 'Frames: N' and 'Frame Time: dt' "
+                         "after MOTION")
+    n_frames = int(m1.group(1))
     try:
-        n_frames = int(lines[i + 1].split(":")[1])
-        frame_time = float(lines[i + 2].split(":")[1])
-    except (ValueError, IndexError):
-        raise InputError(f"{p}: line {i + 2}: expected 'Frames: N' and 'Frame Time: dt'") from None
-    if not frame_time > 0:
-        raise InputError(f"{p}: line {i + 3}: Frame Time must be positive")
+        frame_time = float(m2.group(1))
+    except ValueError:
+        frame_time = math.nan
+    if not (math.isfinite(frame_time) and 1e-6 <= frame_time <= 1e3):
+        raise InputError(f"{p}: line {head[1] + 1}: Frame Time must be a positive number of "
+                         f"seconds, got {m2.group(1)[:40]!r}")
+    if n_frames < 1:
+        raise InputError(f"{p}: line {head[0] + 1}: Frames must be at least 1")
     n_ch = sum(len(c) for c in channels)
-    rows = []
-    for ln in range(i + 3, len(lines)):
+    rows: list[list[float]] = []
+    for ln in range(head[1] + 1, len(lines)):
         if not lines[ln].strip():
             continue
-        try:
-            vals = [float(v) for v in lines[ln].split()]
-        except ValueError:
-            raise InputError(f"{p}: line {ln + 1}: bad number") from None
+        if len(rows) == n_frames:
+            break
+        where = f"{p}: line {ln + 1}"
+        vals = [_bvh_number(v, where) for v in lines[ln].split()]
         if len(vals) != n_ch:
-            raise InputError(f"{p}: line {ln + 1}: {len(vals)} values, expected {n_ch} channels")
+            raise InputError(f"{where}: {len(vals)} values, expected {n_ch} channels")
         rows.append(vals)
     if len(rows) < n_frames:
-        raise InputError(f"{p}: Frames says {n_frames} but only {len(rows)} motion rows")
-    motion = np.asarray(rows[:n_frames], dtype=np.float64).reshape(n_frames, n_ch)
+        raise InputError(f"{p}: Frames says {n_frames} but only {len(rows)} motion rows "
+                         "(truncated?)")
+    motion = np.asarray(rows, dtype=np.float64).reshape(n_frames, n_ch)
     return BvhData(tuple(names), np.asarray(parents, dtype=np.int64),
                    np.asarray(offsets, dtype=np.float64), tuple(channels), motion,
                    frame_time, str(p))

@@ -101,10 +101,14 @@ def _open_fs(path: Path) -> Any:
 
     try:
         text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise CalibrationError(f"{path}: cannot read ({exc.strerror or exc})") from None
     except UnicodeDecodeError as exc:
-        raise CalibrationError(f"{path}: not a text file: {exc}") from exc
+        raise CalibrationError(f"{path}: not a text file: {_one_line(str(exc))}") from None
     if not text.strip():
         raise CalibrationError(f"{path}: empty file")
+    if "\x00" in text:
+        raise CalibrationError(f"{path}: not a text file (holds NUL bytes)")
     try:
         fs = cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
     except (cv2.error, SystemError) as exc:
@@ -372,8 +376,12 @@ def read_qca(path: str | os.PathLike[str], *, qca_distortion: QcaDistortion = "r
                    f"expected 'raw' or 'div64', got {qca_distortion!r}")
     try:
         root = ET.parse(path).getroot()
+    except OSError as exc:
+        raise CalibrationError(f"{path}: cannot read ({exc.strerror or exc})") from None
     except ET.ParseError as exc:
         raise CalibrationError(f"{path}: not valid XML: {_one_line(str(exc))}") from exc
+    except RecursionError:
+        raise CalibrationError(f"{path}: not valid XML: nested too deeply") from None
     if root.tag != "calibration":
         raise CalibrationError(f"{path}: root element is <{root.tag}>, expected <calibration> "
                                "(Qualisys .qca.txt)")
@@ -480,6 +488,9 @@ def read_bouguet(path: str | os.PathLike[str], *, size: Sequence[int] | None = N
     name = name or path.stem
     try:
         tokens = path.read_text(encoding="ascii").split()
+    except OSError as exc:
+        raise CalibrationError(f"{path}: camera {name!r}: cannot read "
+                               f"({exc.strerror or exc})") from None
     except UnicodeDecodeError as exc:
         raise CalibrationError(f"{path}: camera {name!r}: not a text file of numbers") from exc
     n_expected = sum(n for _, n in _BOUGUET_FIELDS)

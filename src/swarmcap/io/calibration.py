@@ -38,6 +38,10 @@ class CalibrationWarning(UserWarning):
     """A calibration was accepted with an assumption worth knowing (units guessed, size off)."""
 
 
+def _one_line(exc: BaseException | str) -> str:
+    return " ".join(str(exc).split())[:300]
+
+
 def _err(path: Path | str, camera: str | None, field: str, msg: str) -> CalibrationError:
     where = f"{path}"
     if camera is not None:
@@ -49,7 +53,7 @@ def _numbers(path: Path | str, camera: str | None, field: str, value: Any,
              shape: tuple[int, ...]) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise _err(path, camera, field,
                    f"expected numbers of shape {shape}, got {value!r}") from exc
     if arr.shape != shape:
@@ -89,25 +93,41 @@ def read_toml(path: str | os.PathLike[str], *, units: str = "auto", **_: Any) ->
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise CalibrationError(f"{path}: cannot read calibration file "
+                               f"({exc.strerror or exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise CalibrationError(f"{path}: not valid TOML: {exc}") from exc
     except UnicodeDecodeError as exc:
-        raise CalibrationError(f"{path}: not a text file: {exc}") from exc
+        raise CalibrationError(f"{path}: not a text file: {_one_line(exc)}") from None
+    except RecursionError:
+        raise CalibrationError(f"{path}: not valid TOML: nested too deeply") from None
     cams = []
     for key, tbl in data.items():
         if key == "metadata" or not isinstance(tbl, dict):
             continue
-        name = str(tbl.get("name", key))
+        raw_name = tbl.get("name", key)
+        if not isinstance(raw_name, str | int) or isinstance(raw_name, bool) \
+                or not str(raw_name).strip():
+            raise _err(path, key, "name", f"expected a camera name, got {raw_name!r}")
+        name = str(raw_name)
         for fld in ("size", "matrix", "distortions", "rotation", "translation"):
             if fld not in tbl:
                 raise _err(path, name, fld, "missing")
-        if tbl.get("fisheye", False):
+        fisheye = tbl.get("fisheye", False)
+        if not isinstance(fisheye, bool):
+            raise _err(path, name, "fisheye", f"expected true or false, got {fisheye!r}")
+        if fisheye:
             raise _err(path, name, "fisheye", "fisheye cameras are not supported")
         size = _numbers(path, name, "size", tbl["size"], (2,))
         if np.any(size <= 0) or np.any(size != np.round(size)):
             raise _err(path, name, "size", f"expected positive whole [width, height], got {size}")
         K = _numbers(path, name, "matrix", tbl["matrix"], (3, 3))
-        d = np.asarray(tbl["distortions"], dtype=object).ravel()
+        try:
+            d = np.asarray(tbl["distortions"], dtype=object).ravel()
+        except (TypeError, ValueError) as exc:
+            raise _err(path, name, "distortions", f"expected 4, 5 or 8 numbers: "
+                       f"{_one_line(exc)}") from None
         if d.size not in (4, 5, 8):
             raise _err(path, name, "distortions", f"expected 4, 5 or 8 values, got {d.size}")
         dist = _numbers(path, name, "distortions", list(d), (d.size,))

@@ -128,16 +128,45 @@ def _world_to_y_up(v: FloatArray) -> FloatArray:
     return v[..., [1, 2, 0]]
 
 
+def _float_cell(cell: str, where: str) -> float:
+    """A TRC number: empty or NaN → NaN; text, inf and overflow → InputError."""
+    c = cell.strip()
+    if not c or c.lower() in ("nan", "-nan", "+nan"):
+        return math.nan
+    try:
+        v = float(c)
+    except ValueError:
+        raise InputError(f"{where}: {c[:40]!r} is not a number") from None
+    if not math.isfinite(v):
+        raise InputError(f"{where}: {c[:40]!r} is not a finite number (write NaN or leave "
+                         "the cell empty for a missing marker)")
+    return v
+
+
+def _read_text_file(p: Path, what: str) -> str:
+    """The text of ``p`` (UTF-8, undecodable bytes replaced); InputError if unreadable."""
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{p}: cannot read {what} file ({exc.strerror or exc})") from None
+    if b"\x00" in data:
+        raise InputError(f"{p}: not a {what} text file (holds NUL bytes)")
+    return data.decode("utf-8", errors="replace")
+
+
 def read_trc(path: str | os.PathLike[str]) -> MarkerData:
     """Read an OpenSim / Pose2Sim TRC file.
 
     Parameters
     ----------
     path : path-like
-        Tab-separated TRC: line 1 ``PathFileType``, line 2 the keys (``DataRate``,
-        ``NumFrames``, ``NumMarkers``, ``Units`` ...), line 3 their values, line 4
-        ``Frame#  Time  name1 ...`` (each name followed by two empty cells), line 5
-        ``X1 Y1 Z1 ...``, then one row per frame.  Empty cells are missing (NaN).
+        TRC: line 1 ``PathFileType ...``, line 2 the keys (``DataRate``, ``NumFrames``,
+        ``NumMarkers``, ``Units`` ...), line 3 their values (keys and values are single
+        tokens, separated by any run of tabs or spaces, as OpenSim reads them), line 4
+        ``Frame#  Time  name1 ...`` (tab-separated; empty cells between names are skipped, so
+        names may contain spaces), line 5 ``X1 Y1 Z1 ...``, then one tab-separated row per
+        frame with ``2 + 3 M`` cells (a trailing empty cell is allowed).  Empty and ``NaN``
+        cells are missing (NaN).
 
     Returns
     -------
@@ -147,63 +176,78 @@ def read_trc(path: str | os.PathLike[str]) -> MarkerData:
     Raises
     ------
     InputError
-        On a malformed header or data row (the message names the file and line).
+        On an unreadable file, a malformed header or data row, a non-finite number, or fewer
+        rows than ``NumFrames`` promises (truncated file); the message names the file and line.
     """
     p = Path(path)
-    try:
-        lines = p.read_text(encoding="utf-8", errors="replace").splitlines()
-    except OSError as exc:
-        raise FileNotFoundError(f"{p}: cannot read TRC file ({exc})") from exc
+    lines = _read_text_file(p, "TRC").splitlines()
+    if not lines or not lines[0].lstrip("\ufeff").startswith("PathFileType"):
+        raise InputError(f"{p}: line 1: not a TRC file (expected 'PathFileType ...')")
     if len(lines) < 5:
         raise InputError(f"{p}: not a TRC file (fewer than 5 header lines)")
-    keys = lines[1].split("\t")
-    vals = lines[2].split("\t")
-    header = {k.strip(): v.strip() for k, v in zip(keys, vals, strict=False)}
+    keys = lines[1].split()
+    vals = lines[2].split()
+    if len(keys) != len(vals):
+        raise InputError(f"{p}: line 3 holds {len(vals)} values for the {len(keys)} keys of "
+                         f"line 2 (expected one value per key)")
+    header = dict(zip(keys, vals, strict=True))
+    rate = header.get("DataRate") or header.get("CameraRate")
     try:
-        fps = float(header.get("DataRate") or header.get("CameraRate") or "nan")
+        fps = float(rate) if rate is not None else math.nan
     except ValueError:
-        fps = float("nan")
+        fps = math.nan
     if not (math.isfinite(fps) and fps > 0):
-        raise InputError(f"{p}: line 3: DataRate must be a positive number, got "
-                         f"{header.get('DataRate')!r}")
+        raise InputError(f"{p}: line 3: DataRate must be a positive number, got {rate!r}")
     units = header.get("Units", "m").strip().lower()
     if units not in _UNIT_SCALE:
-        raise InputError(f"{p}: line 3: Units must be mm, cm or m, got {units!r}")
+        raise InputError(f"{p}: line 3: Units must be mm, cm or m, got {units[:40]!r}")
     scale = _UNIT_SCALE[units]
+    counts: dict[str, int] = {}
+    for key in ("NumMarkers", "NumFrames"):
+        v = header.get(key)
+        if v is not None:
+            if not v.isdigit() or len(v) > 9:
+                raise InputError(f"{p}: line 3: {key} must be a whole number, got {v[:40]!r}")
+            counts[key] = int(v)
     cells = lines[3].split("\t")
     names = [c.strip() for c in cells[2:] if c.strip()]
-    n_declared = header.get("NumMarkers")
-    if n_declared and n_declared.isdigit() and int(n_declared) != len(names):
+    if "NumMarkers" in counts and counts["NumMarkers"] != len(names):
         raise InputError(f"{p}: line 4 lists {len(names)} marker names but NumMarkers is "
-                         f"{n_declared}")
+                         f"{counts['NumMarkers']}")
     if not names:
         raise InputError(f"{p}: line 4: no marker names")
     M = len(names)
+    n_cells = 2 + 3 * M
     rows: list[list[float]] = []
     frames: list[int] = []
     for ln, line in enumerate(lines[5:], start=6):
         if not line.strip():
             continue
-        parts = line.split("\t")
-        vec = np.full(3 * M, np.nan)
-        try:
-            frames.append(int(float(parts[0])))
-            for j, c in enumerate(parts[2:2 + 3 * M]):
-                c = c.strip()
-                if c and c.lower() != "nan":
-                    vec[j] = float(c)
-        except (ValueError, IndexError) as exc:
-            raise InputError(f"{p}: line {ln}: bad number ({exc})") from None
-        rows.append(list(vec))
+        parts = line.rstrip("\r").split("\t")
+        if len(parts) > n_cells and not any(c.strip() for c in parts[n_cells:]):
+            parts = parts[:n_cells]  # trailing tabs (OpenSim's writer ends rows with one)
+        if len(parts) != n_cells:
+            raise InputError(f"{p}: line {ln}: {len(parts)} tab-separated cells, expected "
+                             f"{n_cells} (Frame#, Time and X, Y, Z of {M} markers)")
+        where = f"{p}: line {ln}"
+        frame = _float_cell(parts[0], f"{where}: Frame#")
+        if math.isnan(frame) or frame != round(frame) or abs(frame) > 1e9:
+            raise InputError(f"{where}: Frame# must be a whole number, got {parts[0][:40]!r}")
+        _float_cell(parts[1], f"{where}: Time")
+        frames.append(int(frame))
+        rows.append([_float_cell(c, f"{where}: column {j + 3}")
+                     for j, c in enumerate(parts[2:])])
     if not rows:
         raise InputError(f"{p}: no data rows")
+    if "NumFrames" in counts and len(rows) < counts["NumFrames"]:
+        raise InputError(f"{p}: NumFrames promises {counts['NumFrames']} frames, file holds "
+                         f"{len(rows)} (truncated?)")
     xyz = np.asarray(rows, dtype=np.float64).reshape(len(rows), M, 3) * scale
-    return MarkerData(tuple(names), _y_up_to_world(xyz), fps, str(p),
-                      first_frame=frames[0] if frames else 1)
+    return MarkerData(tuple(names), _y_up_to_world(xyz), fps, str(p), first_frame=frames[0])
 
 
 def _fmt(v: float) -> str:
-    return "" if not math.isfinite(v) else f"{v:.6f}"
+    return "NaN" if not math.isfinite(v) else f"{v:.6f}"
 
 
 def trc_text(names: Sequence[str], xyz: FloatArray, fps: float, first_frame: int = 1,
@@ -211,6 +255,10 @@ def trc_text(names: Sequence[str], xyz: FloatArray, fps: float, first_frame: int
     """TRC file contents for world Z-up marker positions (see :func:`write_trc`)."""
     arr = _check_xyz(names, xyz)
     T, M = arr.shape[:2]
+    for n in names:
+        if not str(n).strip() or any(ch in str(n) for ch in "\t\r\n"):
+            raise ValueError(f"TRC marker names must be non-empty without tabs or line breaks, "
+                             f"got {str(n)!r}")
     buf = io.StringIO()
     buf.write(f"PathFileType\t4\t(X/Y/Z)\t{file_name}\n")
     buf.write("DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
@@ -236,7 +284,8 @@ def write_trc(path: str | os.PathLike[str], names: Sequence[str], xyz: FloatArra
     names : sequence of str
         M marker names.
     xyz : ndarray, shape (T, M, 3)
-        World Z-up positions [m]; NaN is written as an empty cell.
+        World Z-up positions [m]; a missing value (NaN, or any non-finite value) is written as
+        ``NaN``.
     fps : float
         Frame rate [Hz].
     first_frame : int
@@ -245,6 +294,11 @@ def write_trc(path: str | os.PathLike[str], names: Sequence[str], xyz: FloatArra
     Notes
     -----
     Metres, Y up: the file's ``(X, Y, Z)`` are the world's ``(Y, Z, X)``; 6 decimals (1 µm).
+    Every data row has exactly ``2 + 3 M`` tab-separated cells.  Missing values are ``NaN``
+    rather than empty cells because OpenSim's TRC reader tokenises a row on tabs and demands
+    exactly ``2 + 3 M`` tokens, which a row ending in a blank cell does not give; ``NaN`` is
+    read as a missing value by OpenSim (``std::stod``), pandas and :func:`read_trc` (which
+    also still reads empty cells as missing).
     """
     if not (math.isfinite(float(fps)) and fps > 0):
         raise ValueError(f"fps must be positive, got {fps}")
@@ -254,11 +308,262 @@ def write_trc(path: str | os.PathLike[str], names: Sequence[str], xyz: FloatArra
 
 
 # ----------------------------------------------------------------------------------------- C3D
+_C3D_BLOCK = 512
+_C3D_PROCESSORS = {84: "Intel", 85: "DEC", 86: "MIPS"}
+# parameters that ezc3d reads as "the first value" without checking that there is one
+_C3D_SCALARS = {"POINT": ("USED", "FRAMES", "RATE", "SCALE", "DATA_START"),
+                "ANALOG": ("USED", "RATE", "GEN_SCALE"),
+                "ROTATION": ("USED", "RATE", "DATA_START", "RATIO")}
+
+
+@dataclass(frozen=True)
+class _C3dLayout:
+    """What the header and parameter section of a C3D file say (checked before ezc3d runs)."""
+
+    first_frame: int   # header word 4 (1-based; 0 in some writers)
+    last_frame: int    # header word 5
+    promised: int      # frames the header promises
+    n_points: int      # POINT:USED (what ezc3d reads), else 0
+    frame_bytes: int   # bytes of one frame of point and analog data
+    data_offset: int   # byte offset of the data section
+    size: int          # file size [bytes]
+    params: dict[tuple[str, str], tuple[int, list[Any]]]
+
+
+def _c3d_float(raw: bytes, proc: int) -> float:
+    """A 4-byte float in the file's processor format (Intel IEEE LE or DEC)."""
+    import struct
+
+    if proc == 85:  # DEC: word-swapped, exponent biased by 2 more (as ezc3d converts it)
+        b = bytes((raw[2], raw[3], raw[0], (raw[1] - 1) & 0xFF if raw[1] else 0))
+        return float(struct.unpack("<f", b)[0])
+    return float(struct.unpack("<f", raw)[0])
+
+
+def _c3d_layout(p: Path) -> _C3dLayout:
+    """Check the header and walk the parameter section of a C3D file, as ezc3d will.
+
+    ezc3d (1.7) reads past the end of its buffers, and can crash the process, on some
+    malformed files: a parameter section whose records do not chain, a character parameter
+    without dimensions, a negative description length, an empty ``POINT:USED``...  This
+    walk finds those first (and truncated data), so that ezc3d only sees files it can read.
+
+    Raises
+    ------
+    InputError
+        Naming the file and the header word, parameter or byte offset that is wrong.
+    """
+    import struct
+
+    try:
+        size = p.stat().st_size
+        if p.is_dir():
+            raise IsADirectoryError(21, "is a folder")
+        with p.open("rb") as fh:
+            head = fh.read(_C3D_BLOCK)
+            if len(head) < _C3D_BLOCK:
+                raise InputError(f"{p}: not a C3D file ({len(head)} bytes; a C3D header alone "
+                                 f"is {_C3D_BLOCK})")
+            if head[1] != 0x50 or head[0] < 2:
+                raise InputError(f"{p}: not a C3D file (header bytes 1-2 are {head[0]}, "
+                                 f"0x{head[1]:02x}; expected the parameter block number ≥ 2 "
+                                 "and 0x50)")
+            start = (head[0] - 1) * _C3D_BLOCK
+            fh.seek(start)
+            sec = fh.read(255 * _C3D_BLOCK + 4)
+    except OSError as exc:
+        raise InputError(f"{p}: cannot read C3D file ({exc.strerror or exc})") from None
+    if len(sec) < 4:
+        raise InputError(f"{p}: C3D parameter section (block {head[0]}) lies beyond the end "
+                         f"of the file ({size} bytes; truncated?)")
+    proc = sec[3]
+    if proc not in _C3D_PROCESSORS:
+        raise InputError(f"{p}: C3D parameter section: processor type byte is {proc} "
+                         "(expected 84 Intel, 85 DEC or 86 MIPS)")
+    if proc == 86:
+        raise InputError(f"{p}: big-endian (MIPS) C3D files are not supported (ezc3d cannot "
+                         "read them); convert the file to Intel format")
+    words = struct.unpack("<10H", head[2:22])
+    n_points_hdr, first, last = words[0], words[2], words[3]
+    scale_hdr = _c3d_float(head[12:16], proc)
+    data_start = words[7]
+    where = f"{p}: C3D parameter section"
+    params: dict[tuple[str, str], tuple[int, list[Any]]] = {}
+    groups: dict[int, str] = {}
+    pos = 4
+    n_sec = len(sec)
+    fmt = {1: "b", 2: "<h", 4: None}
+    for _record in range(100_000):
+        if pos + 2 > n_sec:
+            raise InputError(f"{where}: ends at byte {start + pos} without a terminating record "
+                             "(truncated?)")
+        nchar = struct.unpack("b", sec[pos:pos + 1])[0]
+        if nchar == 0:
+            break
+        gid = struct.unpack("b", sec[pos + 1:pos + 2])[0]
+        if gid == 0:
+            raise InputError(f"{where}: record at byte {start + pos} has group id 0")
+        name_end = pos + 2 + abs(nchar)
+        field = name_end
+        if field + (3 if gid < 0 else 4) > n_sec:
+            raise InputError(f"{where}: record at byte {start + pos} runs past the end")
+        name = sec[pos + 2:name_end].decode("latin-1").strip().upper()
+        offset = struct.unpack("<H", sec[field:field + 2])[0]
+        nxt = field + offset if offset else 0
+        if gid < 0:
+            desc_len = struct.unpack("b", sec[field + 2:field + 3])[0]
+            end = field + 3 + desc_len
+            groups[-gid] = name
+        else:
+            ptype = struct.unpack("b", sec[field + 2:field + 3])[0]
+            if ptype not in (-1, 1, 2, 4):
+                raise InputError(f"{where}: parameter {name!r}: data type {ptype} (expected "
+                                 "-1 char, 1 byte, 2 int16 or 4 float)")
+            ndims = struct.unpack("b", sec[field + 3:field + 4])[0]
+            if not 0 <= ndims <= 7 or (ndims == 0 and ptype == -1):
+                raise InputError(f"{where}: parameter {name!r}: {ndims} dimensions")
+            dpos = field + 4 + ndims
+            if dpos > n_sec:
+                raise InputError(f"{where}: parameter {name!r} runs past the end")
+            dims = list(sec[field + 4:dpos])
+            count = int(np.prod(dims)) if ndims else 1
+            width = abs(ptype)
+            vend = dpos + count * width
+            if vend + 1 > n_sec:
+                raise InputError(f"{where}: parameter {name!r} ({dims} × {width} bytes) runs "
+                                 "past the end of the section (truncated?)")
+            raw = sec[dpos:vend]
+            values: list[Any]
+            if ptype == -1:
+                n_str = count // dims[0] if dims[0] else 0
+                values = [raw[i * dims[0]:(i + 1) * dims[0]].decode("latin-1").rstrip(" \x00")
+                          for i in range(n_str)] if dims[0] else []
+            elif ptype == 4:
+                values = [_c3d_float(raw[i:i + 4], proc) for i in range(0, len(raw), 4)]
+            else:
+                f = fmt[ptype]
+                assert f is not None
+                values = [v[0] for v in struct.iter_unpack(f, raw)]
+            desc_len = struct.unpack("b", sec[vend:vend + 1])[0]
+            end = vend + 1 + desc_len
+            params[(str(gid), name)] = (ptype, values)
+        if desc_len < 0:
+            raise InputError(f"{where}: record {name!r}: negative description length")
+        if end > n_sec:
+            raise InputError(f"{where}: record {name!r} runs past the end of the file "
+                             "(truncated?)")
+        if nxt and nxt != end:
+            raise InputError(f"{where}: record {name!r} at byte {start + pos}: its offset "
+                             f"points to byte {start + nxt}, but it ends at byte {start + end}")
+        if not nxt:
+            break
+        pos = end
+    else:
+        raise InputError(f"{where}: too many records")
+    named = {(groups.get(int(g), ""), n): v for (g, n), v in params.items()}
+    for grp, names in _C3D_SCALARS.items():
+        for nm in names:
+            if (grp, nm) in named:
+                ptype, values = named[(grp, nm)]
+                if not values or ptype == -1:
+                    raise InputError(f"{p}: C3D parameter {grp}:{nm} is "
+                                     f"{'text' if ptype == -1 else 'empty'} (expected a "
+                                     "number)")
+                if not all(math.isfinite(v) for v in values):
+                    raise InputError(f"{p}: C3D parameter {grp}:{nm} is not finite")
+    def whole(grp: str, nm: str, default: int, hi: int = 0xFFFF) -> int:
+        if (grp, nm) not in named:
+            return default
+        v = named[(grp, nm)][1][0]
+        if not (0 <= v <= hi and v == int(v)):
+            raise InputError(f"{p}: C3D parameter {grp}:{nm} is {v} (expected a whole number "
+                             f"0 to {hi})")
+        return int(v)
+
+    n_analog = whole("ANALOG", "USED", 0)
+    if n_analog:
+        for nm in ("SCALE", "OFFSET"):
+            have = sum(len(v) for (g, n), (_, v) in named.items()
+                       if g == "ANALOG" and re.fullmatch(rf"{nm}\d*", n))
+            if have < n_analog:
+                raise InputError(f"{p}: C3D parameter ANALOG:{nm} has {have} values for "
+                                 f"ANALOG:USED = {n_analog} channels")
+    rates = {g: named[(g, "RATE")][1][0] for g in ("POINT", "ANALOG", "ROTATION")
+             if (g, "RATE") in named}
+    for g, r in rates.items():
+        if not 0 <= r <= 1e6:
+            raise InputError(f"{p}: C3D parameter {g}:RATE is {r} (expected 0 to 1e6 Hz)")
+    sub = words[8]  # analog samples per point frame (header word 10)
+    if rates.get("POINT", 0) > 0:
+        sub = int(rates.get("ANALOG", 0) / rates["POINT"])
+        if sub > 0xFFFF:
+            raise InputError(f"{p}: C3D parameters ANALOG:RATE / POINT:RATE = {sub} analog "
+                             "samples per frame (expected at most 65535)")
+    analog_words = n_analog * sub
+    whole("ROTATION", "RATIO", 0)
+    if whole("ROTATION", "USED", 0):
+        rot_start = whole("ROTATION", "DATA_START", 0)
+        if not 2 <= rot_start <= size // _C3D_BLOCK:
+            raise InputError(f"{p}: C3D parameter ROTATION:DATA_START is block {rot_start}, "
+                             f"outside the file ({size} bytes)")
+    n_points = whole("POINT", "USED", 0)
+    if n_points == 0:
+        raise InputError(f"{p}: C3D file holds no 3D points (POINT:USED is "
+                         f"{'0' if ('POINT', 'USED') in named else 'missing'}; header says "
+                         f"{n_points_hdr})")
+    if first == 0:
+        promised = last + 1
+    elif last < first:
+        raise InputError(f"{p}: C3D header: last frame {last} is before first frame {first}")
+    else:
+        promised = last - first + 1
+    n_eff = promised
+    if ("POINT", "FRAMES") in named:
+        ptype, values = named[("POINT", "FRAMES")]
+        nf = int(values[0]) & 0xFFFF if ptype != 4 and values[0] < 0 else int(values[0])
+        if nf > 0:
+            n_eff = nf
+    word = 4 if scale_hdr < 0 else 2
+    frame_bytes = n_points * 4 * word + analog_words * word
+    if data_start < 2:
+        raise InputError(f"{p}: C3D header: data start block is {data_start} (expected ≥ 2)")
+    data_offset = (data_start - 1) * _C3D_BLOCK
+    avail = max(0, size - data_offset)
+    held = avail // frame_bytes
+    for what, n in (("header", promised if last != 0xFFFF else 0),
+                    ("POINT:FRAMES", n_eff)):
+        if n > held:
+            raise InputError(f"{p}: {what} promises {n} frames, file holds {held} "
+                             "(truncated?)")
+    return _C3dLayout(first, last, promised, n_points, frame_bytes, data_offset, size, named)
+
+
 def _param(params: dict, group: str, name: str) -> Any:  # type: ignore[type-arg]
     try:
         return params[group][name]["value"]
     except (KeyError, TypeError):
         return None
+
+
+def _first_number(v: Any) -> float | None:
+    """The first value of a numeric parameter, or None."""
+    try:
+        a = np.asarray(v, dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        return None
+    return float(a[0]) if a.size else None
+
+
+def _strings(v: Any) -> list[str]:
+    """A text parameter's values (a list of str; [] for None or numbers)."""
+    if v is None:
+        return []
+    if isinstance(v, str):
+        return [v.strip()]
+    try:
+        return [str(s).strip() for s in v if isinstance(s, str)]
+    except TypeError:
+        return []
 
 
 def _up_to_world(xyz: FloatArray, up: str) -> FloatArray:
@@ -293,61 +598,86 @@ def read_c3d(path: str | os.PathLike[str], up_axis: str | None = None,
     Raises
     ------
     InputError
-        If the file cannot be parsed or has unknown units.
+        If the file is missing or not a C3D file, its header or parameter section is malformed
+        (checked before ezc3d reads it, since ezc3d can crash on such files), it holds no 3D
+        points, its units are unknown, or it is **truncated**: a file that holds fewer frames
+        than its header promises (``last_frame - first_frame + 1``, or ``POINT:FRAMES``) is an
+        error ("header promises N frames, file holds M (truncated?)"), not a shorter trial.
     """
     import ezc3d
 
+    if up_axis is not None and str(up_axis).lower() not in ("x", "y", "z"):
+        raise ValueError(f"up_axis must be 'x', 'y' or 'z', got {up_axis!r}")
     p = Path(path)
-    if not p.exists():
-        raise FileNotFoundError(f"{p}: no such C3D file")
+    layout = _c3d_layout(p)
     try:
         c = ezc3d.c3d(str(p))
-    except Exception as exc:  # noqa: BLE001 - ezc3d raises plain RuntimeError/IOError
-        raise InputError(f"{p}: cannot read C3D ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 - ezc3d raises RuntimeError/OSError/ValueError...
+        raise InputError(f"{p}: cannot read C3D ({' '.join(str(exc).split())[:200]})") from None
+    try:
+        return _c3d_markers(p, c, layout, up_axis, markers_only)
+    except InputError:
+        raise
+    except (KeyError, IndexError, TypeError, ValueError, OverflowError) as exc:
+        raise InputError(f"{p}: malformed C3D content ({type(exc).__name__}: "
+                         f"{' '.join(str(exc).split())[:200]})") from None
+
+
+def _c3d_markers(p: Path, c: Any, layout: _C3dLayout, up_axis: str | None,
+                 markers_only: bool) -> MarkerData:
     params = c["parameters"]
-    labels = [str(s).strip() for s in (_param(params, "POINT", "LABELS") or [])]
+    labels = _strings(_param(params, "POINT", "LABELS"))
     # long label lists continue in LABELS2, LABELS3 ...
     k = 2
     while _param(params, "POINT", f"LABELS{k}") is not None:
-        labels += [str(s).strip() for s in _param(params, "POINT", f"LABELS{k}")]
+        labels += _strings(_param(params, "POINT", f"LABELS{k}"))
         k += 1
     pts = np.asarray(c["data"]["points"], dtype=np.float64)  # (4, N, T)
+    if pts.ndim != 3 or pts.shape[0] < 3:
+        raise InputError(f"{p}: C3D point data has shape {pts.shape}, expected (4, N, T)")
     n = pts.shape[1]
-    used = _param(params, "POINT", "USED")
+    used = _first_number(_param(params, "POINT", "USED"))
     if used is not None:
-        n = min(n, int(np.asarray(used).ravel()[0]))
+        n = min(n, max(0, int(used)))
+    if n == 0:
+        raise InputError(f"{p}: C3D file holds no 3D points")
+    n_read = pts.shape[2]
+    if layout.last_frame != 0xFFFF and n_read < layout.promised:
+        raise InputError(f"{p}: header promises {layout.promised} frames, file holds {n_read} "
+                         "(truncated?)")
     labels = (labels + [""] * n)[:n]
-    rate = _param(params, "POINT", "RATE")
-    fps = float(np.asarray(rate).ravel()[0]) if rate is not None else float(
-        c["header"]["points"]["frame_rate"])
+    rate = _first_number(_param(params, "POINT", "RATE"))
+    if rate is None or rate <= 0:
+        rate = _first_number(c["header"]["points"]["frame_rate"])
+    fps = float(rate) if rate is not None else math.nan
     if not (math.isfinite(fps) and fps > 0):
         raise InputError(f"{p}: POINT:RATE must be positive, got {fps}")
-    units_v = _param(params, "POINT", "UNITS")
-    units = (str(units_v[0]) if units_v else "mm").strip().lower()
+    units_v = _strings(_param(params, "POINT", "UNITS"))
+    units = (units_v[0] if units_v else "mm").strip().lower() or "mm"
     if units not in _UNIT_SCALE:
-        raise InputError(f"{p}: POINT:UNITS must be mm, cm or m, got {units!r}")
+        raise InputError(f"{p}: POINT:UNITS must be mm, cm or m, got {units[:40]!r}")
     if up_axis is None:
-        ys = _param(params, "POINT", "Y_SCREEN")
-        letter = str(ys[0]).strip().lower()[-1:] if ys else "z"
+        ys = _strings(_param(params, "POINT", "Y_SCREEN"))
+        letter = ys[0].lower()[-1:] if ys else "z"
         up_axis = letter if letter in ("x", "y", "z") else "z"
     up = up_axis.lower()
-    if up not in ("x", "y", "z"):
-        raise ValueError(f"up_axis must be 'x', 'y' or 'z', got {up_axis!r}")
-    xyz = pts[:3, :n].transpose(2, 1, 0) * _UNIT_SCALE[units]  # (T, N, 3)
+    with np.errstate(over="ignore", invalid="ignore"):
+        xyz = pts[:3, :n].transpose(2, 1, 0) * _UNIT_SCALE[units]  # (T, N, 3)
     try:
         res = np.asarray(c["data"]["meta_points"]["residuals"], dtype=np.float64)[0, :n].T
-    except (KeyError, IndexError):
+    except (KeyError, IndexError, TypeError, ValueError):
         res = np.zeros(xyz.shape[:2])
-    zero = np.all(xyz == 0.0, axis=2)
-    missing = (res < 0) | (zero & (res <= 0)) | ~np.all(np.isfinite(xyz), axis=2)
+    if res.shape != xyz.shape[:2]:
+        res = np.zeros(xyz.shape[:2])
+    with np.errstate(invalid="ignore"):
+        zero = np.all(xyz == 0.0, axis=2)
+        missing = (res < 0) | (zero & (res <= 0)) | ~np.all(np.isfinite(xyz), axis=2)
     xyz[missing] = np.nan
     keep = list(range(n))
     if markers_only:
         skip: set[str] = set()
         for g in _NON_MARKER_GROUPS:
-            v = _param(params, "POINT", g)
-            if v:
-                skip.update(str(s).strip() for s in v)
+            skip.update(_strings(_param(params, "POINT", g)))
         keep = [i for i in keep if labels[i] and labels[i] not in skip
                 and not _PIG_BONE.match(labels[i])]
     first = int(c["header"]["points"]["first_frame"])

@@ -34,19 +34,42 @@ def read_openpose_json(path: str | Path, n_keypoints: int = 25
     """
     p = Path(path)
     try:
-        doc = json.loads(p.read_text())
+        text = p.read_bytes().decode("utf-8-sig")
     except OSError as exc:
         raise InputError(f"{p}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{p}: not a UTF-8 text file (byte {exc.start})") from None
+    try:
+        doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"{p}: not JSON ({exc.msg}, line {exc.lineno})") from None
+    except (ValueError, RecursionError) as exc:  # e.g. a 5000-digit integer, deep nesting
+        raise InputError(f"{p}: not JSON OpenPose can write "
+                         f"({' '.join(str(exc).split())[:120] or type(exc).__name__})") from None
+    if not isinstance(doc, dict):
+        raise InputError(f"{p}: expected a JSON object with a 'people' list, got "
+                         f"{type(doc).__name__}")
+    plist = doc.get("people", [])
+    if not isinstance(plist, list):
+        raise InputError(f"{p}: 'people' must be a list, got {type(plist).__name__}")
     people = []
-    for k, person in enumerate(doc.get("people", []) if isinstance(doc, dict) else []):
+    for k, person in enumerate(plist):
         kp = person.get("pose_keypoints_2d") if isinstance(person, dict) else None
-        if not kp:
+        if kp is None or (isinstance(kp, list) and not kp):
             continue
-        a = np.asarray(kp, dtype=np.float64)
+        if not isinstance(kp, list) or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) for v in kp):
+            raise InputError(f"{p}: person {k}: pose_keypoints_2d must be a flat list of "
+                             "numbers")
+        try:
+            a = np.asarray(kp, dtype=np.float64)
+        except OverflowError:
+            raise InputError(f"{p}: person {k}: pose_keypoints_2d holds a number too large "
+                             "for a float") from None
         if a.size != 3 * n_keypoints:
             raise InputError(f"{p}: person {k} has {a.size} pose_keypoints_2d values, expected "
                              f"{3 * n_keypoints} ({n_keypoints} keypoints × u, v, confidence)")
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"{p}: person {k}: pose_keypoints_2d holds NaN or infinite values")
         people.append(a.reshape(n_keypoints, 3))
     return people

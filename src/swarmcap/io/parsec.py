@@ -118,9 +118,12 @@ def read_poses(path: str | os.PathLike[str]) -> FloatArray:
 def _read_numbers(path: str | os.PathLike[str], n: int | None, what: str) -> FloatArray:
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_bytes().decode("ascii")
     except OSError as exc:
         raise InputError(f"{p}: cannot read the {what} file ({exc})") from exc
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{p}: {what} file: not a text file of numbers (byte {exc.start})"
+                         ) from None
     try:
         v = np.array([float(t) for t in text.split()], np.float64)
     except ValueError as exc:

@@ -85,16 +85,22 @@ def read_poses_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.int64],
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p}: cannot read poses: {exc}") from exc
-    rows = list(csv.reader(io.StringIO(text)))
+        text = p.read_text(encoding="utf-8-sig")
+    except OSError as exc:
+        raise InputError(f"{p}: cannot read poses ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{p}: cannot read poses: not UTF-8 text (byte {exc.start})") from None
+    try:
+        rows = list(csv.reader(io.StringIO(text)))
+    except csv.Error as exc:
+        raise InputError(f"{p}: not a CSV file ({exc})") from None
     if not rows:
         raise InputError(f"{p}: empty poses file")
     header = [h.strip() for h in rows[0]]
     missing = [n for n in ("frame", *DOF_NAMES) if n not in header]
     if missing:
-        raise InputError(f"{p}: missing columns {missing}")
+        raise InputError(f"{p}: missing columns {missing[:8]}"
+                         f"{' ...' if len(missing) > 8 else ''}")
     vals = []
     for ln, r in enumerate(rows[1:], start=2):
         if not r:
@@ -102,11 +108,21 @@ def read_poses_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.int64],
         if len(r) != len(header):
             raise InputError(f"{p}: line {ln}: {len(r)} values for {len(header)} columns")
         try:
-            vals.append([float(v) if v.strip() else np.nan for v in r])
+            row = [float(v) if v.strip() else np.nan for v in r]
         except ValueError as exc:
-            raise InputError(f"{p}: line {ln}: not a number ({exc})") from exc
+            raise InputError(f"{p}: line {ln}: not a number ({exc})") from None
+        bad = [header[j] for j, v in enumerate(row) if np.isinf(v)]
+        if bad:
+            raise InputError(f"{p}: line {ln}: column {bad[0]!r}: infinite value (leave the "
+                             "cell empty for a missing value)")
+        vals.append(row)
     a = np.array(vals, dtype=np.float64).reshape(-1, len(header))
-    frames = a[:, header.index("frame")].astype(np.int64)
+    fcol = a[:, header.index("frame")]
+    bad_f = np.flatnonzero(~np.isfinite(fcol) | (fcol != np.round(fcol)) | (np.abs(fcol) > 1e12))
+    if bad_f.size:
+        raise InputError(f"{p}: data row {int(bad_f[0]) + 1}: column 'frame' must be a whole "
+                         f"number, got {fcol[bad_f[0]]!r}")
+    frames = fcol.astype(np.int64)
     poses = a[:, [header.index(n) for n in DOF_NAMES]]
     ex_cols = [i for i, h in enumerate(header) if h.startswith(EXTRA_PREFIX)]
     extra = a[:, ex_cols] if ex_cols else None

@@ -631,9 +631,27 @@ def build_motion(spec: str, frames: int, fps: float, *, height: float | None = N
         Gait walking speed [m/s] and total heading change [deg].
     seed : int
         Seeds the gait's natural variability.
+
+    Raises
+    ------
+    InputError
+        ``spec`` is neither ``gait`` nor a path with a motion-file suffix
+        (``--motion 'walkk': not 'gait' and not a file (expected gait or a .bvh, .c3d or .trc
+        file)``), the file does not exist (``file not found``), or it cannot be read.
     """
     from swarmcap.synth.rigs import CAPTURE_CENTRE
 
+    if isinstance(frames, bool) or not isinstance(frames, int | np.integer) or frames < 1:
+        raise InputError(f"--frames: expected a whole number ≥ 1, got {frames!r}")
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or not (
+            math.isfinite(float(fps)) and fps > 0):
+        raise InputError(f"--fps: expected a positive number of frames per second, got {fps!r}")
+    if height is not None and height and not (isinstance(height, int | float)
+                                              and 0.5 <= float(height) <= 2.5):
+        raise InputError(f"--height: expected a stature in metres between 0.5 and 2.5, got "
+                         f"{height!r}")
+    if not isinstance(spec, str) or not spec.strip():
+        raise InputError(f"--motion: expected gait or a motion file, got {spec!r}")
     rng = np.random.default_rng(seed)
     if spec.strip().lower() == "gait":
         h = height if height else 1.75
@@ -644,8 +662,18 @@ def build_motion(spec: str, frames: int, fps: float, *, height: float | None = N
         if not turn:
             return mot
     else:
+        path = Path(spec)
+        if path.suffix.lower() not in MOTION_FILE_TYPES:
+            kinds = ", ".join(MOTION_FILE_TYPES[:-1]) + f" or {MOTION_FILE_TYPES[-1]}"
+            what = ("but a folder" if path.is_dir() else "and not a motion file"
+                    if path.exists() else "and not a file")
+            raise InputError(f"--motion {spec!r}: not 'gait' {what} (expected gait or a "
+                             f"{kinds} file)")
+        if not path.is_file():
+            raise InputError(f"--motion {spec!r}: file not found"
+                             f"{' (it is a folder)' if path.is_dir() else ''}")
         kw = {"height": height} if height else {}
-        mot = motion_from_file(Path(spec), fps, frames, **kw)
+        mot = motion_from_file(path, fps, frames, **kw)
     xy = mot.poses[:, :2]
     c = 0.5 * (xy.min(axis=0) + xy.max(axis=0))
     return translate(mot, CAPTURE_CENTRE[0] - c[0], CAPTURE_CENTRE[1] - c[1])

@@ -1,13 +1,18 @@
 """Motions from files: BVH (retargeted), C3D and TRC markers (inverse kinematics).
 
 :func:`load_motion_file` returns a :class:`swarmcap.synth.motion.Motion` at the file's own
-frame rate (``swarmcap.synth.motion.motion_from_file`` resamples it).  Invalid IK frames
-(too few markers) are NaN rows in ``poses``/``extra``.
+frame rate (``swarmcap.synth.motion.motion_from_file`` resamples it), with finite poses on
+every frame.  Frames the IK cannot solve (too few markers, see :mod:`swarmcap.synth.ik`) are
+handled by :func:`fill_ik_gaps`: cut at the start and end of the trial, interpolated in joint
+space across gaps of at most :data:`MAX_GAP_S` inside it (one warning each), and refused
+(:class:`~swarmcap.errors.InputError`) across longer gaps.
 """
 
 from __future__ import annotations
 
+import math
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +52,8 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
     Raises
     ------
     InputError
-        Unknown extension, unknown marker set or BVH skeleton.
+        Unknown extension, unknown marker set or BVH skeleton, or a gap of unsolvable frames
+        longer than :data:`MAX_GAP_S` inside the trial (see :func:`fill_ik_gaps`).
     """
     from swarmcap.synth.motion import Motion  # owned by the synth engineer
 
@@ -57,10 +63,11 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
         from swarmcap.io.bvh import retarget_bvh
 
         res = retarget_bvh(p, units=units, height=height, **ik_kw)
-        return Motion(poses=res.poses, extra=res.extra, fps=res.markers.fps, shape=res.shape,
+        poses, extra, _ = fill_ik_gaps(res.poses, res.extra, res.markers.fps, str(p))
+        return Motion(poses=poses, extra=extra, fps=res.markers.fps, shape=res.shape,
                       markers=None, source=str(p))
     if ext in (".c3d", ".trc"):
-        from swarmcap.io.markers import read_markers
+        from swarmcap.io.markers import MarkerData, read_markers
         from swarmcap.synth.ik import fit_markers
 
         kw: dict[str, Any] = {"up_axis": up_axis} if ext == ".c3d" else {}
@@ -68,9 +75,119 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
         st = read_markers(static) if static is not None else None
         res = fit_markers(data, static=st, height=height, **ik_kw)
         poses, extra = spine_bend_from_markers(data, res.poses, res.extra, res.shape)
+        poses, extra, (lo, hi) = fill_ik_gaps(poses, extra, data.fps, str(p))
+        if (lo, hi) != (0, data.n_frames - 1):
+            data = MarkerData(data.names, data.xyz[lo:hi + 1], data.fps, data.source,
+                              data.first_frame + lo)
         return Motion(poses=poses, extra=extra, fps=data.fps, shape=res.shape,
                       markers=data, source=str(p))
     raise InputError(f"{p}: unknown motion file type {ext!r} (expected .bvh, .c3d or .trc)")
+
+
+MAX_GAP_S = 0.25
+"""Longest run of unsolvable IK frames [s] inside a trial that is interpolated (in joint space);
+a longer one is refused."""
+
+
+def _ranges(idx: list[int]) -> str:
+    """``"3-7, 12, 20-21"`` for sorted frame indices."""
+    out: list[str] = []
+    start = prev = idx[0]
+    for i in [*idx[1:], None]:
+        if i is not None and i == prev + 1:
+            prev = i
+            continue
+        out.append(f"{start}" if start == prev else f"{start}-{prev}")
+        if i is not None:
+            start = prev = i
+    return ", ".join(out)
+
+
+def fill_ik_gaps(poses: np.ndarray, extra: np.ndarray, fps: float, source: str = "",
+                 max_gap_s: float = MAX_GAP_S) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """Make every frame of an IK motion finite: cut unsolved ends, bridge short inner gaps.
+
+    A frame is unsolved when any of its pose or extra values is NaN (IK found too few
+    markers).  Unsolved frames before the first and after the last solved frame are cut (one
+    :class:`UserWarning` naming them).  Runs of unsolved frames between solved ones of at most
+    ``max_gap_s`` seconds are filled by linear interpolation in joint space between their two
+    solved neighbours (``pelvis_yaw`` along the shorter way round; one warning naming them).
+
+    Parameters
+    ----------
+    poses : ndarray, shape (T, 26)
+        [m, rad]; NaN rows = unsolved.
+    extra : ndarray, shape (T, 6)
+        [rad]; NaN rows = unsolved.
+    fps : float
+        Frame rate [Hz].
+    source : str
+        The file, for messages.
+    max_gap_s : float
+        Longest inner gap that is interpolated [s].
+
+    Returns
+    -------
+    poses : ndarray, shape (T', 26)
+    extra : ndarray, shape (T', 6)
+    (first, last) : tuple of int
+        The kept frames ``first..last`` (0-based, inclusive) of the input.
+
+    Raises
+    ------
+    InputError
+        No frame was solved, or an inner gap is longer than ``max_gap_s``.
+    """
+    from swarmcap.body import DOF
+
+    q = np.array(poses, dtype=np.float64)
+    e = np.array(extra, dtype=np.float64)
+    if q.ndim != 2 or e.ndim != 2 or q.shape[0] != e.shape[0]:
+        raise ValueError(f"poses (T, 26) and extra (T, 6) must have the same T, got {q.shape} "
+                         f"and {e.shape}")
+    T = q.shape[0]
+    where = source or "motion"
+    ok = np.all(np.isfinite(q), axis=1) & np.all(np.isfinite(e), axis=1)
+    good = np.flatnonzero(ok)
+    if good.size == 0:
+        raise InputError(f"{where}: inverse kinematics solved none of the {T} frames (too few "
+                         "markers on every frame)")
+    lo, hi = int(good[0]), int(good[-1])
+    if lo > 0 or hi < T - 1:
+        cut = [*range(lo), *range(hi + 1, T)]
+        warnings.warn(f"{where}: frames {_ranges(cut)} (0-based, of {T}) have too few markers "
+                      f"for inverse kinematics; the motion is cut to frames {lo}-{hi} "
+                      f"({hi - lo + 1} frames, {(hi - lo + 1) / fps:.2f} s)", stacklevel=3)
+    q, e, ok = q[lo:hi + 1], e[lo:hi + 1], ok[lo:hi + 1]
+    bad = np.flatnonzero(~ok)
+    if bad.size:
+        runs: list[tuple[int, int]] = []
+        for i in bad:
+            if runs and i == runs[-1][1] + 1:
+                runs[-1] = (runs[-1][0], int(i))
+            else:
+                runs.append((int(i), int(i)))
+        long = [(a, b) for a, b in runs if (b - a + 1) / fps > max_gap_s + 1e-9]
+        if long:
+            a, b = max(long, key=lambda r: r[1] - r[0])
+            raise InputError(
+                f"{where}: frames {a + lo}-{b + lo} (0-based; {(b - a + 1) / fps:.2f} s) have "
+                f"too few markers for inverse kinematics: a gap longer than {max_gap_s:g} s "
+                f"cannot be interpolated ({len(long)} such gap{'s' if len(long) > 1 else ''}); "
+                "fill the gaps in the marker file or cut the trial")
+        yaw = DOF["pelvis_yaw"]
+        for a, b in runs:
+            w = (np.arange(a, b + 1) - (a - 1))[:, None] / float(b - a + 2)
+            for arr in (q, e):
+                d = arr[b + 1] - arr[a - 1]
+                if arr is q:
+                    d[yaw] = math.remainder(float(d[yaw]), 2.0 * math.pi)
+                arr[a:b + 1] = arr[a - 1] + w * d
+        warnings.warn(f"{where}: frames {_ranges([int(i) + lo for i in bad])} (0-based) have "
+                      f"too few markers for inverse kinematics; interpolated in joint space "
+                      f"({len(runs)} gap{'s' if len(runs) > 1 else ''} of at most "
+                      f"{max(b - a + 1 for a, b in runs) / fps:.2f} s)", stacklevel=3)
+    return q, e, (lo, hi)
 
 
 _C7 = ("C7", "CV7", "C_7")
