@@ -177,7 +177,7 @@ def read_bvh(path: str | os.PathLike[str]) -> BvhData:
         elif key == "CHANNELS":
             if not stack or pending is not None:
                 raise err("CHANNELS outside a joint's braces")
-            if len(tok) < 2 or not tok[1].isdigit() or int(tok[1]) > 6:
+            if len(tok) < 2 or not re.fullmatch(r"[0-6]", tok[1]):
                 raise err("bad CHANNELS line (expected 'CHANNELS n' with n ≤ 6 names)")
             n = int(tok[1])
             ch = tuple(tok[2:])
@@ -200,7 +200,7 @@ def read_bvh(path: str | os.PathLike[str]) -> BvhData:
         raise InputError(f"{p}: line {i + 1}: MOTION before the hierarchy is closed "
                          f"({len(stack)} '{{' without '}}')")
     head = [ln for ln in range(i + 1, len(lines)) if lines[ln].strip()][:2]
-    m1 = re.fullmatch(r"\s*frames\s*:\s*(\d{1,9})\s*", lines[head[0]], re.I) if head else None
+    m1 = re.fullmatch(r"\s*frames\s*:\s*([0-9]{1,9})\s*", lines[head[0]], re.I) if head else None
     m2 = (re.fullmatch(r"\s*frame\s+time\s*:\s*(\S+)\s*", lines[head[1]], re.I)
           if len(head) > 1 else None)
     if m1 is None or m2 is None:

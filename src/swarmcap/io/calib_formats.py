@@ -115,31 +115,72 @@ def _open_fs(path: Path) -> Any:
         raise CalibrationError(f"{path}: not a valid OpenCV YAML file: {_cv_message(exc)}") from exc
     if not fs.isOpened():
         raise CalibrationError(f"{path}: could not be parsed as OpenCV YAML")
+    if not fs.root().isMap():  # getNode() on any other root raises cv2.error
+        raise CalibrationError(f"{path}: expected OpenCV YAML with keys (names, K_<cam> ...) "
+                               "at the top level")
     return fs
 
 
-def _fs_mat(fs: Any, path: Path, camera: str, key: str, required: bool = True) -> Any:
-    import cv2
+_FS_MAX_SIDE = 64
+"""Largest rows/cols accepted in an EasyMocap matrix (they hold 3×3, 3×1 and 1×5)."""
 
+
+def _fs_number(node: Any) -> float | None:
+    """A numeric FileNode's value, or None when it is not a number."""
+    if node.isInt() or node.isReal():
+        return float(node.real())
+    return None
+
+
+def _fs_mat(fs: Any, path: Path, camera: str, key: str, required: bool = True) -> Any:
+    """An ``!!opencv-matrix`` (rows, cols, dt, data) or a list of numbers → ndarray.
+
+    The matrix is decoded node by node rather than with ``FileNode.mat()``, which aborts the
+    process (C++ ``std::terminate``) on some malformed matrices, e.g. a ``data`` list shorter
+    than ``rows × cols``.
+    """
     node = fs.getNode(key)
     if node.empty() or node.isNone():
         if required:
             raise _err(path, camera, key, "missing")
         return None
-    try:
-        mat = node.mat()
-    except (cv2.error, SystemError) as exc:
-        raise _err(path, camera, key, f"malformed matrix: {_cv_message(exc)}") from exc
-    if mat is None:
-        if node.isSeq() or node.isReal() or node.isInt():
-            try:
-                return np.asarray(
-                    [node.at(i).real() for i in range(node.size())] if node.isSeq()
-                    else [node.real()], dtype=np.float64)
-            except (cv2.error, SystemError) as exc:
-                raise _err(path, camera, key, f"malformed values: {_cv_message(exc)}") from exc
+    if node.isMap():
+        parts = {k: node.getNode(k) for k in ("rows", "cols", "dt", "data")}
+        if any(parts[k].empty() for k in ("rows", "cols", "data")):
+            raise _err(path, camera, key, "malformed matrix: an !!opencv-matrix needs rows, "
+                       "cols, dt and data")
+        r, c = _fs_number(parts["rows"]), _fs_number(parts["cols"])
+        if (r is None or c is None or not (0 < r <= _FS_MAX_SIDE and 0 < c <= _FS_MAX_SIDE)
+                or r != int(r) or c != int(c)):
+            raise _err(path, camera, key, f"malformed matrix: rows and cols must be whole "
+                       f"numbers 1 to {_FS_MAX_SIDE}")
+        dt = parts["dt"]
+        if not dt.empty() and not (dt.isString() and dt.string().strip() in
+                                   ("d", "f", "i", "u", "s", "w", "c", "1d", "1f")):
+            raise _err(path, camera, key, "malformed matrix: dt must be a one-channel type "
+                       "such as d")
+        data = parts["data"]
+        if not data.isSeq():
+            raise _err(path, camera, key, "malformed matrix: data must be a list of numbers")
+        n = int(data.size())
+        if n != int(r) * int(c):
+            raise _err(path, camera, key, f"malformed matrix: {n} data values for "
+                       f"{int(r)}×{int(c)}")
+        vals = [_fs_number(data.at(i)) for i in range(n)]
+        if any(v is None for v in vals):
+            raise _err(path, camera, key, "malformed matrix: data must be a list of numbers")
+        return np.asarray(vals, dtype=np.float64).reshape(int(r), int(c))
+    if node.isSeq():
+        if node.size() > _FS_MAX_SIDE * _FS_MAX_SIDE:
+            raise _err(path, camera, key, f"expected at most {_FS_MAX_SIDE ** 2} values")
+        seq = [_fs_number(node.at(i)) for i in range(node.size())]
+        if any(v is None for v in seq):
+            raise _err(path, camera, key, "expected a list of numbers")
+        return np.asarray(seq, dtype=np.float64)
+    v = _fs_number(node)
+    if v is None:
         raise _err(path, camera, key, "expected an !!opencv-matrix or a list of numbers")
-    return np.asarray(mat, dtype=np.float64)
+    return np.asarray([v], dtype=np.float64)
 
 
 def _fs_int(fs: Any, path: Path, camera: str, key: str) -> int | None:
@@ -382,6 +423,8 @@ def read_qca(path: str | os.PathLike[str], *, qca_distortion: QcaDistortion = "r
         raise CalibrationError(f"{path}: not valid XML: {_one_line(str(exc))}") from exc
     except RecursionError:
         raise CalibrationError(f"{path}: not valid XML: nested too deeply") from None
+    except (LookupError, ValueError) as exc:  # e.g. an unknown encoding in <?xml ...?>
+        raise CalibrationError(f"{path}: not valid XML: {_one_line(str(exc))}") from None
     if root.tag != "calibration":
         raise CalibrationError(f"{path}: root element is <{root.tag}>, expected <calibration> "
                                "(Qualisys .qca.txt)")

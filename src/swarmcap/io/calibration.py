@@ -100,6 +100,8 @@ def read_toml(path: str | os.PathLike[str], *, units: str = "auto", **_: Any) ->
         raise CalibrationError(f"{path}: not valid TOML: {exc}") from exc
     except UnicodeDecodeError as exc:
         raise CalibrationError(f"{path}: not a text file: {_one_line(exc)}") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise CalibrationError(f"{path}: not valid TOML: {_one_line(exc)}") from None
     except RecursionError:
         raise CalibrationError(f"{path}: not valid TOML: nested too deeply") from None
     cams = []

@@ -17,6 +17,17 @@ Inside swarmcap every marker array is ``(T, M, 3)`` in the world frame: metres, 
   by world = ``(Y, Z, X)``.
 - A C3D sample is missing (NaN) when its residual is negative, or when its coordinates are all
   exactly zero while its residual is not positive (writers that flag gaps that way).
+- TRC missing values are written as ``NaN`` (OpenSim refuses rows ending in blank cells) and
+  read back from ``NaN`` or blank cells.
+
+Damaged files
+-------------
+Every reader raises only :class:`~swarmcap.errors.InputError`, with one line naming the file
+and the line, header word or parameter that is wrong.  A **truncated** file is an error, not
+a shorter trial: a C3D file holding fewer frames than its header promises
+(``last_frame - first_frame + 1``, or ``POINT:FRAMES``), or a TRC file with fewer rows than its
+``NumFrames``.  Before ezc3d reads a C3D file, its header and parameter section are checked by
+:func:`_c3d_layout` (ezc3d 1.7 crashes the process on some malformed parameter sections).
 """
 
 from __future__ import annotations
@@ -206,7 +217,7 @@ def read_trc(path: str | os.PathLike[str]) -> MarkerData:
     for key in ("NumMarkers", "NumFrames"):
         v = header.get(key)
         if v is not None:
-            if not v.isdigit() or len(v) > 9:
+            if not re.fullmatch(r"[0-9]{1,9}", v):
                 raise InputError(f"{p}: line 3: {key} must be a whole number, got {v[:40]!r}")
             counts[key] = int(v)
     cells = lines[3].split("\t")
