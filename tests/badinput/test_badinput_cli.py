@@ -469,7 +469,7 @@ def test_bad_input(case: Case, tmp_path: Path, tiny_capture: Path, tiny_run: Pat
     assert res.rc == case.rc, where
     if case.usage:
         assert "Usage:" in res.text, where
-        lines = [ln for ln in res.text.splitlines() if "Error" in ln] or res.text.splitlines()
+        lines = [ln for ln in res.text.splitlines() if "Error:" in ln] or res.text.splitlines()
     else:
         lines = res.error_lines()
         assert len(lines) == 1, where

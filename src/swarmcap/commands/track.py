@@ -31,6 +31,37 @@ def _print_errors(res: dict, title: str) -> None:  # type: ignore[type-arg]
                         f"150 mm: {res['frames_over_150mm']}")
 
 
+def _print_reference(doc: dict) -> None:  # type: ignore[type-arg]
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console()
+    if "3d" in doc:
+        d = doc["3d"]
+        t = Table(title=f"3D distance of the joint centres to {Path(d['reference']).name}")
+        for col in ("joint", "mean \\[mm]", "median \\[mm]", "p95 \\[mm]", "max \\[mm]"):
+            t.add_column(col, justify="right")
+        for n, v in d["per_joint"].items():
+            t.add_row(n, *(f"{v[k]:.1f}" if v[k] is not None else "–"
+                           for k in ("mean_mm", "median_mm", "p95_mm", "max_mm")))
+        con.print(t)
+        mean = d["mean_mm"]
+        con.print(f"{len(d['joints'])} joints: mean {mean:.1f} mm over "
+                  f"{d['frames_compared']} frames; worst frame {d['worst_frame_mm']:.1f} mm; "
+                  f"frames over 100 mm: {d['frames_over_100mm']}" if mean is not None
+                  else "no frame to compare")
+    if "2d" in doc:
+        d = doc["2d"]
+        t = Table(title=f"2D distance of the projected joints to the detections "
+                        f"(confidence > {d['threshold']}, {d['model']})")
+        for col in ("camera", "median \\[px]", "mean \\[px]", "detections"):
+            t.add_column(col, justify="right")
+        for n, v in d["cameras"].items():
+            t.add_row(n, *(f"{v[k]:.1f}" if v[k] is not None else "–"
+                           for k in ("median_px", "mean_px")), str(v["n"]))
+        con.print(t)
+
+
 def register(app: typer.Typer) -> None:
     """Add the tracking commands to the top-level app."""
 
@@ -54,11 +85,17 @@ def register(app: typer.Typer) -> None:
         frames: str | None = typer.Option(None, help="Frame range A:B (B exclusive)."),
         overlay_every: int | None = typer.Option(None, help="Overlay every Nth frame (0: none; "
                                                  "default 10)."),
+        work_scale: float | None = typer.Option(None, help="Working resolution as a share of "
+                                                "the footage's (default 0: automatic, halved "
+                                                "until the larger side is at most 1280 px)."),
         calibration: Path | None = typer.Option(None, help="Calibration file to use (when the "
                                                 "folder has several, or none of its own)."),
         config: Path | None = typer.Option(None, help="TOML with a [tracker] table: its "
                                            "settings replace the defaults, and only the options "
                                            "given on the command line replace its settings."),
+        save_masks: bool | None = typer.Option(None, "--save-masks", help="Also write the "
+                                               "foreground masks the tracker used "
+                                               "(RUN/masks/<cam>/)."),
         out: Path = typer.Option(..., help="Run folder to write (new or empty; see --force, "
                                  "--resume)."),
         resume: bool = typer.Option(False, help="Continue from the run folder's checkpoint."),
@@ -80,7 +117,9 @@ def register(app: typer.Typer) -> None:
                                 global_particles=global_particles,
                                 legs_particles=legs_particles, arms_particles=arms_particles,
                                 apf_layers=apf_layers, seed=seed, threads=threads,
-                                overlay_every=overlay_every, start=start, stop=stop)
+                                overlay_every=overlay_every, work_scale=work_scale,
+                                save_masks=save_masks,
+                                start=start, stop=stop)
         cap = open_capture(capture, calibration)
         truth = cap.truth_markers()  # read (and checked) before the work
         if truth is not None and truth.n_frames < cap.n_frames:
@@ -102,13 +141,51 @@ def register(app: typer.Typer) -> None:
         run: Path = typer.Argument(..., help="Run folder written by swarmcap track."),
         truth: Path | None = typer.Option(None, help="Reference markers (.trc/.c3d) or a "
                                           "capture folder (default: the run's capture truth)."),
+        reference: Path | None = typer.Option(None, help="3D keypoints to compare the joint "
+                                              "centres with: a TRC with OpenPose/Pose2Sim names "
+                                              "(e.g. Pose2Sim's triangulation)."),
+        reference_2d: Path | None = typer.Option(None, "--reference-2d", help="Folder of "
+                                                 "per-camera OpenPose JSON folders "
+                                                 "(cam01_json/ …) to compare the projected "
+                                                 "joints with."),
+        confidence: float = typer.Option(0.3, help="--reference-2d: detections with a "
+                                         "confidence at or below this are left out."),
+        keypoints: str = typer.Option("auto", help="--reference-2d keypoint model: auto, "
+                                      "body25b, body25, halpe26 or coco17."),
+        reference_offset: int = typer.Option(0, help="--reference: capture frame of the "
+                                             "TRC's Frame# 1 (default 0)."),
         json_out: Path | None = typer.Option(None, "--json", help="Also write the JSON here."),
     ) -> None:
-        """Marker errors of a run (paper eq. 2 and 3) in mm; writes evaluation.json, plots."""
-        from swarmcap.evaluate.run_eval import evaluate_run
+        """Errors of a run in mm: against marker truth (paper eq. 2 and 3; evaluation.json,
+        plots) or against others' keypoints (--reference, --reference-2d; reference.json)."""
+        from swarmcap.evaluate.reference import KEYPOINT_MODELS
+        from swarmcap.io.outdir import check_writable
 
-        res = evaluate_run(run, truth, json_out)
-        _print_errors(res, f"{run}")
+        if reference is None and reference_2d is None:
+            from swarmcap.evaluate.run_eval import evaluate_run
+
+            res = evaluate_run(run, truth, json_out)
+            _print_errors(res, f"{run}")
+            return
+        if keypoints != "auto" and keypoints not in KEYPOINT_MODELS:
+            raise InputError(f"--keypoints: expected auto or one of "
+                             f"{', '.join(KEYPOINT_MODELS)}, got {keypoints!r}")
+        if json_out is not None:
+            check_writable(json_out, folder=False, what="--json")
+        from swarmcap.evaluate.reference import compare_2d, compare_3d
+        from swarmcap.io.calibration import atomic_write_bytes
+        from swarmcap.io.runfiles import json_text
+
+        doc: dict[str, object] = {}
+        if reference is not None:
+            doc["3d"] = compare_3d(run, reference, reference_offset)
+        if reference_2d is not None:
+            doc["2d"] = compare_2d(run, reference_2d, confidence, keypoints)
+        text = json_text(doc)
+        atomic_write_bytes(run / "reference.json", text.encode())
+        if json_out is not None:
+            atomic_write_bytes(json_out, text.encode())
+        _print_reference(doc)
 
     @app.command("report")
     def report_cmd(run: Path = typer.Argument(..., help="Run folder.")) -> None:

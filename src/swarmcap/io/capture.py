@@ -210,8 +210,8 @@ def _load_toml(p: Path, what: str) -> dict[str, Any]:
         raise InputError(f"{p}: not valid TOML: not UTF-8 text (byte {exc.start})") from None
     try:
         return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML: {exc}") from None
+    except ValueError as exc:  # TOMLDecodeError, or an integer of more than 4300 digits
+        raise InputError(f"{p}: not valid TOML: {' '.join(str(exc).split())[:300]}") from None
     except RecursionError:
         raise InputError(f"{p}: not valid TOML: nested too deeply") from None
 
@@ -469,8 +469,11 @@ def _read_info(root: Path) -> CaptureInfo | None:
         overrides.
     """
     p = root / CAPTURE_TOML
-    if not p.is_file():
+    if not p.exists():
         return None
+    if not p.is_file():
+        raise InputError(f"{p}: is not a file (a capture folder may hold a capture.toml "
+                         "file, or none)")
     data = _load_toml(p, "capture info")
     known_tables = (*_INFO_KEYS, *_OTHER_TABLES)
     for key, val in data.items():

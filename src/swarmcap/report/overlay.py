@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -103,3 +105,67 @@ def overlay_views(images: Sequence[NDArray[np.uint8]], rig: Rig, shape: BodyShap
         tiles.append(np.zeros_like(tiles[0]))
     rows = [np.concatenate(tiles[i:i + 2], axis=1) for i in range(0, len(tiles), 2)]
     return np.concatenate(rows, axis=0)
+
+
+def write_overlays(capture: Any, frames: Sequence[int], poses: NDArray[np.float64],
+                   out_dir: Path, every: int = 1, videos: bool = False,
+                   progress: Callable[[int, int], None] | None = None) -> list[Path]:
+    """Overlays of tracked poses on the footage.
+
+    Writes ``out_dir/NNNNNN.png`` (the :func:`overlay_views` mosaic) for every ``every``-th
+    frame, and with ``videos`` one ``out_dir/<cam>.mp4`` per camera of every frame (whole
+    view, model drawn, at the capture's frame rate).  Frames with a NaN pose show the footage
+    alone.  Unreadable frames are skipped.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from swarmcap.io.calibration import atomic_write_bytes
+    from swarmcap.io.images import VideoWriter
+
+    out = Path(out_dir)
+    rig, shape = capture.rig, capture.shape
+    truth = capture.truth_poses() if hasattr(capture, "truth_poses") else None
+    writers = ([VideoWriter(out / f"{cam.name}.mp4", float(capture.info.fps), cam.size)
+                for cam in rig] if videos else [])
+    written: list[Path] = []
+    try:
+        for k, t in enumerate(frames):
+            mosaic_due = every > 0 and k % every == 0
+            if not (mosaic_due or videos):
+                continue
+            imgs = []
+            for c, cam in enumerate(rig):
+                try:
+                    imgs.append(capture.frame(c, int(t)))
+                except Exception:  # noqa: BLE001 - an unreadable frame shows black
+                    imgs.append(np.zeros((cam.height, cam.width, 3), np.uint8))
+            pose = poses[k]
+            ok = bool(np.all(np.isfinite(pose)))
+            if mosaic_due and ok:
+                tp = truth[t] if truth is not None and t < len(truth) else None
+                mosaic = overlay_views(imgs, rig, shape, pose, tp, label=f"#{t}")
+                okk, enc = cv2.imencode(".png", mosaic)
+                if okk:
+                    p = out / f"{int(t):06d}.png"
+                    atomic_write_bytes(p, enc.tobytes())
+                    written.append(p)
+            if videos:
+                C = cuboid_corners(pose[None], shape)[0] if ok else None
+                for c, cam in enumerate(rig):
+                    img = imgs[c] if C is None else draw_model(imgs[c], cam.project(C))
+                    cv2.putText(img, f"{cam.name} #{t}", (8, 24), cv2.FONT_HERSHEY_SIMPLEX,
+                                0.7, (255, 255, 255), 2, cv2.LINE_AA)
+                    writers[c].write(img)
+            if progress is not None:
+                progress(k + 1, len(frames))
+    except BaseException:
+        for w in writers:
+            w.abort()
+        raise
+    for w in writers:
+        w.close()
+        written.append(w.path)
+    return written

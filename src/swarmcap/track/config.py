@@ -7,6 +7,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from swarmcap.errors import InputError
 from swarmcap.optim import APFConfig, GLPSOConfig, SigmaConfig, paper_budgets
 from swarmcap.optim.config import _DictMixin
@@ -46,6 +48,17 @@ class TrackerConfig(_DictMixin):
     init_refine : bool
         Refine the given initial pose on frame 0 with a GLPSO step (the paper starts from a
         given pose; refining it guards against a slightly wrong initial pose).
+    work_scale : float
+        Resolution the tracker works at, as a share of the footage's (0 = automatic: halved
+        until the larger image side is at most 1280 px, :mod:`swarmcap.io.scaled`).
+    background_passes : int
+        Without a clean plate: at most this many passes, each on plates rebuilt from the
+        previous pass's poses (:mod:`swarmcap.track.passes`); 1 = the temporal median only.
+    background_tol_mm : float
+        Stop the passes when the poses change by less than this [mm].
+    save_masks : bool
+        Write the foreground masks the tracker used (``RUN/masks/<cam>/NNNNNN.png``, at the
+        working resolution).
     """
 
     method: str = "glpso"
@@ -62,6 +75,10 @@ class TrackerConfig(_DictMixin):
     start: int = 0
     stop: int | None = None
     init_refine: bool = True
+    work_scale: float = 0.0
+    save_masks: bool = False
+    background_passes: int = 3
+    background_tol_mm: float = 10.0
     glpso: GLPSOConfig = field(default_factory=GLPSOConfig)
     apf: APFConfig = field(default_factory=APFConfig)
     sigma: SigmaConfig = field(default_factory=SigmaConfig)
@@ -85,6 +102,12 @@ class TrackerConfig(_DictMixin):
         _at_least("overlay-every", self.overlay_every, 0, 2**31)
         _at_least("checkpoint-every", self.checkpoint_every, 1, 2**31)
         _at_least("start", self.start, 0, 2**31)
+        _at_least("background-passes", self.background_passes, 1, 10)
+        if not (np.isfinite(self.background_tol_mm) and self.background_tol_mm >= 0):
+            raise InputError(f"background_tol_mm must be >= 0, got {self.background_tol_mm}")
+        if not (self.work_scale == 0.0 or 1 / 16 <= self.work_scale <= 1.0):
+            raise InputError(f"--work-scale must be 0 (automatic) or 1/16..1, got "
+                             f"{self.work_scale}")
         if self.stop is not None and self.stop <= self.start:
             raise InputError(f"--frames {self.start}:{self.stop}: the range is empty "
                              "(B must be larger than A)")
@@ -104,10 +127,11 @@ class TrackerConfig(_DictMixin):
         """The settings a run's poses depend on (what a resumed run must share).
 
         Leaves out ``threads`` (results do not depend on it), ``overlay_every``,
-        ``checkpoint_every`` (outputs only) and ``stop`` (a resumed run may go further).
+        ``checkpoint_every``, ``save_masks`` (outputs only) and ``stop`` (a resumed run may go
+        further).
         """
         d = self.to_dict()
-        for k in ("threads", "overlay_every", "checkpoint_every", "stop"):
+        for k in ("threads", "overlay_every", "checkpoint_every", "stop", "save_masks"):
             d.pop(k, None)
         return d
 

@@ -188,7 +188,8 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
           initial_pose: FloatArray | None = None, progress: bool = True,
           resume: bool = False, force: bool = False, cue_config: Any = None,
           fitness_config: Any = None,
-          on_frame: Callable[[int, FloatArray], None] | None = None) -> TrackResult:
+          on_frame: Callable[[int, FloatArray], None] | None = None,
+          label: str = "") -> TrackResult:
     """Track a capture; write the run folder.
 
     Parameters
@@ -225,13 +226,22 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
 
     from swarmcap.cues import CueConfig, CueExtractor
     from swarmcap.fitness import FitnessConfig, FitnessEngine
+    from swarmcap.io.frames import resolve_range
     from swarmcap.io.outdir import prepare_folder
+    from swarmcap.io.scaled import working_capture
     from swarmcap.report.overlay import overlay_views
 
+    if not label:  # a top-level call: footage without a clean plate is tracked in passes
+        from swarmcap.track.passes import needs_rebuilt_plates, track_without_plate
+
+        if needs_rebuilt_plates(capture, config, cue_config):
+            return track_without_plate(  # type: ignore[no-any-return]
+                capture, config, out_dir, initial_pose=initial_pose, progress=progress,
+                resume=resume, force=force, cue_config=cue_config,
+                fitness_config=fitness_config, on_frame=on_frame)
     out = Path(out_dir)
     t_start = time.perf_counter()
-    from swarmcap.io.frames import resolve_range
-
+    capture = working_capture(capture, config.work_scale or "auto")
     n_total = int(capture.n_frames)
     span = resolve_range(config.start, config.stop, n_total, f"capture {capture.root}")
     start, stop = span.start, span.stop
@@ -315,7 +325,8 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     pending = reader.submit(extractor.read_images, capture, first) if first < stop else None
     try:
         with progress_bar("track", disable=not progress) as bar:
-            task = bar.add_task(config.label(), total=stop - start, completed=first - start)
+            task = bar.add_task(f"{config.label()} {label}".strip(), total=stop - start,
+                                completed=first - start)
             for t in range(first, stop):
                 ft0 = time.perf_counter()
                 predicted = predict_pelvis(prev, prev2)
@@ -325,6 +336,8 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
                            if t + 1 < stop else None)
                 cues = extractor(t, images, predicted)
                 engine.set_frame(cues)
+                if config.save_masks:
+                    _save_masks(out, t, cues, rig.names)
                 ft_cues = time.perf_counter() - ft0
                 e0, s0 = objective.evaluations, objective.seconds
                 refine_first = (t == start and config.init_refine) or t > start
@@ -417,8 +430,19 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     return TrackResult(frames, P, rows, timing, out, {"budgets": budgets})
 
 
+def _save_masks(out: Path, t: int, cues: Any, names: list[str]) -> None:
+    """The frame's foreground masks as ``out/masks/<cam>/NNNNNN.png`` (0/255)."""
+    from swarmcap.io.images import write_png
+
+    for c, name in enumerate(names):
+        w, h = (int(v) for v in cues.sizes[c])
+        write_png(out / "masks" / name / f"{t:06d}.png",
+                  np.ascontiguousarray(cues.fg[c, :h, :w]).astype(np.uint8) * 255)
+
+
 def write_run_toml(out: Path, capture: Any, config: TrackerConfig, timing: dict[str, float],
-                   rng_seed: int, cue_config: Any = None, fitness_config: Any = None) -> None:
+                   rng_seed: int, cue_config: Any = None, fitness_config: Any = None,
+                   extra: dict[str, Any] | None = None) -> None:
     """``run.toml``: the settings that ran (tracker, cues, fitness), versions, seed, timings,
     capture.  Written last: a run folder with ``run.toml`` is complete."""
     import cv2
@@ -431,7 +455,9 @@ def write_run_toml(out: Path, capture: Any, config: TrackerConfig, timing: dict[
     doc = {
         "swarmcap": {"version": __version__},
         "capture": {"path": str(Path(capture.root).resolve()), "n_frames": int(capture.n_frames),
-                    "fps": float(capture.info.fps), "cameras": list(capture.rig.names)},
+                    "fps": float(capture.info.fps), "cameras": list(capture.rig.names),
+                    "work_scale": float(getattr(capture, "scale", 1.0)),
+                    "work_size": [list(c.size) for c in capture.rig]},
         "tracker": config.to_dict(),
         "cues": _toml_ready(_config_dict(cue_config or CueConfig())),
         "fitness": _toml_ready(_config_dict(fitness_config or FitnessConfig())),
@@ -441,6 +467,7 @@ def write_run_toml(out: Path, capture: Any, config: TrackerConfig, timing: dict[
                      "scipy": scipy.__version__, "numba": numba.__version__,
                      "opencv": cv2.__version__, "platform": platform.platform()},
     }
+    doc.update(_toml_ready(extra or {}))
     atomic_write_bytes(out / "run.toml", tomli_w.dumps(doc).encode())
 
 

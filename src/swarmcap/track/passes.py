@@ -1,0 +1,173 @@
+"""Tracking footage that has no clean plate: passes, each on plates rebuilt from the last.
+
+Pass 1 tracks with the temporal median of the footage as background.  Every later pass
+rebuilds each camera's plate from the footage and the previous pass's poses
+(:func:`swarmcap.cues.rebuild.plates_from_poses`: pixels the grown body did not cover vote)
+and tracks again from the previous pass's first pose.  It stops when the poses change by less
+than ``background_tol_mm`` (mean distance of the 14 joint centres over the frames) or after
+``background_passes`` passes.  Chosen automatically when no camera has a clean plate.
+
+Each pass is a complete run in ``RUN/passes/<k>/`` (resumable on its own: an interrupted run
+continues in the pass it was in); the plates rebuilt for pass k are kept in
+``RUN/background/pass<k>/<cam>.png``, with the pixels never seen in ``<cam>_unknown.png``.  The
+final pass's files are copied to ``RUN/`` and ``run.toml`` records every pass
+(``[background]``).
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarmcap.body import joint_positions
+from swarmcap.errors import InputError
+from swarmcap.track.config import TrackerConfig
+
+PASS_FILES = ("poses.csv", "markers.trc", "markers.c3d", "joints.trc", "fitness.csv")
+
+
+def needs_rebuilt_plates(capture: Any, config: TrackerConfig, cue_config: Any) -> bool:
+    """No camera has a clean plate, the cue method is ``plate`` and passes are allowed."""
+    method = getattr(getattr(cue_config, "fg", None), "method", "plate")
+    if method != "plate" or config.background_passes < 2:
+        return False
+    for c in range(len(capture.rig)):
+        try:
+            if capture.background(c) is not None:
+                return False
+        except InputError:
+            continue  # an unreadable plate counts as none (the cue stage says so)
+    return True
+
+
+def pose_change_mm(a: np.ndarray, b: np.ndarray, shape: Any) -> float:
+    """Mean distance [mm] of the 14 joint centres between two pose sequences ``(T, 26)``."""
+    ok = np.all(np.isfinite(a), axis=1) & np.all(np.isfinite(b), axis=1)
+    if not ok.any():
+        return float("inf")
+    ja = joint_positions(a[ok], shape)
+    jb = joint_positions(b[ok], shape)
+    return float(np.mean(np.linalg.norm(ja - jb, axis=-1)) * 1000.0)
+
+
+def _load_plates(folder: Path, names: list[str]) -> list[np.ndarray] | None:
+    from swarmcap.io.images import read_image
+
+    paths = [folder / f"{n}.png" for n in names]
+    if not all(p.is_file() for p in paths):
+        return None
+    return [read_image(p) for p in paths]
+
+
+def _save_plates(folder: Path, names: list[str], plates: list[tuple[np.ndarray, np.ndarray]],
+                 ) -> None:
+    from swarmcap.io.images import write_png
+
+    for n, (plate, known) in zip(names, plates, strict=True):
+        write_png(folder / f"{n}.png", plate)
+        write_png(folder / f"{n}_unknown.png", (~known).astype(np.uint8) * 255)
+
+
+def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
+                        initial_pose: np.ndarray | None = None, progress: bool = True,
+                        resume: bool = False, force: bool = False, cue_config: Any = None,
+                        fitness_config: Any = None, on_frame: Any = None) -> Any:
+    """Track with passes on rebuilt plates (see the module docstring); returns the final
+    pass's :class:`~swarmcap.track.loop.TrackResult` with ``info["passes"]``."""
+    from swarmcap.cues.rebuild import PlateCapture, plates_from_poses
+    from swarmcap.io.outdir import prepare_folder
+    from swarmcap.io.scaled import working_capture
+    from swarmcap.track.loop import RUN_FOLDER_MARKERS, track, write_run_toml
+
+    out = Path(out_dir)
+    if resume and out.is_dir() and any(out.iterdir()) and not (out / "passes").is_dir():
+        raise InputError(f"--resume: {out} has no passes/ to continue from (use --force to "
+                         "start again there)")
+    prepare_folder(out, force=force, resume=resume,
+                   ours=(*RUN_FOLDER_MARKERS, "passes", "background"),
+                   kind="run folder")
+    t0 = time.perf_counter()
+    work = working_capture(capture, config.work_scale or "auto")
+    inner = replace(config, work_scale=1.0, background_passes=1, overlay_every=0)
+    names = list(work.rig.names)
+    history: list[dict[str, Any]] = []
+    prev = None
+    result: Any = None
+    pose0 = initial_pose
+    for k in range(1, config.background_passes + 1):
+        pdir = out / "passes" / str(k)
+        cap_k = work
+        unknown: dict[str, float] = {}
+        if k > 1:
+            assert result is not None
+            bg_dir = out / "background" / f"pass{k}"
+            loaded = _load_plates(bg_dir, names) if resume else None
+            if loaded is None:
+                plates = plates_from_poses(work, result.frames, result.poses, work.shape)
+                unknown = {n: float(np.mean(~kn)) for n, (_, kn) in zip(names, plates,
+                                                                         strict=True)}
+                _save_plates(bg_dir, names, plates)
+                loaded = [p for p, _ in plates]
+            cap_k = PlateCapture(work, loaded)
+        done = (pdir / "run.toml").is_file()
+        if done and resume:
+            from swarmcap.io.poses import read_poses_csv
+
+            frames, poses, _, _ = read_poses_csv(pdir / "poses.csv")
+            result = _Result([int(f) for f in frames], poses)
+        else:
+            result = track(cap_k, inner, pdir, initial_pose=pose0, progress=progress,
+                           resume=resume and (pdir / "checkpoint.npz").exists(),
+                           force=pdir.exists() and not resume, cue_config=cue_config,
+                           fitness_config=fitness_config,
+                           on_frame=on_frame if k == config.background_passes else None,
+                           label=f"pass {k}/{config.background_passes}")
+        rec: dict[str, Any] = {"pass": k, "background": "temporal median" if k == 1
+                               else "rebuilt from the previous pass"}
+        if unknown:
+            rec["unknown_background"] = unknown
+        if prev is not None:
+            rec["change_mm"] = pose_change_mm(prev, result.poses, work.shape)
+        history.append(rec)
+        pose0 = result.poses[0]
+        if prev is not None and rec["change_mm"] < config.background_tol_mm:
+            break
+        prev = np.array(result.poses)
+    assert result is not None
+    last = out / "passes" / str(history[-1]["pass"])
+    for name in PASS_FILES:
+        shutil.copy2(last / name, out / name)
+    if (last / "masks").is_dir():
+        if (out / "masks").exists():
+            shutil.rmtree(out / "masks")
+        shutil.copytree(last / "masks", out / "masks")
+    total = time.perf_counter() - t0
+    timing = {"total_s": total, "frames": float(len(result.frames)),
+              "passes": float(len(history)),
+              "s_per_frame": total / max(1, len(result.frames))}
+    write_run_toml(out, work, config, timing, rng_seed=config.seed, cue_config=cue_config,
+                   fitness_config=fitness_config, extra={"background": {
+                       "passes": history, "final_pass": int(history[-1]["pass"]),
+                       "method": "rebuilt from the tracked poses (no clean plate)"}})
+    from swarmcap.track.loop import TrackResult
+
+    res = TrackResult(list(result.frames), np.asarray(result.poses), [], timing, out,
+                      {"passes": history})
+    if config.overlay_every:
+        from swarmcap.report.overlay import write_overlays
+
+        write_overlays(work, res.frames, res.poses, out / "overlays", config.overlay_every)
+    return res
+
+
+class _Result:
+    """Frames and poses of a finished pass read back from its folder."""
+
+    def __init__(self, frames: list[int], poses: np.ndarray) -> None:
+        self.frames = frames
+        self.poses = poses
