@@ -406,10 +406,15 @@ class Capture:
         p = self.root / "truth" / "visibility.csv"
         if not p.is_file():
             return None
-        rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
-        header = rows[0]
-        cols = [header.index(n) for n in self.rig.names]
-        return np.array([[r[c].strip() == "1" for c in cols] for r in rows[1:] if r], dtype=bool)
+        try:
+            rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
+            header = rows[0]
+            cols = [header.index(n) for n in self.rig.names]
+            return np.array([[r[c].strip() == "1" for c in cols] for r in rows[1:] if r],
+                            dtype=bool)
+        except (OSError, UnicodeDecodeError, csv.Error, IndexError, ValueError) as exc:
+            raise InputError(f"{p}: not a visibility table (a 'frame' column and one 0/1 column "
+                             f"per camera {self.rig.names}): {type(exc).__name__}") from None
 
     def close(self) -> None:
         for s in self._sources:

@@ -37,13 +37,13 @@ from __future__ import annotations
 
 import os
 import re
-import tomllib
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from swarmcap.errors import InputError
+from swarmcap.io.runfiles import read_toml_file
 
 VIDEO_EXTENSIONS = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v")
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
@@ -183,10 +183,7 @@ def _pose2sim_config(root: Path) -> tuple[float | None, float | None]:
         cfg = d / "Config.toml"
         if not cfg.is_file():
             continue
-        try:
-            proj = tomllib.loads(cfg.read_text(encoding="utf-8")).get("project", {})
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-            raise InputError(f"{cfg}: not valid TOML ({exc})") from None
+        proj = read_toml_file(cfg, "Pose2Sim Config.toml").get("project", {})
         if not isinstance(proj, dict):
             continue
         fr, ph = proj.get("frame_rate"), proj.get("participant_height")
@@ -301,10 +298,7 @@ def find_layout(path: str | os.PathLike[str], calibration: str | os.PathLike[str
                 chosen = d / "calibration" / "calibration.toml"
             cfg = d / "config.toml"
             if regex is None and cfg.is_file():
-                try:
-                    doc = tomllib.loads(cfg.read_text(encoding="utf-8"))
-                except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-                    raise InputError(f"{cfg}: not valid TOML ({exc})") from None
+                doc = read_toml_file(cfg, "anipose config.toml")
                 if isinstance(doc.get("triangulation"), dict):
                     doc = {**doc, **doc["triangulation"]}
                 r = doc.get("cam_regex")

@@ -25,8 +25,12 @@ def read_toml_file(path: str | os.PathLike[str], what: str = "file") -> dict[str
         return tomllib.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(f"{p}: {what} not found") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise InputError(f"{p}: corrupt or unreadable {what} ({exc})") from None
+    except IsADirectoryError:
+        raise InputError(f"{p}: is a folder, expected a {what}") from None
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, ValueError,
+            RecursionError) as exc:  # ValueError: integers of more than 4300 digits
+        msg = " ".join(str(exc).split())[:160] or type(exc).__name__
+        raise InputError(f"{p}: corrupt or unreadable {what} ({msg})") from None
 
 
 def read_json_file(path: str | os.PathLike[str], what: str = "file") -> Any:
@@ -36,8 +40,11 @@ def read_json_file(path: str | os.PathLike[str], what: str = "file") -> Any:
         return json.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(f"{p}: {what} not found") from None
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise InputError(f"{p}: corrupt or unreadable {what} ({exc})") from None
+    except IsADirectoryError:
+        raise InputError(f"{p}: is a folder, expected a {what}") from None
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        msg = " ".join(str(exc).split())[:160] or type(exc).__name__
+        raise InputError(f"{p}: corrupt or unreadable {what} ({msg})") from None
 
 
 def finite_or_none(obj: Any) -> Any:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -138,10 +137,9 @@ class TrackerConfig(_DictMixin):
     @classmethod
     def from_file(cls, path: Path) -> TrackerConfig:
         """A tracker TOML: the ``[tracker]`` table (or the whole file when it has none)."""
-        try:
-            doc = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-            raise InputError(f"{path}: cannot read tracker config: {exc}") from exc
+        from swarmcap.io.runfiles import read_toml_file
+
+        doc = read_toml_file(path, "tracker config")
         tbl = doc.get("tracker", doc)
         return cls.from_dict(tbl, where=f"{path}: [tracker]" if "tracker" in doc else str(path))
 
