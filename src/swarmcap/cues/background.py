@@ -18,6 +18,13 @@ Background models (``method``)
     OpenCV's adaptive Gaussian-mixture (Zivkovic 2004) and KNN subtractors, as baselines.
     They are warmed up on the training frames and then updated with every frame they see,
     so their output depends on the order of the calls (documented; use them as baselines).
+``"given"``
+    No background model at all: the capture supplies the foreground masks itself, through
+    ``capture.given_foreground(cam, frame) -> (H, W) bool`` (e.g. PARSEC bodytrack's own
+    ``FGn`` maps, :class:`swarmcap.io.parsec_capture.ParsecCapture`).  The masks are used as
+    they are (no colour test, no cleaning; a mask of another size is resized nearest-
+    neighbour); skin, part labels and edges are computed from the images as for the other
+    methods (:class:`swarmcap.cues.CueExtractor`).
 
 Colour test (plate and median): Horprasert, Harwood & Davis (1999), with one noise level
 ``sigma`` per model instead of per-pixel normalisers.  For a pixel ``I`` with expected colour
@@ -67,7 +74,7 @@ from swarmcap.cues.prior import PriorConfig, prior_foreground
 BoolImage = NDArray[np.bool_]
 U8Image = NDArray[np.uint8]
 
-METHODS = ("plate", "median", "mog2", "knn", "prior")
+METHODS = ("plate", "median", "mog2", "knn", "prior", "given")
 
 
 @dataclass(frozen=True)
@@ -76,7 +83,7 @@ class ForegroundConfig:
 
     Attributes
     ----------
-    method : {"plate", "median", "mog2", "knn", "prior"}
+    method : {"plate", "median", "mog2", "knn", "prior", "given"}
         Background model (see module docstring).
     k_cand : float
         Candidate test: max over channels of |I - E| > ``k_cand * sigma`` (raised to the
@@ -173,7 +180,8 @@ class BackgroundModel:
         The OpenCV subtractor for ``"mog2"``/``"knn"``.
     known : ndarray (H, W) bool or None
         ``"prior"`` models: where ``mean`` is a valid background colour (elsewhere it is
-        inpainted per frame); None = nowhere.
+        inpainted per frame); None = nowhere.  ``"given"`` models: the capture's given mask
+        of the first frame, which enters only the :meth:`fingerprint` (cache keys).
     """
 
     mean: U8Image
@@ -356,6 +364,32 @@ def prior_model(shape: tuple[int, int], plate: np.ndarray | None = None,
     if kn.shape != (H, W):
         raise ValueError(f"prior_model: known mask is {kn.shape}, expected {(H, W)}")
     return BackgroundModel(mean=mean, sigma=float(sigma), method="prior", known=kn)
+
+
+def given_model(shape: tuple[int, int], first: np.ndarray | None = None) -> BackgroundModel:
+    """A ``"given"`` model: no background; the capture supplies the foreground masks.
+
+    Parameters
+    ----------
+    shape : (H, W)
+        Image size [px].
+    first : ndarray (H, W) bool, optional
+        The given mask of the first frame (kept in ``known``, for the fingerprint only).
+
+    Returns
+    -------
+    BackgroundModel
+        ``method == "given"``, ``mean`` all zeros.
+    """
+    H, W = int(shape[0]), int(shape[1])
+    known = None
+    if first is not None:
+        known = np.asarray(first, bool)
+        if known.shape != (H, W):
+            known = cv2.resize(known.view(np.uint8), (W, H),
+                               interpolation=cv2.INTER_NEAREST).astype(bool)
+    return BackgroundModel(mean=np.zeros((H, W, 3), np.uint8), sigma=0.0, method="given",
+                           known=known)
 
 
 def subtractor_model(method: str, frames: Sequence[np.ndarray], history: int = 200,

@@ -5,7 +5,9 @@ called per frame with the camera images.  Per camera it runs
 
 1. foreground (:mod:`swarmcap.cues.background`), with a prior region when a pose is given
    (method ``"prior"``, :mod:`swarmcap.cues.prior`: no clean plate and too few frames for a
-   median; the foreground is found around the projected pose, which is then required);
+   median; the foreground is found around the projected pose, which is then required), or
+   the capture's own masks (method ``"given"``: :meth:`CueExtractor.given_mask` asks
+   ``capture.given_foreground(cam, frame)``, set up by :meth:`CueExtractor.from_capture`);
 2. skin (:mod:`swarmcap.cues.skin`) inside the foreground's bounding box;
 3. part labels (:mod:`swarmcap.cues.parts`);
 4. Canny edges + truncated distance map (:mod:`swarmcap.cues.edges`).
@@ -46,6 +48,7 @@ from swarmcap.cues.background import (
     classify_levels,
     extract_foreground,
     finish_foreground,
+    given_model,
     median_background,
     plate_model,
     prior_model,
@@ -62,6 +65,7 @@ from swarmcap.cues.skin import (
     segment_masks,
     skin_samples_from_pose,
 )
+from swarmcap.errors import InputError
 
 
 class CueWarning(UserWarning):
@@ -282,6 +286,9 @@ class CueExtractor:
         self.H = int(self.sizes[:, 1].max()) if C else 0
         self.W = int(self.sizes[:, 0].max()) if C else 0
         self.cache_dir = Path(cache_dir) if cache_dir is not None else None
+        self.given: Any = None
+        """``"given"`` models: ``callable(cam, frame) -> (H, W) bool`` (the capture's
+        ``given_foreground``); set by :meth:`from_capture`."""
         self.timings: dict[str, list[float]] = defaultdict(list)
         self._unreadable: dict[tuple[int, int], str] = {}
 
@@ -318,6 +325,8 @@ class CueExtractor:
         for c, name in enumerate(names):
             models.append(build_model(capture, c, name, cfg.fg, train_frames))
         ext = cls(models, cfg, None, rig, getattr(capture, "shape", None), names)
+        if cfg.fg.method == "given":
+            ext.given = capture.given_foreground
         root = Path(getattr(capture, "root", "."))
         cache = Path(cache_dir) / "cues" if cache_dir is not None else None
         skin_path = (cache / f"skin_{ext.skin_key(capture)}.npy") if cache else None
@@ -530,6 +539,11 @@ class CueExtractor:
         H, W = model.shape
         if raw is not None:
             fg = finish_foreground(img, raw[1].view(bool), cfg.fg, prior, roi)
+        elif model.method == "given":
+            given = self.given_mask(c, frame)
+            if given is None:
+                return None
+            fg = given
         elif model.method == "prior":
             mm = self.model_mask(c, pose)
             if mm is None:
@@ -570,6 +584,33 @@ class CueExtractor:
         self.timings["parts"].append(1e3 * (t3 - t2))
         self.timings["edges"].append(1e3 * (t4 - t3))
         return {"fg": fg, "skin": skin, "parts": parts, "edges": edges, "edge_dist": dist}
+
+    def given_mask(self, c: int, frame: int) -> NDArray[np.bool_] | None:
+        """The capture's given foreground of camera ``c`` in ``frame`` (method ``"given"``),
+        ``(H_c, W_c)`` bool, resized nearest-neighbour when its size differs; None (after a
+        :class:`CueWarning`) when there is none or it cannot be read."""
+        if self.given is None:
+            self._warn(c, frame, "foreground method 'given' needs a capture that gives its "
+                       "masks (given_foreground)")
+            return None
+        try:
+            m = self.given(c, int(frame))
+        except Exception as exc:  # noqa: BLE001 - an unreadable mask → empty cue
+            why = " ".join(str(exc).split())
+            self._warn(c, frame, f"cannot read the given foreground ({why})")
+            return None
+        if m is None:
+            self._warn(c, frame, "no given foreground")
+            return None
+        m = np.asarray(m)
+        if m.ndim != 2:
+            self._warn(c, frame, f"given foreground must be (H, W), got shape {m.shape}")
+            return None
+        w, h = int(self.sizes[c, 0]), int(self.sizes[c, 1])
+        m = m != 0
+        if m.shape != (h, w):
+            m = cv2.resize(m.view(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST) > 0
+        return np.ascontiguousarray(m)
 
     def empty(self, frame: int = -1) -> FrameCues:
         """All-empty cues (every camera invalid)."""
@@ -719,6 +760,17 @@ def build_model(capture: Any, c: int, name: str, cfg: ForegroundConfig,
         frames = [f for f in frames if f.shape == common]
     method = cfg.method
     plate = None
+    if method == "given":
+        if not callable(getattr(capture, "given_foreground", None)):
+            raise InputError(f"camera {name!r}: foreground method 'given' needs a capture "
+                             "that gives its own masks (given_foreground(cam, frame)); "
+                             f"{type(capture).__name__} does not")
+        w, h = capture.rig[c].size
+        try:
+            first = capture.given_foreground(c, int(train_frames[0]) if train_frames else 0)
+        except Exception:  # noqa: BLE001 - said per frame by the extractor
+            first = None
+        return given_model((h, w), first)
     if method == "prior":
         try:
             plate = capture.background(c)
@@ -776,6 +828,11 @@ def learn_skin_from_capture(ext: CueExtractor, capture: Any,
                 continue
             if m.subtractor is not None:
                 fg = np.ones(m.shape, bool)      # MOG2/KNN: do not disturb their state
+            elif m.method == "given":
+                g = ext.given_mask(c, 0)
+                if g is None:
+                    continue
+                fg = g
             else:
                 fg, _ = extract_foreground(img, m, cfg.fg, ext.prior(c, pose),
                                            model_mask=ext.model_mask(c, pose))
