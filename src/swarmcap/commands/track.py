@@ -93,6 +93,16 @@ def register(app: typer.Typer) -> None:
         config: Path | None = typer.Option(None, help="TOML with a [tracker] table: its "
                                            "settings replace the defaults, and only the options "
                                            "given on the command line replace its settings."),
+        floor_z: float | None = typer.Option(None, "--floor-z", help="Height [m] of the floor "
+                                             "the subject stands on (default 0: the "
+                                             "calibration's; e.g. a treadmill belt)."),
+        overlay_videos: bool | None = typer.Option(None, "--overlay-videos", help="Also write "
+                                                   "overlays/<cam>.mp4 of every frame."),
+        background_from: Path | None = typer.Option(None, "--background-from", help="Clean "
+                                                    "plates from another trial of the session: "
+                                                    "its run folder (the plates it rebuilt) or "
+                                                    "a folder of <cam>.png; aligned onto this "
+                                                    "footage."),
         save_masks: bool | None = typer.Option(None, "--save-masks", help="Also write the "
                                                "foreground masks the tracker used "
                                                "(RUN/masks/<cam>/)."),
@@ -118,14 +128,24 @@ def register(app: typer.Typer) -> None:
                                 legs_particles=legs_particles, arms_particles=arms_particles,
                                 apf_layers=apf_layers, seed=seed, threads=threads,
                                 overlay_every=overlay_every, work_scale=work_scale,
-                                save_masks=save_masks,
+                                save_masks=save_masks, overlay_videos=overlay_videos,
+                                floor_z=floor_z,
                                 start=start, stop=stop)
         cap = open_capture(capture, calibration)
         truth = cap.truth_markers()  # read (and checked) before the work
         if truth is not None and truth.n_frames < cap.n_frames:
             raise InputError(f"{truth.source}: has {truth.n_frames} frames, the capture "
                              f"{cap.n_frames}")
-        res = track(cap, cfg, out, progress=progress, resume=resume, force=force)
+        plates, record = None, None
+        if background_from is not None:
+            from swarmcap.cues.rebuild import plates_from_other_run
+            from swarmcap.io.scaled import working_capture
+
+            plates, rep = plates_from_other_run(working_capture(cap, cfg.work_scale or "auto"),
+                                                background_from)
+            record = {"background": {"method": "plates of another run, aligned", **rep}}
+        res = track(cap, cfg, out, progress=progress, resume=resume, force=force,
+                    plates=plates, record=record)
         typer.echo(f"wrote {out}: {len(res.frames)} frames, "
                    f"{res.timing['s_per_frame']:.3f} s/frame")
         if truth is not None:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import cv2
@@ -51,6 +52,13 @@ class RebuildConfig:
         Frames in which a pixel must be uncovered to be known.
     inpaint_px : int
         Inpainting radius [px].
+    column : float
+        Half-width [m] of the vertical box under the pelvis (from the floor to the pelvis's
+        height, plus ``margin``) that is excluded as well: wherever the legs are, they are
+        in it, even where the previous pass lost one (a standing leg that the temporal median
+        had swallowed is the usual case); 0 = off.
+    floor_z : float
+        Floor height [m] (the box's bottom).
     """
 
     margin: float = 0.10
@@ -58,6 +66,8 @@ class RebuildConfig:
     max_frames: int = 60
     min_votes: int = 3
     inpaint_px: int = 5
+    column: float = 0.35
+    floor_z: float = 0.0
 
 
 def exclusion_shape(shape: BodyShape, margin: float, foot: float) -> BodyShape:
@@ -116,7 +126,11 @@ def plates_from_poses(capture: Any, frames: Sequence[int], poses: NDArray[np.flo
                 img = None
             if img is not None:
                 imgs.append(img)
-                excl.append(segment_masks(cam, poses[k], big, SEGMENTS))
+                m = segment_masks(cam, poses[k], big, SEGMENTS)
+                if cfg.column > 0:
+                    m |= column_mask(cam, poses[k], cfg.column, cfg.floor_z - 0.05,
+                                     float(poses[k][2]) + cfg.margin)
+                excl.append(m)
             done += 1
             if progress is not None:
                 progress(done, total)
@@ -133,8 +147,26 @@ def plates_from_poses(capture: Any, frames: Sequence[int], poses: NDArray[np.flo
     return out
 
 
+def column_mask(camera: Any, pose: NDArray[np.float64], half_width: float, z0: float,
+                z1: float) -> NDArray[np.bool_]:
+    """Image ``(H, W)`` bool of the vertical box ``|x - x_p|, |y - y_p| <= half_width``,
+    ``z0 <= z <= z1`` around the pelvis position of ``pose`` (world, m)."""
+    x, y = float(pose[0]), float(pose[1])
+    h = half_width
+    corners = np.array([[x + a * h, y + b * h, z] for a in (-1, 1) for b in (-1, 1)
+                        for z in (z0, z1)])
+    uv = camera.project(corners)
+    out = np.zeros((camera.height, camera.width), np.uint8)
+    uv = uv[np.all(np.isfinite(uv), axis=1)]
+    if len(uv) >= 3:
+        hull = cv2.convexHull(np.round(uv * 4).astype(np.int32))
+        cv2.fillConvexPoly(out, hull, 1, lineType=cv2.LINE_8, shift=2)
+    return out.astype(bool)
+
+
 class PlateCapture:
-    """``capture`` whose :meth:`background` returns the given plates (one per camera)."""
+    """``capture`` whose :meth:`background` returns the given plates (one per camera),
+    resized to the camera's image size when they differ."""
 
     def __init__(self, capture: Any, plates: Sequence[U8]) -> None:
         if len(plates) != len(capture.rig):
@@ -147,4 +179,81 @@ class PlateCapture:
 
     def background(self, cam: int | str) -> U8 | None:
         c = self.base.rig.names.index(cam) if isinstance(cam, str) else int(cam)
-        return self.plates[c]
+        plate = self.plates[c]
+        w, h = self.base.rig[c].size
+        if plate.shape[1] != w or plate.shape[0] != h:
+            plate = np.ascontiguousarray(cv2.resize(plate, (w, h),
+                                                    interpolation=cv2.INTER_LINEAR))
+        return plate
+
+
+def find_plates(source: Path, names: Sequence[str]) -> tuple[list[U8], Path]:
+    """Plates named after the cameras: in a run folder (its last pass's rebuilt plates,
+    ``background/pass<k>/``) or a folder of ``<cam>.png``.
+
+    Raises
+    ------
+    InputError
+        No such folder, or a camera without its plate (the message lists what is there).
+    """
+    from swarmcap.errors import InputError
+    from swarmcap.io.images import read_image
+
+    src = Path(source)
+    folder = src
+    if (src / "background").is_dir():
+        passes = sorted((d for d in (src / "background").iterdir() if d.is_dir()),
+                        key=lambda d: (len(d.name), d.name))
+        folder = passes[-1] if passes else src / "background"
+    if not folder.is_dir():
+        raise InputError(f"--background-from {src}: not a folder of plates or a run folder")
+    missing = [n for n in names if not (folder / f"{n}.png").is_file()]
+    if missing:
+        have = sorted(p.stem for p in folder.glob("*.png") if not p.stem.endswith("_unknown"))
+        raise InputError(f"--background-from {folder}: no plate for camera {missing[0]!r} "
+                         f"(plates there: {', '.join(have) or 'none'})")
+    return [read_image(folder / f"{n}.png") for n in names], folder
+
+
+def align_plate(plate: U8, frames: Sequence[U8]) -> tuple[U8, tuple[float, float]]:
+    """``plate`` shifted onto the footage ``frames`` of the same camera (phase correlation of
+    the plate with the frames' median; another trial of a session is often framed a few
+    pixels apart), and padded or cropped to their size.
+
+    Returns the aligned plate and the shift ``(dx, dy)`` [px] that was applied.
+    """
+    h, w = frames[0].shape[:2]
+    p: Any = np.asarray(plate, np.uint8)
+    if p.shape[:2] != (h, w):  # e.g. 1080 vs 1088 px wide: pad with the edge, or crop
+        p = cv2.copyMakeBorder(p[:h, :w], 0, max(0, h - p.shape[0]), 0, max(0, w - p.shape[1]),
+                               cv2.BORDER_REPLICATE)
+    med = np.median(np.stack([np.asarray(f) for f in frames]), axis=0).astype(np.uint8)
+    a = cv2.cvtColor(p, cv2.COLOR_BGR2GRAY).astype(np.float32)
+    b = cv2.cvtColor(med, cv2.COLOR_BGR2GRAY).astype(np.float32)
+    win = cv2.createHanningWindow((w, h), cv2.CV_32F)
+    (dx, dy), _ = cv2.phaseCorrelate(a, b, win)
+    M = np.array([[1, 0, dx], [0, 1, dy]], np.float32)
+    out = cv2.warpAffine(p, M, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return np.ascontiguousarray(out), (float(dx), float(dy))
+
+
+def plates_from_other_run(capture: Any, source: Path, n_frames: int = 9,
+                          ) -> tuple[list[U8], dict[str, Any]]:
+    """Clean plates for ``capture`` from another trial's run (``--background-from``): the
+    plates found by :func:`find_plates`, each aligned onto this trial's footage
+    (:func:`align_plate`).  Returns the plates (at ``capture``'s resolution) and a report."""
+    plates, folder = find_plates(source, capture.rig.names)
+    picks = sorted({int(round(v)) for v in np.linspace(0, capture.n_frames - 1,
+                                                       min(n_frames, capture.n_frames))})
+    out: list[U8] = []
+    shifts: dict[str, list[float]] = {}
+    for c, cam in enumerate(capture.rig):
+        frames = [capture.frame(c, k) for k in picks]
+        pl = plates[c]
+        fh, fw = frames[0].shape[:2]
+        if abs(pl.shape[1] / fw - 1) > 0.02 or abs(pl.shape[0] / fh - 1) > 0.02:
+            pl = np.ascontiguousarray(cv2.resize(pl, (fw, fh), interpolation=cv2.INTER_LINEAR))
+        al, sh = align_plate(pl, frames)
+        out.append(al)
+        shifts[cam.name] = [round(sh[0], 2), round(sh[1], 2)]
+    return out, {"source": str(folder), "shift_px": shifts}

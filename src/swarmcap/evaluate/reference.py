@@ -67,7 +67,7 @@ def run_joints(run_dir: Path) -> tuple[NDArray[np.int64], FloatArray, Any]:
     """Frames ``(T,)``, joint centres ``(T, 14, 3)`` [m] (NaN for lost frames) and the
     capture of a run folder."""
     from swarmcap.body import joint_positions
-    from swarmcap.evaluate.run_eval import _run_capture
+    from swarmcap.evaluate.run_eval import _run_capture, run_shape
     from swarmcap.io.poses import read_poses_csv
 
     cap = _run_capture(run_dir)
@@ -75,7 +75,7 @@ def run_joints(run_dir: Path) -> tuple[NDArray[np.int64], FloatArray, Any]:
         raise InputError(f"{run_dir / 'poses.csv'}: missing (the run folder is incomplete)")
     frames, poses, _, _ = read_poses_csv(run_dir / "poses.csv")
     ok = np.all(np.isfinite(poses), axis=1)
-    j = joint_positions(np.where(ok[:, None], poses, 0.0), cap.shape)
+    j = joint_positions(np.where(ok[:, None], poses, 0.0), run_shape(run_dir, cap))
     j[~ok] = np.nan
     return np.asarray(frames, np.int64), j, cap
 

@@ -23,6 +23,24 @@ from swarmcap.io.poses import read_poses_csv
 from swarmcap.io.runfiles import json_text, read_toml_file
 
 
+def run_shape(run_dir: Path, capture: Any) -> Any:
+    """The body a run tracked with: ``run.toml``'s ``[body]`` (stature and shape overrides,
+    e.g. estimated from the footage) when present, else the capture's."""
+    from swarmcap.body import shape_from_height
+
+    rt = Path(run_dir) / "run.toml"
+    body = read_toml_file(rt, "run.toml").get("body") if rt.is_file() else None
+    if not isinstance(body, dict) or "height" not in body:
+        return capture.shape
+    try:
+        return shape_from_height(float(body["height"]), body.get("mass"),
+                                 str(body.get("sex", "male")),
+                                 {str(k): float(v) for k, v in
+                                  dict(body.get("overrides", {})).items()})
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{rt}: [body]: {exc}") from None
+
+
 def _run_capture(run_dir: Path) -> Any:
     from swarmcap.io.capture import open_capture
 
@@ -77,7 +95,7 @@ def _evaluate_run(run_dir: Path, truth: Path | None, json_out: Path | None,
     if not (run_dir / "poses.csv").is_file():
         raise InputError(f"{run_dir / 'poses.csv'}: missing (the run folder is incomplete)")
     frames, poses, _, _ = read_poses_csv(run_dir / "poses.csv")
-    shape = cap.shape
+    shape = run_shape(run_dir, cap)
     ok = np.all(np.isfinite(poses), axis=1)
     est = virtual_markers(np.where(ok[:, None], poses, 0.0), shape)
     est[~ok] = np.nan

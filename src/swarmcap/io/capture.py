@@ -84,6 +84,10 @@ class CaptureInfo:
         The motion that drove a synthetic capture.
     tables : mapping
         The whole parsed file, for settings other modules own (e.g. ``[tracker]``).
+    height_source : str
+        Where ``height`` comes from: ``"capture.toml"``, ``"Config.toml"`` (Pose2Sim's
+        ``participant_height``) or ``"default"`` (then the tracker may estimate the body from
+        the footage, :mod:`swarmcap.track.body_size`).
     """
 
     height: float = 1.75
@@ -99,6 +103,7 @@ class CaptureInfo:
     version: str = ""
     motion_source: str = ""
     tables: Mapping[str, Any] = field(default_factory=dict)
+    height_source: str = "default"
 
     def shape(self) -> BodyShape:
         """The subject's cuboid body."""
@@ -553,6 +558,7 @@ def _read_info(root: Path) -> CaptureInfo | None:
         version=strings["version"],
         motion_source=str(motion.get("source", "")),
         tables=data,
+        height_source="default" if height is None else "capture.toml",
     )
     try:
         info.shape()
@@ -653,7 +659,9 @@ def open_capture(path: str | os.PathLike[str],
         elif isinstance(sources[0], VideoFile) and sources[0].fps > 0:
             fps = sources[0].fps
         footage_kind = "videos" if isinstance(sources[0], VideoFile) else "images"
-        info = CaptureInfo(height=layout.height or CaptureInfo.height, fps=fps,
+        info = CaptureInfo(height=layout.height or CaptureInfo.height,
+                           height_source="default" if layout.height is None else "Config.toml",
+                           fps=fps,
                            cameras=tuple(rig.names), n_frames=counts[0], footage=footage_kind)
     cap = Capture(root, info, rig, sources)
     cap.layout = layout

@@ -342,6 +342,11 @@ class GLPSOConfig(_DictMixin):
         Make one particle of each local swarm the current estimate's limbs unperturbed
         (the global-best legs, then the current arms), so a local stage can only improve on
         its own mode's fitness.
+    recovery_seeds : bool
+        Four particles of each local swarm (of 6 or more) start from hypotheses the swarm
+        around the last estimate would not reach: the limbs of the current estimate and of
+        x̂_{t−1} exchanged left for right (a leg or arm swap), and each side at rest (all its
+        angles 0: a lost limb).  Beyond the paper.
     predicted_sigma_scale : float
         The linear-motion half of the swarm gets pelvis position noise
         ``predicted_sigma_scale · σ_pelvis`` around the prediction (the paper: "perturbed by
@@ -357,6 +362,7 @@ class GLPSOConfig(_DictMixin):
 
     accept_if_not_worse: bool = True
     seed_with_current: bool = True
+    recovery_seeds: bool = True
     predicted_sigma_scale: float = 0.5
     linear_half_in_pso: bool = True
     pso: PSOConfig = field(default_factory=PSOConfig)

@@ -193,12 +193,27 @@ def _local_swarm(
     sigma: NDArray[np.float64],
     rng: np.random.Generator,
     seed_current: bool,
+    recovery: bool = False,
 ) -> NDArray[np.float64]:
     x = np.repeat(current[None, :], n, axis=0)
     draw = rediversify(prev[group], sigma[group], n, rng, LOWER[group], UPPER[group])
     x[:, group] = draw
     if seed_current:
         x[0, group] = current[group]
+    if recovery and n >= 6:
+        # hypotheses a swarm around the last estimate would not reach when that estimate has
+        # gone wrong: the limbs left and right exchanged (a leg swap), and each side at rest
+        # (a limb that was lost, e.g. a standing leg folded up); the swarm follows them only
+        # if they fit better
+        half = len(group) // 2
+        left, right = group[:half], group[half:]
+        for k, base in ((1, current), (2, prev)):
+            x[k] = current
+            x[k, left], x[k, right] = base[right], base[left]
+        x[3] = current
+        x[3, left] = np.clip(0.0, LOWER[left], UPPER[left])
+        x[4] = current
+        x[4, right] = np.clip(0.0, LOWER[right], UPPER[right])
     return x
 
 
@@ -351,7 +366,8 @@ def glpso_frame(
         group = GROUPS[name]
         mask = np.zeros(N_DOF, dtype=bool)
         mask[group] = True
-        x0 = _local_swarm(current, p, group, n_loc, s, rng, cfg.seed_with_current)
+        x0 = _local_swarm(current, p, group, n_loc, s, rng, cfg.seed_with_current,
+                          cfg.recovery_seeds)
         loc = _run_stage(objective, x0, mask, iterations, name, rng, cfg)
         evals[name] = loc.evaluations
         fit[name] = loc.best_f

@@ -50,6 +50,16 @@ class TrackerConfig(_DictMixin):
     work_scale : float
         Resolution the tracker works at, as a share of the footage's (0 = automatic: halved
         until the larger image side is at most 1280 px, :mod:`swarmcap.io.scaled`).
+    overlay_videos : bool
+        Also write ``overlays/<cam>.mp4``: every frame of every camera with the model drawn.
+    floor_z : float
+        Height [m] of the floor the subject stands on, in the calibration's world (z up):
+        0 for a lab floor at the calibration's origin; a treadmill belt or a stage above it
+        needs its height (the fitness's floor prior and the cast-shadow check use it).
+    recover_lost : bool
+        Detect a lost person (fitness collapse, or both feet high above the floor while the
+        silhouettes reach it) and re-initialise from the visual hull
+        (:mod:`swarmcap.track.lost`); marked in ``fitness.csv`` (``lost``, ``recovered``).
     background_passes : int
         Without a clean plate: at most this many passes, each on plates rebuilt from the
         previous pass's poses (:mod:`swarmcap.track.passes`); 1 = the temporal median only.
@@ -76,6 +86,9 @@ class TrackerConfig(_DictMixin):
     init_refine: bool = True
     work_scale: float = 0.0
     save_masks: bool = False
+    overlay_videos: bool = False
+    floor_z: float = 0.0
+    recover_lost: bool = True
     background_passes: int = 3
     background_tol_mm: float = 10.0
     glpso: GLPSOConfig = field(default_factory=GLPSOConfig)
@@ -102,6 +115,8 @@ class TrackerConfig(_DictMixin):
         _at_least("checkpoint-every", self.checkpoint_every, 1, 2**31)
         _at_least("start", self.start, 0, 2**31)
         _at_least("background-passes", self.background_passes, 1, 10)
+        if not (np.isfinite(self.floor_z) and -5.0 <= self.floor_z <= 5.0):
+            raise InputError(f"--floor-z must be -5..5 m, got {self.floor_z}")
         if not (np.isfinite(self.background_tol_mm) and self.background_tol_mm >= 0):
             raise InputError(f"background_tol_mm must be >= 0, got {self.background_tol_mm}")
         if not (self.work_scale == 0.0 or 1 / 16 <= self.work_scale <= 1.0):
@@ -130,7 +145,8 @@ class TrackerConfig(_DictMixin):
         further).
         """
         d = self.to_dict()
-        for k in ("threads", "overlay_every", "checkpoint_every", "stop", "save_masks"):
+        for k in ("threads", "overlay_every", "checkpoint_every", "stop", "save_masks",
+                  "overlay_videos"):
             d.pop(k, None)
         return d
 

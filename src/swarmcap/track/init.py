@@ -148,19 +148,87 @@ def find_initial_pose(objective: Any, rig: Rig, shape: BodyShape, cues: Any,
             for j in (i, (i + headings // 2) % headings):
                 if j not in picked:
                     picked.append(j)
-    best_f, best_x = -np.inf, base
     budgets = paper_budgets(particles)
+    refined: list[tuple[float, FloatArray]] = []
     for _, x, _ in (scores[i] for i in picked):
         prev = x
+        best = (-np.inf, x)
         for _ in range(refine_steps):
             # a GLPSO step re-spreads its swarm around the last estimate and need not improve
             # on it: the fittest pose of all steps counts
             prev, info = glpso_frame(objective, prev, None, budgets, iterations, sigma, rng)
             f = float(info["fitness"]["final"])
-            if f > best_f:
-                best_f, best_x = f, prev
+            if f > best[0]:
+                best = (f, prev)
+        refined.append(best)
+    refined.sort(key=lambda r: -r[0])
+    best_f, best_x = refined[0]
+    feet = foot_support(rig, shape, cues, best_x)
+    flipped = False
+    if walk_direction is None:
+        # the feet point forwards: between a pose and one facing the other way that fits the
+        # silhouettes about as well, the one whose feet lie on the foreground wins
+        for f, x in refined[1:]:
+            turn = abs(np.angle(np.exp(1j * (x[DOF["pelvis_yaw"]] - best_x[DOF["pelvis_yaw"]]))))
+            if turn < np.deg2rad(120) or f < best_f - FLIP_MARGIN * abs(best_f):
+                continue
+            other = foot_support(rig, shape, cues, x)
+            if other > feet + FOOT_GAIN:
+                best_f, best_x, feet, flipped = f, x, other, True
+            break
     return best_x, {"fitness": best_f, "hull_points": n_hull, "walk_direction": walk_direction,
-                    "heading_scores": {f"{s[2]:.3f}": s[0] for s in scores}}
+                    "heading_scores": {f"{s[2]:.3f}": s[0] for s in scores},
+                    "foot_support": feet, "flipped_by_feet": flipped}
+
+
+FLIP_MARGIN = 0.02
+"""A pose facing the other way may be up to this share less fit and still win on its feet."""
+FOOT_GAIN = 0.04
+"""How much more of its feet must lie on the foreground for it to win."""
+
+
+def foot_support(rig: Rig, shape: BodyShape, cues: Any, pose: FloatArray) -> float:
+    """Share of the feet's projected pixels on the foreground, averaged over valid views.
+
+    The cuboid body has no feet; a foot is modelled here only to tell front from back: a box
+    from 5 cm behind the shin's bottom to a foot's length in front of it (along the shin's
+    forward axis, levelled), 9 cm wide, from the sole to 7 cm above it.
+    """
+    import cv2
+
+    from swarmcap.body import SEG, forward_kinematics
+
+    T = forward_kinematics(np.asarray(pose, np.float64)[None], shape)[0]
+    L = shape.lengths
+    total, n = 0.0, 0
+    for s in ("shin_l", "shin_r"):
+        R, o = T[SEG[s], :3, :3], T[SEG[s], :3, 3]
+        sole = o + R @ np.array([0.0, 0.0, -(L["shin"] + L["ankle_height"])])
+        fwd = R[:, 0].copy()
+        fwd[2] = 0.0
+        if np.linalg.norm(fwd) < 1e-6:
+            continue
+        fwd /= np.linalg.norm(fwd)
+        side = np.array([-fwd[1], fwd[0], 0.0])
+        pts = np.array([sole + a * fwd + b * side + np.array([0.0, 0.0, c])
+                        for a in (-0.05, 0.8 * L["foot"]) for b in (-0.045, 0.045)
+                        for c in (0.0, 0.07)])
+        for c in np.flatnonzero(np.asarray(cues.valid)):
+            cam = rig[int(c)]
+            uv = cam.project(pts)
+            if not np.isfinite(uv).all():
+                continue
+            w, h = cam.size
+            poly = np.zeros((h, w), np.uint8)
+            hull = cv2.convexHull(np.round(uv).astype(np.int32))
+            cv2.fillConvexPoly(poly, hull, 1)
+            area = int(poly.sum())
+            if area < 4:
+                continue
+            fg = np.asarray(cues.fg[int(c)])[:h, :w]
+            total += float((fg & (poly > 0)).sum()) / area
+            n += 1
+    return total / n if n else 0.0
 
 
 def initial_pose_from_capture(capture: Any, extractor: Any, engine: Any, objective: Any,

@@ -189,7 +189,8 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
           resume: bool = False, force: bool = False, cue_config: Any = None,
           fitness_config: Any = None,
           on_frame: Callable[[int, FloatArray], None] | None = None,
-          label: str = "") -> TrackResult:
+          label: str = "", plates: Any = None,
+          record: dict[str, Any] | None = None) -> TrackResult:
     """Track a capture; write the run folder.
 
     Parameters
@@ -209,6 +210,13 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     force : bool
         Clear an existing, non-empty run folder first (without ``force`` or ``resume`` a
         non-empty ``out_dir`` is refused).
+    plates : sequence of ndarray, optional
+        Clean plates per camera (e.g. :func:`swarmcap.cues.rebuild.plates_from_other_run`),
+        at the working resolution; given plates mean one pass.
+    record : dict, optional
+        Extra tables for ``run.toml`` (e.g. where the plates came from).
+    label : str
+        Progress-bar label of an inner pass (:mod:`swarmcap.track.passes`).
 
     Returns
     -------
@@ -231,7 +239,17 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     from swarmcap.io.scaled import working_capture
     from swarmcap.report.overlay import overlay_views
 
-    if not label:  # a top-level call: footage without a clean plate is tracked in passes
+    if config.floor_z != 0.0:  # the floor the subject stands on: fitness prior, shadow check
+        from dataclasses import replace as _replace
+
+        from swarmcap.cues import CueConfig as _CC
+        from swarmcap.fitness import FitnessConfig as _FC
+
+        fc = fitness_config or _FC()
+        cc = cue_config or _CC()
+        fitness_config = _replace(fc, floor_z=config.floor_z)
+        cue_config = _replace(cc, fg=_replace(cc.fg, floor_z=config.floor_z))
+    if not label and plates is None:  # footage without a clean plate is tracked in passes
         from swarmcap.track.passes import needs_rebuilt_plates, track_without_plate
 
         if needs_rebuilt_plates(capture, config, cue_config):
@@ -242,6 +260,10 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     out = Path(out_dir)
     t_start = time.perf_counter()
     capture = working_capture(capture, config.work_scale or "auto")
+    if plates is not None:  # clean plates from elsewhere (another trial's run), per camera
+        from swarmcap.cues.rebuild import PlateCapture
+
+        capture = PlateCapture(capture, plates)
     n_total = int(capture.n_frames)
     span = resolve_range(config.start, config.stop, n_total, f"capture {capture.root}")
     start, stop = span.start, span.stop
@@ -364,6 +386,14 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
                     row["fitness_best_particle"] = float(fit)
                 if "fitness_final" not in row:
                     row["fitness_final"] = float(objective(est[None], "full")[0])
+                if config.recover_lost and t > start:
+                    from swarmcap.track.lost import check_and_recover
+
+                    est, lost = check_and_recover(
+                        est, row["fitness_final"], [r["fitness_final"] for r in rows],
+                        capture.rig, capture.shape, cues, objective, rng,
+                        floor_z=config.floor_z)
+                    row.update(lost)
                 row["evaluations"] = float(objective.evaluations - e0)
                 row["fitness_s"] = objective.seconds - s0
                 row["cues_s"] = ft_cues
@@ -423,7 +453,11 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
         write_marker_files(out, P, shape, fps)
         write_fitness_csv(out / "fitness.csv", rows)
         write_run_toml(out, capture, config, timing, rng_seed=config.seed,
-                       cue_config=cue_config, fitness_config=fitness_config)
+                       cue_config=cue_config, fitness_config=fitness_config, extra=record)
+        if config.overlay_videos:
+            from swarmcap.report.overlay import write_overlays
+
+            write_overlays(capture, frames, P, out / "overlays", every=0, videos=True)
     except KeyboardInterrupt:
         raise Interrupted(f"after the last frame ({frames[-1]}), while writing the run files; "
                           "continue with --resume to write them") from None
@@ -467,6 +501,17 @@ def write_run_toml(out: Path, capture: Any, config: TrackerConfig, timing: dict[
                      "scipy": scipy.__version__, "numba": numba.__version__,
                      "opencv": cv2.__version__, "platform": platform.platform()},
     }
+    shape = capture.shape
+    body: dict[str, Any] = {"height": float(shape.height), "sex": str(capture.info.sex)}
+    if capture.info.mass is not None:
+        body["mass"] = float(capture.info.mass)
+    try:
+        from swarmcap.io.capture import shape_overrides
+
+        body["overrides"] = shape_overrides(shape, str(capture.info.sex), capture.info.mass)
+    except ValueError:
+        pass
+    doc["body"] = body
     doc.update(_toml_ready(extra or {}))
     atomic_write_bytes(out / "run.toml", tomli_w.dumps(doc).encode())
 

@@ -3,7 +3,8 @@
 Pass 1 tracks with the temporal median of the footage as background.  Every later pass
 rebuilds each camera's plate from the footage and the previous pass's poses
 (:func:`swarmcap.cues.rebuild.plates_from_poses`: pixels the grown body did not cover vote)
-and tracks again from the previous pass's first pose.  It stops when the poses change by less
+and tracks again, from a new automatic initial pose (found on the better foreground) unless
+one was given.  It stops when the poses change by less
 than ``background_tol_mm`` (mean distance of the 14 joint centres over the frames) or after
 ``background_passes`` passes.  Chosen automatically when no camera has a clean plate.
 
@@ -79,7 +80,7 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
                         fitness_config: Any = None, on_frame: Any = None) -> Any:
     """Track with passes on rebuilt plates (see the module docstring); returns the final
     pass's :class:`~swarmcap.track.loop.TrackResult` with ``info["passes"]``."""
-    from swarmcap.cues.rebuild import PlateCapture, plates_from_poses
+    from swarmcap.cues.rebuild import PlateCapture, RebuildConfig, plates_from_poses
     from swarmcap.io.outdir import prepare_folder
     from swarmcap.io.scaled import working_capture
     from swarmcap.track.loop import RUN_FOLDER_MARKERS, track, write_run_toml
@@ -93,12 +94,14 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
                    kind="run folder")
     t0 = time.perf_counter()
     work = working_capture(capture, config.work_scale or "auto")
-    inner = replace(config, work_scale=1.0, background_passes=1, overlay_every=0)
+    inner = replace(config, work_scale=1.0, background_passes=1, overlay_every=0,
+                    overlay_videos=False)
     names = list(work.rig.names)
     history: list[dict[str, Any]] = []
     prev = None
     result: Any = None
     pose0 = initial_pose
+    loaded: Any = None
     for k in range(1, config.background_passes + 1):
         pdir = out / "passes" / str(k)
         cap_k = work
@@ -108,7 +111,8 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
             bg_dir = out / "background" / f"pass{k}"
             loaded = _load_plates(bg_dir, names) if resume else None
             if loaded is None:
-                plates = plates_from_poses(work, result.frames, result.poses, work.shape)
+                plates = plates_from_poses(work, result.frames, result.poses, work.shape,
+                                           RebuildConfig(floor_z=config.floor_z))
                 unknown = {n: float(np.mean(~kn)) for n, (_, kn) in zip(names, plates,
                                                                          strict=True)}
                 _save_plates(bg_dir, names, plates)
@@ -134,7 +138,6 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
         if prev is not None:
             rec["change_mm"] = pose_change_mm(prev, result.poses, work.shape)
         history.append(rec)
-        pose0 = result.poses[0]
         if prev is not None and rec["change_mm"] < config.background_tol_mm:
             break
         prev = np.array(result.poses)
@@ -158,10 +161,12 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
 
     res = TrackResult(list(result.frames), np.asarray(result.poses), [], timing, out,
                       {"passes": history})
-    if config.overlay_every:
+    if config.overlay_every or config.overlay_videos:
         from swarmcap.report.overlay import write_overlays
 
-        write_overlays(work, res.frames, res.poses, out / "overlays", config.overlay_every)
+        final = PlateCapture(work, loaded) if loaded is not None else work
+        write_overlays(final, res.frames, res.poses, out / "overlays", config.overlay_every,
+                       videos=config.overlay_videos)
     return res
 
 

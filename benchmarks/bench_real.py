@@ -1,0 +1,284 @@
+"""Real footage, tracked as users run ``swarmcap track``, against what others made of it.
+
+Run as ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_real.py --out bench/real.json
+[--seeds 0 1 2] [--work DIR] [--quick] [--resume]``.
+
+Sections (each skipped, with the reason in the JSON, when its data are absent):
+
+- ``pose2sim``: a Pose2Sim session made of ``pose2sim_demo/calibration/Calib_qualisys.toml``
+  and ``balancing_trial/videos/`` exactly as Pose2Sim lays them out (``Session/calibration/``,
+  ``Session/balancing_trial/videos/cam01.mp4`` …, the calibration naming them ``cam_01`` …),
+  tracked by the installed ``swarmcap track Session/balancing_trial`` with its defaults (GLPSO
+  300×20, no initial pose, no clean plate) per seed, then ``swarmcap evaluate --reference``
+  (Pose2Sim's triangulation) and ``--reference-2d`` (the OpenPose BODY_25B detections,
+  confidence > 0.3).  Also: Pose2Sim's own 2D figures (its triangulation projected through
+  the same calibration), the share of the OpenPose keypoints inside the masks the tracker
+  itself used (``--save-masks``; nothing of Pose2Sim's 3D involved), the body the tracker
+  estimated against the medians of Pose2Sim's hip–knee, knee–ankle, shoulder–elbow and
+  elbow–wrist distances.
+- ``tpose``: the session's static T-pose trial (11 frames of a person standing still: no
+  background can come from its own footage), tracked with the balancing run's rebuilt plates
+  as clean plates (``--background-from``).
+- ``parsec``: PARSEC bodytrack sequenceB_2
+  (:func:`swarmcap.evaluate.parsec_compare.parsec_benchmark`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import SHARED, machine, write_json  # noqa: E402
+
+P2S = SHARED / "pose2sim_demo"
+TRC = P2S / "balancing_trial" / "pose3d_pose2sim_triangulated" / \
+    "S00_P00_T01_BalancingTrial_0-100.trc"
+OPENPOSE = P2S / "balancing_trial" / "pose2d_openpose_body25b"
+
+
+def swarmcap(*args: str, log: Path | None = None) -> subprocess.CompletedProcess[str]:
+    """The installed command, as a user runs it."""
+    exe = Path(sys.executable).parent / "swarmcap"
+    cmd = [str(exe) if exe.exists() else "swarmcap", *args]
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    if log is not None:
+        log.write_text(f"$ {' '.join(cmd)}\n{p.stdout}\n{p.stderr}")
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}):\n{p.stderr[-2000:]}")
+    return p
+
+
+def make_session(work: Path) -> Path:
+    """``work/Session`` laid out as Pose2Sim lays out a session (files copied, never renamed)."""
+    s = work / "Session"
+    if (s / "balancing_trial" / "videos").is_dir():
+        return s
+    (s / "calibration").mkdir(parents=True, exist_ok=True)
+    shutil.copy(P2S / "calibration" / "Calib_qualisys.toml", s / "calibration")
+    for trial in ("balancing_trial", "static_tpose_trial"):
+        (s / trial / "videos").mkdir(parents=True, exist_ok=True)
+        for v in sorted((P2S / trial / "videos").glob("*.mp4")):
+            shutil.copy(v, s / trial / "videos" / v.name)
+    return s
+
+
+def pose2sim_own_2d() -> dict[str, float]:
+    """Median px per camera of Pose2Sim's triangulation projected onto the OpenPose detections."""
+    import warnings
+
+    from swarmcap.evaluate.reference import KEYPOINT_MODELS, LIMB_JOINTS
+    from swarmcap.io.calibration import load_rig
+    from swarmcap.io.markers import read_trc
+    from swarmcap.io.openpose import read_openpose_json
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rig = load_rig(P2S / "calibration" / "Calib_qualisys.toml")
+    ref = read_trc(TRC)
+    idx = KEYPOINT_MODELS["body25b"]
+    out = {}
+    for c, cam in enumerate(rig):
+        d: list[float] = []
+        for k in range(ref.n_frames):
+            f = OPENPOSE / f"cam0{c + 1}_json" / f"cam0{c + 1}.{k:04d}.json"
+            if not f.is_file():
+                continue
+            people = read_openpose_json(f)
+            if not people:
+                continue
+            uv = cam.project(ref.xyz[k, [ref.names.index(n) for n in LIMB_JOINTS]])
+            best = None
+            for p in people:
+                kp = p[[idx[n] for n in LIMB_JOINTS]]
+                ok = kp[:, 2] > 0.3
+                dd = list(np.linalg.norm(kp[ok, :2] - uv[ok], axis=1))
+                if dd and (best is None or np.median(dd) < np.median(best)):
+                    best = dd
+            d += best or []
+        out[cam.name] = float(np.median(d))
+    return out
+
+
+def keypoints_in_masks(run: Path, threshold: float = 0.3) -> dict[str, Any]:
+    """Share of OpenPose keypoints (confidence > threshold) inside the tracker's own masks."""
+    import cv2
+
+    from swarmcap.io.openpose import read_openpose_json
+
+    doc = tomllib.loads((run / "run.toml").read_text())
+    scale = float(doc["capture"].get("work_scale", 1.0))
+    names = doc["capture"]["cameras"]
+    res: dict[str, Any] = {}
+    hit_all = tot_all = 0
+    for c, name in enumerate(names):
+        hit = tot = 0
+        for mfile in sorted((run / "masks" / name).glob("*.png")):
+            k = int(mfile.stem)
+            f = OPENPOSE / f"cam0{c + 1}_json" / f"cam0{c + 1}.{k:04d}.json"
+            if not f.is_file():
+                continue
+            people = read_openpose_json(f)
+            if not people:
+                continue
+            m = cv2.imread(str(mfile), cv2.IMREAD_GRAYSCALE) > 127
+            kp = max(people, key=lambda p: float(p[:, 2].sum()))
+            for u, v, conf in kp:
+                if conf <= threshold:
+                    continue
+                x, y = int(round((u + 0.5) * scale - 0.5)), int(round((v + 0.5) * scale - 0.5))
+                tot += 1
+                if 0 <= y < m.shape[0] and 0 <= x < m.shape[1] and m[y, x]:
+                    hit += 1
+        res[name] = {"inside": hit / max(tot, 1), "keypoints": tot}
+        hit_all += hit
+        tot_all += tot
+    res["all"] = hit_all / max(tot_all, 1)
+    return res
+
+
+def body_vs_pose2sim(run: Path) -> dict[str, Any]:
+    """The estimated body's limb lengths against medians of Pose2Sim's keypoint distances."""
+    from swarmcap.body import shape_from_height
+    from swarmcap.io.markers import read_trc
+
+    doc = tomllib.loads((run / "run.toml").read_text())
+    body = doc.get("body", {})
+    shape = shape_from_height(float(body.get("height", 1.75)), body.get("mass"),
+                              str(body.get("sex", "male")), dict(body.get("overrides", {})))
+    ref = read_trc(TRC)
+    n = list(ref.names)
+
+    def med(a: str, b: str) -> float:
+        return float(np.median(np.linalg.norm(ref.xyz[:, n.index(a)] - ref.xyz[:, n.index(b)],
+                                              axis=1)))
+
+    pairs = {"thigh": [("LHip", "LKnee"), ("RHip", "RKnee")],
+             "shin": [("LKnee", "LAnkle"), ("RKnee", "RAnkle")],
+             "upper_arm": [("LShoulder", "LElbow"), ("RShoulder", "RElbow")],
+             "forearm": [("LElbow", "LWrist"), ("RElbow", "RWrist")]}
+    out: dict[str, Any] = {"height_m": float(shape.height), "body": body}
+    for seg, pp in pairs.items():
+        ours = float(shape.lengths[seg])
+        refs = [med(a, b) for a, b in pp]
+        out[seg] = {"ours_m": ours, "pose2sim_median_m": refs,
+                    "rel_diff": [ours / r - 1.0 for r in refs],
+                    "within_5pct": bool(all(abs(ours / r - 1.0) <= 0.05 for r in refs))}
+    return out
+
+
+def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]:
+    session = make_session(work)
+    out: dict[str, Any] = {"session": str(session), "seeds": {},
+                           "pose2sim_own_2d_px": pose2sim_own_2d()}
+    for s in seeds:
+        run = work / f"balancing_seed{s}"
+        if not (resume and (run / "reference.json").is_file()):
+            if run.exists():
+                shutil.rmtree(run)
+            t0 = time.perf_counter()
+            swarmcap("track", str(session / "balancing_trial"), "--seed", str(s), "--out",
+                     str(run), "--save-masks", "--overlay-every", "1", "--no-progress",
+                     log=work / f"balancing_seed{s}.log")
+            wall = time.perf_counter() - t0
+            swarmcap("evaluate", str(run), "--reference", str(TRC), "--reference-2d",
+                     str(OPENPOSE), "--confidence", "0.3")
+            (run / "wall_s.txt").write_text(f"{wall:.1f}\n")
+        ref = json.loads((run / "reference.json").read_text())
+        r3, r2 = ref["3d"], ref["2d"]
+        out["seeds"][str(s)] = {
+            "mean_mm": r3["mean_mm"], "worst_frame_mm": r3["worst_frame_mm"],
+            "frames_over_100mm": r3["frames_over_100mm"],
+            "per_joint_mean_mm": {k: v["mean_mm"] for k, v in r3["per_joint"].items()},
+            "worst_joint": r3["worst_joint"],
+            "median_px": {k: v["median_px"] for k, v in r2["cameras"].items()},
+            "keypoints_in_masks": keypoints_in_masks(run),
+            "body": body_vs_pose2sim(run),
+            "wall_s": float((run / "wall_s.txt").read_text()),
+            "run": str(run),
+        }
+    means = [v["mean_mm"] for v in out["seeds"].values()]
+    out["seed_spread_mm"] = float(max(means) - min(means)) if means else None
+    own = out["pose2sim_own_2d_px"]
+    limits = {cam: max(20.0, own[cam] + 5.0) for cam in own}
+    out["limits_px"] = limits
+    out["acceptance"] = {
+        str(s): {
+            "mean_le_50": v["mean_mm"] <= 50.0,
+            "no_frame_over_100": v["frames_over_100mm"] == 0,
+            "no_joint_over_80": max(v["per_joint_mean_mm"][j] for j in ref["3d"]["joints"])
+            <= 80.0,
+            "px_ok": {cam: (px is not None and px <= limits[cam])
+                      for cam, px in v["median_px"].items()},
+            "masks_95_all_90_each": v["keypoints_in_masks"]["all"] >= 0.95 and all(
+                m["inside"] >= 0.90 for k, m in v["keypoints_in_masks"].items() if k != "all"),
+            "limb_lengths_within_5pct": all(v["body"][seg]["within_5pct"] for seg in
+                                            ("thigh", "shin", "upper_arm", "forearm")),
+        } for s, v in out["seeds"].items()}
+    out["acceptance"]["seeds_within_10mm"] = (out["seed_spread_mm"] or 0.0) <= 10.0
+    return out
+
+
+def bench_tpose(work: Path, balancing_run: Path, resume: bool) -> dict[str, Any]:
+    session = make_session(work)
+    run = work / "tpose"
+    if not (resume and (run / "run.toml").is_file()):
+        if run.exists():
+            shutil.rmtree(run)
+        swarmcap("track", str(session / "static_tpose_trial"), "--out", str(run),
+                 "--background-from", str(balancing_run), "--overlay-every", "1",
+                 "--no-progress", log=work / "tpose.log")
+    doc = tomllib.loads((run / "run.toml").read_text())
+    return {"run": str(run), "frames": int(doc["timing"]["frames"]), "body": doc.get("body"),
+            "background": doc.get("background")}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", type=Path, default=Path("bench/real.json"))
+    ap.add_argument("--work", type=Path, default=Path("/tmp/bench_real"))
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--quick", action="store_true", help="one seed, no T-pose, PARSEC 1 seed")
+    ap.add_argument("--resume", action="store_true", help="keep finished runs in --work")
+    ap.add_argument("--sections", nargs="+", default=["pose2sim", "tpose", "parsec"])
+    args = ap.parse_args()
+    seeds = args.seeds[:1] if args.quick else args.seeds
+    args.work.mkdir(parents=True, exist_ok=True)
+    doc: dict[str, Any] = {"machine": machine(), "command": " ".join(sys.argv)}
+    t0 = time.perf_counter()
+    if not P2S.is_dir():
+        doc["pose2sim"] = {"skipped": f"no data at {P2S}"}
+    else:
+        if "pose2sim" in args.sections:
+            doc["pose2sim"] = bench_pose2sim(args.work, seeds, args.resume)
+        if "tpose" in args.sections and not args.quick:
+            doc["tpose"] = bench_tpose(args.work, args.work / f"balancing_seed{seeds[0]}",
+                                       args.resume)
+    parsec = SHARED / "parsec-bodytrack" / "sequenceB_2"
+    if "parsec" in args.sections:
+        if parsec.is_dir():
+            from swarmcap.evaluate.parsec_compare import parsec_benchmark
+
+            doc["parsec"] = parsec_benchmark(parsec, args.work / "parsec",
+                                             seeds=(0,) if args.quick else (0, 1, 2))
+        else:
+            doc["parsec"] = {"skipped": f"no data at {parsec}"}
+    doc["total_s"] = time.perf_counter() - t0
+    write_json(args.out, doc)
+    print(json.dumps({k: v for k, v in doc.get("pose2sim", {}).items()
+                      if k in ("seed_spread_mm", "acceptance")}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

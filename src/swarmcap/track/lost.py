@@ -1,0 +1,82 @@
+"""Losing the person, and finding them again.
+
+A frame is *lost* when its fitness collapses (below ``collapse`` × the median of the last
+``window`` frames: the model no longer lies on the silhouettes) or when the pose is
+implausible: both soles more than ``float_m`` above the floor while the silhouettes reach
+down to it (grid points just above the floor around the pelvis lie inside every valid
+silhouette), i.e. the model floats above a person who stands.  A lost frame is re-initialised
+from the visual hull (:func:`swarmcap.track.init.find_initial_pose`, a reduced budget), and
+the new pose replaces the tracked one when it fits better.  Both are marked in
+``fitness.csv``: ``lost`` (1 when detected) and ``recovered`` (1 when the new pose was taken).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+COLLAPSE = 0.6
+"""A fitness below this share of the recent median is a collapse."""
+WINDOW = 10
+"""Frames of recent fitness the median is taken over."""
+FLOAT_M = 0.30
+"""Both soles higher than this above the floor, while the silhouettes reach it: floating."""
+
+
+def soles_height(pose: FloatArray, shape: Any) -> float:
+    """Height [m] of the lower sole (bottom of the lower shin cuboid) of a pose."""
+    from swarmcap.body import SEG, cuboid_corners
+
+    C = cuboid_corners(np.asarray(pose, np.float64)[None], shape)[0]
+    return float(C[[SEG["shin_l"], SEG["shin_r"]], :, 2].min())
+
+
+def silhouettes_reach_floor(rig: Any, cues: Any, xy: Sequence[float], floor_z: float,
+                            radius: float = 0.6) -> bool:
+    """Whether points 2–15 cm above the floor near ``xy`` lie inside every valid silhouette."""
+    from swarmcap.track.body_size import _grid, _occupied
+
+    g = _grid(np.array([xy[0], xy[1], 0.0]), radius, floor_z + 0.02, floor_z + 0.15, 0.04,
+              0.04)
+    return bool(_occupied(rig, cues, g).any())
+
+
+def is_lost(pose: FloatArray, fitness: float, recent: Sequence[float], rig: Any, shape: Any,
+            cues: Any, floor_z: float = 0.0) -> str:
+    """Why the frame is lost (``"collapse"``, ``"floating"``), or ``""``."""
+    hist = [f for f in recent[-WINDOW:] if np.isfinite(f)]
+    if len(hist) >= 3:
+        med = float(np.median(hist))
+        if med > 0 and (not np.isfinite(fitness) or fitness < COLLAPSE * med):
+            return "collapse"
+    if soles_height(pose, shape) > floor_z + FLOAT_M and silhouettes_reach_floor(
+            rig, cues, (float(pose[0]), float(pose[1])), floor_z):
+        return "floating"
+    return ""
+
+
+def check_and_recover(pose: FloatArray, fitness: float, recent: Sequence[float], rig: Any,
+                      shape: Any, cues: Any, objective: Any, rng: np.random.Generator,
+                      floor_z: float = 0.0) -> tuple[FloatArray, dict[str, float]]:
+    """The frame's pose, re-initialised when the person was lost; and the row fields
+    ``lost``, ``recovered`` (0/1) and, after a recovery, ``fitness_recovered``."""
+    why = is_lost(pose, fitness, recent, rig, shape, cues, floor_z)
+    if not why:
+        return pose, {"lost": 0.0, "recovered": 0.0}
+    from swarmcap.errors import InputError
+    from swarmcap.track.init import find_initial_pose
+
+    try:
+        new, info = find_initial_pose(objective, rig, shape, cues, rng, headings=8, keep=2,
+                                      particles=200, iterations=10, refine_steps=2)
+    except InputError:  # nobody in view: nothing to recover from
+        return pose, {"lost": 1.0, "recovered": 0.0}
+    f_new = float(info["fitness"])
+    if np.isfinite(f_new) and f_new > fitness:
+        return new, {"lost": 1.0, "recovered": 1.0, "fitness_recovered": f_new}
+    return pose, {"lost": 1.0, "recovered": 0.0}
