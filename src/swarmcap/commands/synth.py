@@ -121,17 +121,7 @@ def synth(
 
 
 def _ranges(idx: object) -> str:
-    """'3-7, 12' style text of sorted frame indices."""
-    import numpy as np
+    """'3-7, 12' style text of sorted frame indices (at most six runs)."""
+    from swarmcap.io.frames import ranges_text
 
-    a = np.asarray(idx, dtype=np.int64)
-    parts: list[str] = []
-    start = prev = int(a[0])
-    for v in [int(x) for x in a[1:]] + [None]:  # type: ignore[list-item]
-        if v is not None and v == prev + 1:
-            prev = v
-            continue
-        parts.append(f"{start}" if start == prev else f"{start}-{prev}")
-        if v is not None:
-            start = prev = v
-    return ", ".join(parts[:6]) + (" …" if len(parts) > 6 else "")
+    return ranges_text([int(v) for v in idx], most=6)  # type: ignore[attr-defined]

@@ -343,8 +343,12 @@ class CueExtractor:
                 except OSError:
                     pass
         if skin is None:
-            warnings.warn(CueWarning(f"{root}: no initial pose or no skin visible in frame 0; "
-                                     "using the generic skin model"), stacklevel=2)
+            why = ("no skin visible at the initial pose in frame 0"
+                   if getattr(capture, "initial_pose", None) is not None else
+                   "no initial pose (initial_pose.toml) to learn the skin colour at; the "
+                   "tracker learns it at its automatic initial pose")
+            warnings.warn(CueWarning(f"{root}: {why}; the generic skin model until then"),
+                          stacklevel=2)
             skin = default_skin_model()
         ext.skin = skin
         ext.skin.threshold = cfg.skin_threshold
@@ -807,10 +811,13 @@ def build_model(capture: Any, c: int, name: str, cfg: ForegroundConfig,
     return subtractor_model(method, frames, cfg.mog_history)
 
 
-def learn_skin_from_capture(ext: CueExtractor, capture: Any,
-                            cfg: CueConfig) -> SkinModel | None:
-    """Skin model from the initial pose in frame 0 (None without pose, rig/shape or skin)."""
-    pose = getattr(capture, "initial_pose", None)
+def learn_skin_from_capture(ext: CueExtractor, capture: Any, cfg: CueConfig,
+                            pose: Any = None, frame: int = 0) -> SkinModel | None:
+    """Skin model from a known pose in one frame: the capture's initial pose in frame 0 by
+    default, or ``pose`` in ``frame`` (e.g. the automatic initial pose: the subject's own
+    skin, a bare torso included).  None without pose, rig/shape or visible skin."""
+    if pose is None:
+        pose = getattr(capture, "initial_pose", None)
     if pose is None or ext.rig is None or ext.shape is None:
         return None
     imgs, sk, ns = [], [], []
@@ -821,7 +828,7 @@ def learn_skin_from_capture(ext: CueExtractor, capture: Any,
             if m is None:
                 continue
             try:
-                img = ext.check_image(c, 0, capture.frame(c, 0))
+                img = ext.check_image(c, frame, capture.frame(c, frame))
             except Exception:  # noqa: BLE001
                 continue
             if img is None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 
 from swarmcap.errors import InputError
 
@@ -52,3 +53,22 @@ def check_range(option: str, value: float, lo: float, hi: float) -> None:
     """InputError unless ``lo <= value <= hi`` (NaN and infinities fail)."""
     if not (math.isfinite(value) and lo <= value <= hi):
         raise InputError(f"{option} must be a number in {lo:g}..{hi:g}, got {value}")
+
+
+def ranges_text(frames: Sequence[int], most: int | None = None) -> str:
+    """``"3-7, 12, 20-21"`` for sorted frame numbers (the first ``most`` runs, then "…")."""
+    out: list[str] = []
+    if not len(frames):
+        return ""
+    vals = [int(v) for v in frames]
+    start = prev = vals[0]
+    for i in [*vals[1:], None]:
+        if i is not None and i == prev + 1:
+            prev = i
+            continue
+        out.append(f"{start}" if start == prev else f"{start}-{prev}")
+        if i is not None:
+            start = prev = i
+    if most is not None and len(out) > most:
+        return ", ".join(out[:most]) + " …"
+    return ", ".join(out)

@@ -93,6 +93,8 @@ def write_run_report(run_dir: Path) -> Path:
         parts.append("<h2>Accuracy</h2><p>No ground truth evaluated for this run "
                      "(<code>swarmcap evaluate RUN --truth ...</code>).</p>")
 
+    parts.extend(_reference_section(run_dir))
+    parts.extend(_tracking_section(run_dir, run))
     plots = sorted((run_dir / "plots").glob("*.png")) if (run_dir / "plots").exists() else []
     if plots:
         parts.append("<h2>Plots</h2>")
@@ -100,9 +102,19 @@ def write_run_report(run_dir: Path) -> Path:
             parts.append(f'<img src="{html.escape(str(p.relative_to(run_dir)))}" '
                          f'alt="{html.escape(p.stem)}">')
     ov = sorted((run_dir / "overlays").glob("*.png")) if (run_dir / "overlays").exists() else []
-    if ov:
+    vids = sorted((run_dir / "overlays").glob("*.mp4")) if (run_dir / "overlays").exists() else []
+    if ov or vids:
         parts.append("<h2>Overlays (fitted model on every view)</h2>")
-        for p in ov[:12]:
+        if vids:
+            parts.append("<p>Videos, one per camera: " + ", ".join(
+                f'<a href="{html.escape(str(v.relative_to(run_dir)))}">{html.escape(v.stem)}</a>'
+                for v in vids) + "</p>")
+        if len(ov) > 12:
+            parts.append("<p class=small>Every overlay: " + " ".join(
+                f'<a href="{html.escape(str(p.relative_to(run_dir)))}">{html.escape(p.stem)}</a>'
+                for p in ov) + "</p>")
+        step = max(1, len(ov) // 12)
+        for p in ov[::step][:12]:
             parts.append(f'<p class=small>{html.escape(p.stem)}</p><img src="'
                          f'{html.escape(str(p.relative_to(run_dir)))}" alt="{p.stem}">')
     if tim:
@@ -115,4 +127,73 @@ def write_run_report(run_dir: Path) -> Path:
            f"</title><style>{_CSS}</style></head><body>{''.join(parts)}</body></html>")
     out = run_dir / "report.html"
     atomic_write_bytes(out, doc.encode("utf-8"))
+    return out
+
+
+def _reference_section(run_dir: Path) -> list[str]:
+    """``reference.json`` (``swarmcap evaluate --reference/--reference-2d``) as tables."""
+    p = run_dir / "reference.json"
+    if not p.is_file():
+        return []
+    doc = read_json_file(p, "reference.json")
+    if not isinstance(doc, dict):
+        raise InputError(f"{p}: not a comparison written by swarmcap evaluate --reference")
+    out: list[str] = []
+    d3 = doc.get("3d")
+    if isinstance(d3, dict) and isinstance(d3.get("per_joint"), dict):
+        out.append("<h2>Against 3D keypoints of " + html.escape(Path(str(
+            d3.get("reference", ""))).name) + "</h2>")
+        out.append(f"<p>{len(d3.get('joints', []))} joints: mean <b>{_num(d3.get('mean_mm'))}"
+                   f" mm</b>; worst frame {_num(d3.get('worst_frame_mm'))} mm; frames over "
+                   f"100 mm: {d3.get('frames_over_100mm')}</p>")
+        out.append(_table(["joint", "mean [mm]", "median [mm]", "p95 [mm]", "max [mm]"],
+                          [[html.escape(str(k))] + [_num(v.get(c)) for c in
+                           ("mean_mm", "median_mm", "p95_mm", "max_mm")]
+                           for k, v in d3["per_joint"].items() if isinstance(v, dict)]))
+    d2 = doc.get("2d")
+    if isinstance(d2, dict) and isinstance(d2.get("cameras"), dict):
+        out.append("<h2>Against 2D detections (confidence &gt; "
+                   f"{html.escape(str(d2.get('threshold')))}, {html.escape(str(d2.get('model')))}"
+                   ")</h2>")
+        out.append(_table(["camera", "median [px]", "mean [px]", "detections"],
+                          [[html.escape(str(k)), _num(v.get("median_px")),
+                            _num(v.get("mean_px")), html.escape(str(v.get("n")))]
+                           for k, v in d2["cameras"].items() if isinstance(v, dict)]))
+    return out
+
+
+def _tracking_section(run_dir: Path, run: dict[str, Any]) -> list[str]:
+    """Passes on rebuilt plates, the body used, and the frames where the person was lost."""
+    import csv
+
+    out: list[str] = []
+    bg = run.get("background")
+    if isinstance(bg, dict):
+        out.append("<h2>Background</h2><p>" + html.escape(str(bg.get("method", ""))) + "</p>")
+        passes = bg.get("passes")
+        if isinstance(passes, list):
+            out.append(_table(["pass", "background", "pose change [mm]"],
+                              [[html.escape(str(q.get("pass"))),
+                                html.escape(str(q.get("background"))),
+                                _num(q.get("change_mm"))] for q in passes
+                               if isinstance(q, dict)]))
+    body = run.get("body")
+    if isinstance(body, dict):
+        over = body.get("overrides", {})
+        out.append("<h2>Body</h2><p>stature " + _num(body.get("height"), 3) + " m"
+                   + (" · " + ", ".join(f"{html.escape(str(k))} {_num(v, 3)} m"
+                                        for k, v in over.items()) if isinstance(over, dict)
+                      and over else "") + "</p>")
+    fc = run_dir / "fitness.csv"
+    if fc.is_file():
+        try:
+            rows = list(csv.DictReader(fc.read_text(encoding="utf-8").splitlines()))
+        except (OSError, UnicodeDecodeError, csv.Error) as exc:
+            raise InputError(f"{fc}: not readable ({exc})") from None
+        lost = [r.get("frame", "?") for r in rows if r.get("lost") in ("1", "1.0")]
+        rec = [r.get("frame", "?") for r in rows if r.get("recovered") in ("1", "1.0")]
+        out.append("<h2>Lost person</h2><p>" + (
+            f"lost in {len(lost)} frame(s): {html.escape(', '.join(lost[:40]))}; re-initialised "
+            f"from the visual hull in {len(rec)}: {html.escape(', '.join(rec[:40]))}"
+            if lost else "never lost (no fitness collapse, never floating)") + "</p>")
     return out

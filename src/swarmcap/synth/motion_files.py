@@ -90,17 +90,9 @@ a longer one is refused."""
 
 
 def _ranges(idx: list[int]) -> str:
-    """``"3-7, 12, 20-21"`` for sorted frame indices."""
-    out: list[str] = []
-    start = prev = idx[0]
-    for i in [*idx[1:], None]:
-        if i is not None and i == prev + 1:
-            prev = i
-            continue
-        out.append(f"{start}" if start == prev else f"{start}-{prev}")
-        if i is not None:
-            start = prev = i
-    return ", ".join(out)
+    from swarmcap.io.frames import ranges_text
+
+    return ranges_text(idx)
 
 
 def fill_ik_gaps(poses: np.ndarray, extra: np.ndarray, fps: float, source: str = "",

@@ -319,6 +319,9 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
                                                                 objective, start, stop, rng)
             t_init = time.perf_counter() - t0
             rows_info = {"auto_init_fitness": float(init_info["fitness"])}
+            if capture.initial_pose is None:  # the subject's own skin, at the pose just found
+                rows_info["skin_learned"] = float(_learn_skin(
+                    extractor, capture, cue_config, initial_pose, start, out))
         else:
             rows_info = {}
         x0 = np.clip(np.asarray(initial_pose, np.float64).reshape(N_DOF), LOWER, UPPER)
@@ -330,6 +333,7 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
             apf = apf_initial_state(x0, n_apf, sigma, rng)
     else:
         rows_info = {}
+        _learn_skin(extractor, capture, cue_config, None, start, out)  # as before the stop
         prev = poses[-1]
         prev2 = poses[-2] if len(poses) > 1 else None
         first = frames[-1] + 1
@@ -462,6 +466,31 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
         raise Interrupted(f"after the last frame ({frames[-1]}), while writing the run files; "
                           "continue with --resume to write them") from None
     return TrackResult(frames, P, rows, timing, out, {"budgets": budgets})
+
+
+def _learn_skin(extractor: Any, capture: Any, cue_config: Any, pose: FloatArray | None,
+                frame: int, out: Path) -> bool:
+    """Learn the skin model at ``pose`` in ``frame`` and keep it in ``out/cache`` (a resumed
+    run loads it: ``pose`` None); True when a model was learned or loaded."""
+    from swarmcap.cues import CueConfig
+    from swarmcap.cues.extractor import learn_skin_from_capture
+    from swarmcap.cues.skin import SkinModel
+
+    path = out / "cache" / "skin_at_initial_pose.npy"
+    cfg = cue_config or CueConfig()
+    skin = None
+    if pose is None:
+        if path.exists():
+            skin = SkinModel.load(path)
+    else:
+        skin = learn_skin_from_capture(extractor, capture, cfg, pose=pose, frame=frame)
+        if skin is not None:
+            skin.save(path)
+    if skin is None:
+        return False
+    extractor.skin = skin
+    extractor.skin.threshold = cfg.skin_threshold
+    return True
 
 
 def _save_masks(out: Path, t: int, cues: Any, names: list[str]) -> None:

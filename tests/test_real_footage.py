@@ -1,0 +1,288 @@
+"""Footage without a clean plate and as users have it: working resolution, rebuilt plates, passes,
+plates of another trial, lost-person recovery, stature, comparisons with others' keypoints."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tomllib
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from swarmcap.body import JOINT_NAMES, joint_positions
+from swarmcap.io.capture import open_capture
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
+
+
+@pytest.fixture(scope="module")
+def capture_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """6 frames of walking, 4 cameras at 320×180, with truth (and clean plates)."""
+    from swarmcap.synth.capture_writer import write_capture
+    from swarmcap.synth.motion import build_motion
+    from swarmcap.synth.render import RenderSettings
+    from swarmcap.synth.rigs import paper_rig
+
+    out = tmp_path_factory.mktemp("real") / "capture"
+    write_capture(out, build_motion("gait", 6, 24.0, seed=5), paper_rig((320, 180)), seed=5,
+                  settings=RenderSettings())
+    return out
+
+
+def _no_plates(capture_dir: Path, dst: Path) -> Path:
+    shutil.copytree(capture_dir, dst)
+    shutil.rmtree(dst / "background")
+    return dst
+
+
+def test_working_resolution_scales_rig_and_frames(capture_dir: Path) -> None:
+    from swarmcap.io.scaled import ScaledCapture, auto_scale, working_capture
+
+    cap = open_capture(capture_dir)
+    assert auto_scale([(1080, 1920)]) == 0.5 and auto_scale([(960, 540)]) == 1.0
+    assert auto_scale([(3840, 2160)]) == 0.25
+    assert working_capture(cap) is cap
+    half = ScaledCapture(cap, 0.5)
+    assert half.frame(0, 1).shape == (90, 160, 3)
+    assert half.background(0).shape == (90, 160, 3)
+    assert half.truth_mask(0, 1).shape == (90, 160)
+    p = np.array([[0.3, 0.2, 1.0]])
+    full = cap.rig[0].project(p)[0]
+    small = half.rig[0].project(p)[0]
+    np.testing.assert_allclose((small + 0.5) * 2 - 0.5, full, atol=1e-9)
+
+
+def test_rebuilt_plates_match_the_clean_plate(capture_dir: Path) -> None:
+    """With the true poses, pixels the grown body never covers take the background's colour."""
+    from swarmcap.cues.rebuild import RebuildConfig, exclusion_shape, plates_from_poses
+
+    cap = open_capture(capture_dir)
+    poses = cap.truth_poses()
+    assert poses is not None
+    big = exclusion_shape(cap.shape, 0.1, 0.2)
+    assert np.all(big.box_hi - big.box_lo > cap.shape.box_hi - cap.shape.box_lo)
+    plates = plates_from_poses(cap, list(range(6)), poses, cap.shape,
+                               RebuildConfig(min_votes=2))
+    for c, (plate, known) in enumerate(plates):
+        clean = cap.background(c).astype(int)
+        assert known.mean() > 0.7
+        err = np.abs(plate.astype(int) - clean).max(axis=2)
+        # footage noise (sigma 2) and blur only, where it was seen
+        assert np.median(err[known]) <= 6
+        truth_any = np.zeros_like(known)
+        for k in range(6):
+            truth_any |= cap.truth_mask(c, k)
+        assert not np.any(truth_any & known & (err > 60)), "the person leaked into a plate"
+
+
+def test_no_plate_means_passes_on_rebuilt_plates(capture_dir: Path, tmp_path: Path) -> None:
+    from swarmcap.track import TrackerConfig, track
+
+    cap = open_capture(_no_plates(capture_dir, tmp_path / "cap"))
+    cfg = TrackerConfig(particles=24, iterations=2, overlay_every=0, background_passes=2,
+                        seed=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = track(cap, cfg, tmp_path / "run", progress=False)
+    doc = tomllib.loads((tmp_path / "run" / "run.toml").read_text())
+    passes = doc["background"]["passes"]
+    assert [p["pass"] for p in passes] == [1, 2]
+    assert "change_mm" in passes[1] and "unknown_background" in passes[1]
+    for name in cap.rig.names:
+        assert (tmp_path / "run" / "background" / "pass2" / f"{name}.png").is_file()
+    assert (tmp_path / "run" / "poses.csv").is_file() and res.poses.shape == (6, 26)
+    assert doc["body"]["height"] == pytest.approx(cap.shape.height)
+    # resuming a finished run gives the same poses without tracking again
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        again = track(cap, cfg, tmp_path / "run", progress=False, resume=True)
+    np.testing.assert_array_equal(again.poses, res.poses)
+
+
+def test_plates_of_another_trial_are_aligned(capture_dir: Path, tmp_path: Path) -> None:
+    """A plate framed a few pixels off is shifted back onto the footage."""
+    import cv2
+
+    from swarmcap.cues.rebuild import align_plate, plates_from_other_run
+
+    cap = open_capture(capture_dir)
+    plate = cap.background(1)
+    shifted = cv2.warpAffine(plate, np.array([[1, 0, 3.0], [0, 1, -2.0]], np.float32),
+                             (plate.shape[1], plate.shape[0]), borderMode=cv2.BORDER_REPLICATE)
+    frames = [cap.frame(1, k) for k in range(6)]
+    back, (dx, dy) = align_plate(shifted, frames)
+    assert dx == pytest.approx(-3.0, abs=0.6) and dy == pytest.approx(2.0, abs=0.6)
+    src = tmp_path / "plates"
+    src.mkdir()
+    for c, name in enumerate(cap.rig.names):
+        cv2.imwrite(str(src / f"{name}.png"), cap.background(c))
+    plates, rep = plates_from_other_run(cap, src)
+    assert len(plates) == 4 and set(rep["shift_px"]) == set(cap.rig.names)
+    from swarmcap.errors import InputError
+
+    (src / "cam02.png").unlink()
+    with pytest.raises(InputError, match="cam02"):
+        plates_from_other_run(cap, src)
+
+
+def test_foot_support_tells_front_from_back(capture_dir: Path) -> None:
+    from types import SimpleNamespace
+
+    from swarmcap.track.init import foot_support
+
+    cap = open_capture(capture_dir)
+    poses = cap.truth_poses()
+    assert poses is not None
+    cues = SimpleNamespace(fg=[cap.truth_mask(c, 3) for c in range(4)], valid=np.ones(4, bool))
+    right = foot_support(cap.rig, cap.shape, cues, poses[3])
+    back = poses[3].copy()
+    back[3] += np.pi
+    assert right > foot_support(cap.rig, cap.shape, cues, back) + 0.1
+
+
+def test_lost_person_detection(capture_dir: Path) -> None:
+    from types import SimpleNamespace
+
+    from swarmcap.track.lost import is_lost
+
+    cap = open_capture(capture_dir)
+    poses = cap.truth_poses()
+    assert poses is not None
+    cues = SimpleNamespace(fg=[cap.truth_mask(c, 2) for c in range(4)], valid=np.ones(4, bool))
+    assert is_lost(poses[2], 1.3, [1.3, 1.31, 1.29], cap.rig, cap.shape, cues) == ""
+    assert is_lost(poses[2], 0.5, [1.3, 1.31, 1.29], cap.rig, cap.shape, cues) == "collapse"
+    up = poses[2].copy()
+    up[2] += 0.6  # the model floats 60 cm up while the silhouettes reach the floor
+    assert is_lost(up, 1.3, [1.3, 1.31, 1.29], cap.rig, cap.shape, cues) == "floating"
+
+
+def test_stature_from_silhouettes(capture_dir: Path) -> None:
+    from types import SimpleNamespace
+
+    from swarmcap.body import shape_from_height
+    from swarmcap.track.body_size import stature_from_silhouettes
+
+    cap = open_capture(capture_dir)
+    poses = cap.truth_poses()
+    assert poses is not None
+    cues = [SimpleNamespace(fg=[cap.truth_mask(c, k) for c in range(4)], valid=np.ones(4, bool))
+            for k in range(6)]
+    st, rep = stature_from_silhouettes(cap, list(range(6)), poses, cap.shape, cues)
+    assert st is not None and abs(st / cap.shape.height - 1) < 0.02, rep
+    # a model 8 % too tall is measured back to about the subject's stature
+    tall = shape_from_height(cap.shape.height * 1.08)
+    st2, _ = stature_from_silhouettes(cap, list(range(6)), poses, tall, cues)
+    assert st2 is not None and st2 < tall.height - 0.05
+
+
+def _trc_of_joints(path: Path, xyz: np.ndarray, fps: float) -> None:
+    from swarmcap.io.markers import write_trc
+
+    write_trc(path, list(JOINT_NAMES), xyz, fps)
+
+
+def test_evaluate_against_keypoints(capture_dir: Path, tmp_path: Path) -> None:
+    """--reference: distances to a keypoint TRC; --reference-2d: to OpenPose JSON files."""
+    from swarmcap.cli import main
+
+    cap = open_capture(capture_dir)
+    truth = cap.truth_poses()
+    assert truth is not None
+    run = tmp_path / "run"
+    assert main(["track", str(capture_dir), "--particles", "30", "--iterations", "3",
+                 "--no-progress", "--overlay-every", "0", "--out", str(run)]) == 0
+    tj = joint_positions(truth, cap.shape)
+    _trc_of_joints(tmp_path / "ref.trc", tj, cap.info.fps)
+    # OpenPose BODY_25 JSON of the true joints, one folder per camera, names as Pose2Sim's
+    from swarmcap.evaluate.reference import KEYPOINT_MODELS
+
+    idx = KEYPOINT_MODELS["body25"]
+    for cam in cap.rig:
+        d = tmp_path / "pose" / f"{cam.name}_json"
+        d.mkdir(parents=True)
+        for k in range(6):
+            kp = np.zeros((25, 3))
+            uv = cam.project(tj[k])
+            for n, i in idx.items():
+                if n in JOINT_NAMES:
+                    kp[i] = (*uv[JOINT_NAMES.index(n)], 0.9)
+            (d / f"{cam.name}_{k:012d}_keypoints.json").write_text(json.dumps(
+                {"people": [{"pose_keypoints_2d": kp.ravel().tolist()}]}))
+    assert main(["evaluate", str(run), "--reference", str(tmp_path / "ref.trc"),
+                 "--reference-2d", str(tmp_path / "pose"), "--keypoints", "body25"]) == 0
+    doc = json.loads((run / "reference.json").read_text())
+    d3, d2 = doc["3d"], doc["2d"]
+    assert d3["frames_compared"] == 6 and 0 < d3["mean_mm"] < 120
+    assert set(d3["per_joint"]) >= {"LHip", "RKnee", "LWrist"}
+    assert set(d2["cameras"]) == set(cap.rig.names)
+    assert all(v["n"] > 0 and v["median_px"] < 20 for v in d2["cameras"].values())
+    # the run's own joints as reference: zero
+    from swarmcap.evaluate.reference import run_joints
+
+    _, oj, _ = run_joints(run)
+    _trc_of_joints(tmp_path / "self.trc", oj, cap.info.fps)
+    assert main(["evaluate", str(run), "--reference", str(tmp_path / "self.trc")]) == 0
+    assert json.loads((run / "reference.json").read_text())["3d"]["mean_mm"] < 0.01
+
+
+def test_pose2sim_trial_from_its_folder_reaches_the_tracker(tmp_path: Path) -> None:
+    """The acceptance layout opens, works at half resolution, and its first frame's cues hold
+    the person (the rest is benchmarks/bench_real.py)."""
+    p2s = SHARED / "pose2sim_demo"
+    if not p2s.is_dir():
+        pytest.skip(f"shared data not available: {p2s}")
+    from swarmcap.io.scaled import working_capture
+
+    (tmp_path / "Session" / "calibration").mkdir(parents=True)
+    shutil.copy(p2s / "calibration" / "Calib_qualisys.toml", tmp_path / "Session" / "calibration")
+    (tmp_path / "Session" / "balancing_trial").mkdir()
+    (tmp_path / "Session" / "balancing_trial" / "videos").symlink_to(
+        p2s / "balancing_trial" / "videos")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cap = working_capture(open_capture(tmp_path / "Session" / "balancing_trial"))
+    assert cap.scale == 0.5 and [c.size for c in cap.rig][2] == (544, 960)
+    assert cap.frame(0, 5).shape == (960, 540, 3)
+    assert cap.info.height_source == "default"
+
+
+def test_pose2sim_trial_tracked_at_reduced_size(tmp_path: Path) -> None:
+    """`swarmcap track Session/balancing_trial` as a user runs it, at a reduced budget and 5
+    frames: passes on rebuilt plates, then `evaluate --reference/--reference-2d`."""
+    import subprocess
+    import sys
+
+    p2s = SHARED / "pose2sim_demo"
+    if not p2s.is_dir():
+        pytest.skip(f"shared data not available: {p2s}")
+    session = tmp_path / "Session"
+    (session / "calibration").mkdir(parents=True)
+    shutil.copy(p2s / "calibration" / "Calib_qualisys.toml", session / "calibration")
+    (session / "balancing_trial").mkdir()
+    (session / "balancing_trial" / "videos").symlink_to(p2s / "balancing_trial" / "videos")
+    exe = str(Path(sys.executable).parent / "swarmcap")
+    run = tmp_path / "run"
+    p = subprocess.run([exe, "track", str(session / "balancing_trial"), "--frames", "0:5",
+                        "--particles", "40", "--iterations", "3", "--no-progress",
+                        "--overlay-every", "2", "--save-masks", "--out", str(run)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert "cam01.mp4 → cam_01" in p.stderr  # the pairing is said once
+    doc = tomllib.loads((run / "run.toml").read_text())
+    assert doc["capture"]["work_scale"] == 0.5
+    assert len(doc["background"]["passes"]) >= 2
+    assert len(list((run / "masks" / "cam_01").glob("*.png"))) == 5
+    assert (run / "overlays" / "000000.png").is_file()
+    trc = p2s / "balancing_trial" / "pose3d_pose2sim_triangulated" / \
+        "S00_P00_T01_BalancingTrial_0-100.trc"
+    p = subprocess.run([exe, "evaluate", str(run), "--reference", str(trc), "--reference-2d",
+                        str(p2s / "balancing_trial" / "pose2d_openpose_body25b")],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    ref = json.loads((run / "reference.json").read_text())
+    assert ref["3d"]["frames_compared"] == 5 and ref["2d"]["model"] == "body25b"
+    # a tiny budget on 5 frames: on the person, not yet accurate
+    assert ref["3d"]["mean_mm"] < 250
