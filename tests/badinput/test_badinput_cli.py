@@ -401,6 +401,33 @@ CASES: list[Case] = [
          ("evaluation.json",), out=lambda c: c.tmp / "run"),
     Case("report-corrupt-run-toml", lambda c: ["report", str(_corrupt(c, "run.toml"))],
          ("run.toml",), out=lambda c: c.tmp / "run"),
+    Case("evaluate-reference-garbage", lambda c: ["evaluate", str(c.copy_run()), "--reference",
+                                                  str(c.write("k.trc", "PathFileType\t4\n"))],
+         ("k.trc",), out=lambda c: c.tmp / "run"),
+    Case("evaluate-reference-2d-garbage", lambda c: ["evaluate", str(c.copy_run()),
+                                                     "--reference-2d", str(_bad_openpose(c))],
+         ("cam01.0000.json",), out=lambda c: c.tmp / "run"),
+    Case("evaluate-reference-2d-missing", lambda c: ["evaluate", str(c.copy_run()),
+                                                     "--reference-2d", str(c.tmp / "nope")],
+         ("nope",), out=lambda c: c.tmp / "run"),
+    Case("evaluate-keypoints-model", lambda c: ["evaluate", str(c.copy_run()),
+                                                "--reference-2d", str(c.tmp), "--keypoints",
+                                                "body99"], ("--keypoints",),
+         out=lambda c: c.tmp / "run"),
+    Case("pose2sim-config-corrupt", lambda c: _track(c, cap=_pose2sim_trial(
+        c, config="[project\nframe_rate = ")), ("Config.toml",)),
+    Case("pose2sim-config-height", lambda c: _track(c, cap=_pose2sim_trial(
+        c, config="[project]\nparticipant_height = 17.5\n")), ("participant_height",)),
+    Case("pose2sim-two-calibrations", lambda c: _track(c, cap=_pose2sim_trial(c, two=True)),
+         ("--calibration",)),
+    Case("pose2sim-video-count", lambda c: _track(c, cap=_pose2sim_trial(c, drop=True)),
+         ("2 video",)),
+    Case("capture-video-unopenable", lambda c: _track(c, cap=_pose2sim_trial(c, bad=True)),
+         ("cam02.mp4",)),
+    Case("track-background-from-missing", lambda c: _track(c, "--background-from",
+                                                          str(c.tmp / "nope")), ("nope",)),
+    Case("track-floor-z-inf", lambda c: _track(c, "--floor-z", "inf"), ("--floor-z",)),
+    Case("track-work-scale", lambda c: _track(c, "--work-scale", "3"), ("--work-scale",)),
     # ---------------------------------------------------------------- calib
     Case("calib-show-missing", lambda c: ["calib", "show", str(c.tmp / "no.toml"), "--no-png"],
          ("no.toml",)),
@@ -433,6 +460,42 @@ CASES: list[Case] = [
          ("--frames",)),
     Case("demo-size", lambda c: ["demo", "--size", "axb", "--out", str(c.out)], ("--size",)),
 ]
+
+
+def _bad_openpose(c: Ctx) -> Path:
+    d = c.tmp / "pose" / "cam01_json"
+    d.mkdir(parents=True)
+    (d / "cam01.0000.json").write_text('{"people": [{"pose_keypoints_2d": [1, 2')
+    for cam in ("cam02", "cam03"):
+        (c.tmp / "pose" / f"{cam}_json").mkdir()
+        (c.tmp / "pose" / f"{cam}_json" / f"{cam}.0000.json").write_text('{"people": []}')
+    return c.tmp / "pose"
+
+
+def _pose2sim_trial(c: Ctx, config: str | None = None, two: bool = False, drop: bool = False,
+                    bad: bool = False) -> Path:
+    """The tiny capture as a Pose2Sim session: calibration/Calib_x.toml + Trial/videos/."""
+    import cv2
+
+    session = c.tmp / "Session"
+    (session / "calibration").mkdir(parents=True)
+    shutil.copy(c.cap / "calibration.toml", session / "calibration" / "Calib_board.toml")
+    if two:
+        shutil.copy(c.cap / "calibration.toml", session / "calibration" / "Calib_scene.toml")
+    trial = session / "Trial"
+    (trial / "videos").mkdir(parents=True)
+    cams = ["cam01", "cam02", "cam03"]
+    for cam in cams[:2] if drop else cams:
+        w = cv2.VideoWriter(str(trial / "videos" / f"{cam}.mp4"),
+                            cv2.VideoWriter_fourcc(*"mp4v"), 24.0, (96, 64))
+        for k in range(3):
+            w.write(cv2.imread(str(c.cap / "images" / cam / f"{k:06d}.png")))
+        w.release()
+    if bad:
+        (trial / "videos" / "cam02.mp4").write_bytes(b"\x00\x00\x00\x18ftypmp42" + b"\x01" * 400)
+    if config is not None:
+        (session / "Config.toml").write_text(config)
+    return trial
 
 
 def _mkdir(p: Path) -> Path:

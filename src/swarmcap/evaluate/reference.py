@@ -221,7 +221,8 @@ def compare_2d(run_dir: Path, detections: Path, threshold: float = 0.3,
     if not folders:
         raise InputError(f"{detections}: no OpenPose JSON files (expected <camera>_json/ "
                          "folders of per-frame .json files)")
-    pairs, _ = match_cameras(cap.rig.names, folders, str(detections))
+    pairs, _ = match_cameras(cap.rig.names, folders, str(detections),
+                             what="folder(s) of JSON files")
     frame_idx = {int(f): i for i, f in enumerate(frames)}
     out: dict[str, Any] = {"cameras": {}, "threshold": threshold}
     all_d: list[float] = []

@@ -103,7 +103,8 @@ def _image_folders(folder: Path) -> list[Path]:
 
 
 def match_cameras(names: Sequence[str], files: Sequence[Path], where: str,
-                  regex: str | None = None) -> tuple[list[tuple[str, Path]], str | None]:
+                  regex: str | None = None, what: str = "video(s) or image folder(s)",
+                  ) -> tuple[list[tuple[str, Path]], str | None]:
     """Pair calibrated cameras with footage files (see the module docstring).
 
     Returns
@@ -114,7 +115,7 @@ def match_cameras(names: Sequence[str], files: Sequence[Path], where: str,
         The pairing, when it was not by exact name (for a warning).
     """
     if len(files) != len(names):
-        raise InputError(f"{where}: {len(files)} video(s) or image folder(s) "
+        raise InputError(f"{where}: {len(files)} {what} "
                          f"({', '.join(p.name for p in files) or 'none'}) for {len(names)} "
                          f"calibrated camera(s) ({', '.join(names)})")
     stems = [p.stem if p.suffix.lower() in VIDEO_EXTENSIONS else p.name for p in files]
@@ -145,7 +146,8 @@ def match_cameras(names: Sequence[str], files: Sequence[Path], where: str,
         pairs = list(zip(sorted(names), sorted(files), strict=True))
         order = {n: i for i, n in enumerate(names)}
         pairs.sort(key=lambda t: order[t[0]])
-    note = (f"{where}: video names differ from the calibration's camera names; paired "
+    note = (f"{where}: {what.split('(')[0].strip()} names differ from the calibration's camera "
+            "names; paired "
             f"{how}: " + ", ".join(f"{p.name} → {n}" for n, p in pairs))
     return pairs, note
 
