@@ -189,7 +189,8 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]
                 shutil.rmtree(run)
             t0 = time.perf_counter()
             swarmcap("track", str(session / "balancing_trial"), "--seed", str(s), "--out",
-                     str(run), "--save-masks", "--overlay-every", "1", "--no-progress",
+                     str(run), "--save-masks", "--overlay-every", "1", "--overlay-videos",
+                     "--no-progress",
                      log=work / f"balancing_seed{s}.log")
             wall = time.perf_counter() - t0
             swarmcap("evaluate", str(run), "--reference", str(TRC), "--reference-2d",

@@ -166,18 +166,23 @@ def column_mask(camera: Any, pose: NDArray[np.float64], half_width: float, z0: f
 
 class PlateCapture:
     """``capture`` whose :meth:`background` returns the given plates (one per camera),
-    resized to the camera's image size when they differ."""
+    resized to the camera's image size when they differ; and, when ``shape`` is given, whose
+    body is that one (a body estimated from the footage)."""
 
-    def __init__(self, capture: Any, plates: Sequence[U8]) -> None:
-        if len(plates) != len(capture.rig):
+    def __init__(self, capture: Any, plates: Sequence[U8] | None, shape: Any = None) -> None:
+        if plates is not None and len(plates) != len(capture.rig):
             raise ValueError(f"PlateCapture: {len(plates)} plates for {len(capture.rig)} cameras")
         self.base = capture
-        self.plates = list(plates)
+        self.plates = list(plates) if plates is not None else None
+        if shape is not None:
+            self.shape = shape
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.base, name)
 
     def background(self, cam: int | str) -> U8 | None:
+        if self.plates is None:
+            return self.base.background(cam)  # type: ignore[no-any-return]
         c = self.base.rig.names.index(cam) if isinstance(cam, str) else int(cam)
         plate = self.plates[c]
         w, h = self.base.rig[c].size

@@ -323,3 +323,66 @@ def floor_from_feet(capture: Any, frames: Sequence[int], poses: FloatArray, shap
     return float(np.median(vals)), {"measures": len(vals), "spread": float(q3 - q1),
                                     "per_camera": {k: float(np.median(v))
                                                    for k, v in per_cam.items()}}
+
+
+HEIGHT_GRID = (1.50, 1.55, 1.60, 1.65, 1.70, 1.75, 1.80, 1.85, 1.90, 1.95)
+"""Statures [m] :func:`stature_by_tracking` tries first (then ±2.5 cm around the best)."""
+
+
+def stature_by_tracking(capture: Any, config: Any, out_dir: Any, frames: int = 12,
+                        heights: Sequence[float] = HEIGHT_GRID, cue_config: Any = None,
+                        fitness_config: Any = None, progress: bool = False,
+                        ) -> tuple[float, dict[str, Any]]:
+    """The stature whose body the tracker fits best over the first ``frames`` frames.
+
+    For every candidate stature the body is built at de Leva's proportions, and the frames
+    are tracked from scratch with it (automatic initial pose, the run's tracker settings, one
+    pass on the capture's plates); the candidate with the highest mean fitness wins, then
+    ±2.5 cm around it are tried.  Re-tracking matters: refining poses tracked with one body
+    favours that body (the poses have adapted to it), while a fresh track lets every body find
+    its own poses.  Runs are kept in ``out_dir/<height>/``.
+
+    Returns
+    -------
+    height : float
+        [m].
+    report : dict
+        ``scores`` (stature → mean fitness), ``frames``.
+    """
+    from dataclasses import replace
+    from pathlib import Path
+
+    from swarmcap.cues.rebuild import PlateCapture
+    from swarmcap.track.loop import track
+
+    out = Path(out_dir)
+    start = int(config.start)
+    stop = min(int(capture.n_frames), start + int(frames))
+    cfg = replace(config, start=start, stop=stop, overlay_every=0, overlay_videos=False,
+                  background_passes=1, save_masks=False, work_scale=1.0)
+    scores: dict[float, float] = {}
+    info = capture.info
+
+    def score(h: float) -> float:
+        h = round(float(h), 4)
+        if h in scores:
+            return scores[h]
+        shape = shape_from_height(h, info.mass, info.sex)
+        run = out / f"{h:.3f}"
+        res = track(PlateCapture(capture, None, shape), cfg, run, progress=progress,
+                    resume=(run / "checkpoint.npz").exists(), force=run.exists(),
+                    cue_config=cue_config, fitness_config=fitness_config,
+                    label=f"stature {h:.3f} m")
+        f = [r.get("fitness_final", np.nan) for r in res.fitness_rows]
+        scores[h] = float(np.nanmean(f)) if f else -np.inf
+        return scores[h]
+
+    for h in heights:
+        score(h)
+    best = max(scores, key=lambda h: scores[h])
+    for h in (best - 0.025, best + 0.025):
+        if 0.5 <= h <= 2.5:
+            score(h)
+    best = max(scores, key=lambda h: scores[h])
+    return best, {"scores": {f"{h:.3f}": v for h, v in sorted(scores.items())},
+                  "frames": [start, stop]}

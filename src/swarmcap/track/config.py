@@ -60,6 +60,9 @@ class TrackerConfig(_DictMixin):
         Detect a lost person (fitness collapse, or both feet high above the floor while the
         silhouettes reach it) and re-initialise from the visual hull
         (:mod:`swarmcap.track.lost`); marked in ``fitness.csv`` (``lost``, ``recovered``).
+    estimate_body : bool
+        When the capture does not state the subject's stature, search it in the passes
+        (:func:`swarmcap.track.body_size.stature_by_tracking`); ``run.toml`` ``[body]``.
     background_passes : int
         Without a clean plate: at most this many passes, each on plates rebuilt from the
         previous pass's poses (:mod:`swarmcap.track.passes`); 1 = the temporal median only.
@@ -89,6 +92,7 @@ class TrackerConfig(_DictMixin):
     overlay_videos: bool = False
     floor_z: float = 0.0
     recover_lost: bool = True
+    estimate_body: bool = True
     background_passes: int = 3
     background_tol_mm: float = 10.0
     glpso: GLPSOConfig = field(default_factory=GLPSOConfig)

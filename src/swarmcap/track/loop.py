@@ -398,6 +398,15 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
                         capture.rig, capture.shape, cues, objective, rng,
                         floor_z=config.floor_z)
                     row.update(lost)
+                    if not lost["recovered"] and config.method == "glpso":
+                        from swarmcap.track.lost import recover_limbs
+
+                        est, f_new, fixed = recover_limbs(est, row["fitness_final"],
+                                                          capture.rig, capture.shape, cues,
+                                                          objective, rng)
+                        row["limbs_recovered"] = float(len(fixed))
+                        if fixed:
+                            row["fitness_final"] = f_new
                 row["evaluations"] = float(objective.evaluations - e0)
                 row["fitness_s"] = objective.seconds - s0
                 row["cues_s"] = ft_cues

@@ -80,3 +80,68 @@ def check_and_recover(pose: FloatArray, fitness: float, recent: Sequence[float],
     if np.isfinite(f_new) and f_new > fitness:
         return new, {"lost": 1.0, "recovered": 1.0, "fitness_recovered": f_new}
     return pose, {"lost": 1.0, "recovered": 0.0}
+
+
+LIMB_SEGMENTS = {"arm_l": ("forearm_l", "upper_arm_l"), "arm_r": ("forearm_r", "upper_arm_r"),
+                 "leg_l": ("shin_l", "thigh_l"), "leg_r": ("shin_r", "thigh_r")}
+"""Each limb and its (distal, proximal) cuboids."""
+LIMB_DOFS = {"arm_l": ("shoulder_l_flexion", "shoulder_l_abduction", "shoulder_l_rotation",
+                       "elbow_l_flexion"),
+             "arm_r": ("shoulder_r_flexion", "shoulder_r_abduction", "shoulder_r_rotation",
+                       "elbow_r_flexion"),
+             "leg_l": ("hip_l_flexion", "hip_l_abduction", "hip_l_rotation", "knee_l_flexion"),
+             "leg_r": ("hip_r_flexion", "hip_r_abduction", "hip_r_rotation", "knee_r_flexion")}
+LIMB_SUPPORT = 0.35
+"""A limb whose distal cuboid has less of its pixels on the foreground than this (mean over
+the valid views) is lost."""
+
+
+def limb_support(rig: Any, shape: Any, cues: Any, pose: FloatArray) -> dict[str, float]:
+    """Per limb: the share of its distal cuboid's projected pixels (forearm with the hand,
+    shin with the foot's height) that lie on the foreground, averaged over valid views."""
+    from swarmcap.cues.skin import project_cuboids, segment_masks
+
+    out: dict[str, float] = {}
+    valid = np.flatnonzero(np.asarray(cues.valid))
+    proj = {int(c): project_cuboids(rig[int(c)], pose, shape) for c in valid}
+    for limb, (distal, _) in LIMB_SEGMENTS.items():
+        vals = []
+        for c in valid:
+            m = segment_masks(rig[int(c)], pose, shape, (distal,), proj[int(c)])
+            area = int(m.sum())
+            if area >= 9:
+                fg = np.asarray(cues.fg[int(c)])[: m.shape[0], : m.shape[1]]
+                vals.append(float((fg & m).sum()) / area)
+        out[limb] = float(np.mean(vals)) if vals else 1.0
+    return out
+
+
+def recover_limbs(pose: FloatArray, fitness: float, rig: Any, shape: Any, cues: Any,
+                  objective: Any, rng: np.random.Generator, particles: int = 60,
+                  iterations: int = 10) -> tuple[FloatArray, float, list[str]]:
+    """Search again, over their whole joint ranges, the limbs that lie off the silhouettes.
+
+    For each limb below :data:`LIMB_SUPPORT`: a PSO over its 4 DOF, the swarm drawn uniformly
+    in the joint limits (the current pose kept as one particle), scored in full mode; the
+    result replaces the limb when the full fitness improves.  Returns the pose, its fitness
+    and the limbs that were replaced.
+    """
+    from swarmcap.body import DOF, LOWER, UPPER
+    from swarmcap.optim import PSO
+
+    support = limb_support(rig, shape, cues, pose)
+    fixed: list[str] = []
+    for limb, s in support.items():
+        if s >= LIMB_SUPPORT:
+            continue
+        idx = np.array([DOF[n] for n in LIMB_DOFS[limb]])
+        mask = np.zeros(len(pose), bool)
+        mask[idx] = True
+        x0 = np.repeat(np.asarray(pose, np.float64)[None], particles, axis=0)
+        x0[1:, idx] = rng.uniform(LOWER[idx], UPPER[idx], (particles - 1, len(idx)))
+        pso = PSO(x0, LOWER, UPPER, mask=mask, rng=rng)
+        pso.run(objective, iterations, "full")
+        if float(pso.best_f) > fitness:
+            pose, fitness = np.asarray(pso.best_x, np.float64), float(pso.best_f)
+            fixed.append(limb)
+    return pose, fitness, fixed

@@ -102,6 +102,8 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
     result: Any = None
     pose0 = initial_pose
     loaded: Any = None
+    shape = work.shape
+    body_report: dict[str, Any] | None = None
     for k in range(1, config.background_passes + 1):
         pdir = out / "passes" / str(k)
         cap_k = work
@@ -111,13 +113,22 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
             bg_dir = out / "background" / f"pass{k}"
             loaded = _load_plates(bg_dir, names) if resume else None
             if loaded is None:
-                plates = plates_from_poses(work, result.frames, result.poses, work.shape,
+                plates = plates_from_poses(work, result.frames, result.poses, shape,
                                            RebuildConfig(floor_z=config.floor_z))
                 unknown = {n: float(np.mean(~kn)) for n, (_, kn) in zip(names, plates,
                                                                          strict=True)}
                 _save_plates(bg_dir, names, plates)
                 loaded = [p for p, _ in plates]
-            cap_k = PlateCapture(work, loaded)
+            if k == 2 and config.estimate_body and work.info.height_source == "default":
+                # the stature the tracker fits best, on the first rebuilt plates
+                from swarmcap.body import shape_from_height
+                from swarmcap.track.body_size import stature_by_tracking
+
+                height, body_report = stature_by_tracking(
+                    PlateCapture(work, loaded), inner, out / "body",
+                    cue_config=cue_config, fitness_config=fitness_config, progress=progress)
+                shape = shape_from_height(height, work.info.mass, work.info.sex)
+            cap_k = PlateCapture(work, loaded, shape)
         done = (pdir / "run.toml").is_file()
         if done and resume:
             from swarmcap.io.poses import read_poses_csv
@@ -136,7 +147,7 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
         if unknown:
             rec["unknown_background"] = unknown
         if prev is not None:
-            rec["change_mm"] = pose_change_mm(prev, result.poses, work.shape)
+            rec["change_mm"] = pose_change_mm(prev, result.poses, shape)
         history.append(rec)
         if prev is not None and rec["change_mm"] < config.background_tol_mm:
             break
@@ -153,10 +164,15 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
     timing = {"total_s": total, "frames": float(len(result.frames)),
               "passes": float(len(history)),
               "s_per_frame": total / max(1, len(result.frames))}
-    write_run_toml(out, work, config, timing, rng_seed=config.seed, cue_config=cue_config,
-                   fitness_config=fitness_config, extra={"background": {
-                       "passes": history, "final_pass": int(history[-1]["pass"]),
-                       "method": "rebuilt from the tracked poses (no clean plate)"}})
+    extra: dict[str, Any] = {}
+    if body_report is not None:
+        extra["body_estimate"] = {"method": "stature re-tracked over the first frames, best "
+                                  "mean fitness (de Leva proportions)",
+                                  "height_m": float(shape.height), **body_report}
+    extra["background"] = {"passes": history, "final_pass": int(history[-1]["pass"]),
+                           "method": "rebuilt from the tracked poses (no clean plate)"}
+    write_run_toml(out, PlateCapture(work, None, shape), config, timing, rng_seed=config.seed,
+                   cue_config=cue_config, fitness_config=fitness_config, extra=extra)
     from swarmcap.track.loop import TrackResult
 
     res = TrackResult(list(result.frames), np.asarray(result.poses), [], timing, out,
@@ -164,7 +180,7 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
     if config.overlay_every or config.overlay_videos:
         from swarmcap.report.overlay import write_overlays
 
-        final = PlateCapture(work, loaded) if loaded is not None else work
+        final = PlateCapture(work, loaded, shape)
         write_overlays(final, res.frames, res.poses, out / "overlays", config.overlay_every,
                        videos=config.overlay_videos)
     return res
