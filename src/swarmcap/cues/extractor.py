@@ -291,6 +291,7 @@ class CueExtractor:
         ``given_foreground``); set by :meth:`from_capture`."""
         self.timings: dict[str, list[float]] = defaultdict(list)
         self._unreadable: dict[tuple[int, int], str] = {}
+        self.skin_region_segments: tuple[str, ...] = tuple(SKIN_REGION_SEGMENTS)
 
     # ------------------------------------------------------------------ building
     @classmethod
@@ -460,12 +461,14 @@ class CueExtractor:
         return self._dilated(c, self.model_mask(c, pose))
 
     def skin_region(self, c: int, pose: np.ndarray | None) -> NDArray[np.bool_] | None:
-        """Where skin can be: the projected head, upper arms and forearms of ``pose``,
-        dilated by ``prior_px``; None without pose/rig/shape."""
+        """Where skin can be: the projected head, upper arms and forearms of ``pose``
+        (:attr:`skin_region_segments`; the torso too for a bare-chested subject), dilated by
+        ``prior_px``; None without pose/rig/shape."""
         if pose is None or self.rig is None or self.shape is None:
             return None
         return self._dilated(c, segment_masks(self.rig[c], pose, self.shape,
-                                              SKIN_REGION_SEGMENTS, self.projected(c, pose)))
+                                              self.skin_region_segments,
+                                              self.projected(c, pose)))
 
     def _dilated(self, c: int, m: NDArray[np.bool_] | None) -> NDArray[np.bool_] | None:
         if m is None:
@@ -851,3 +854,43 @@ def learn_skin_from_capture(ext: CueExtractor, capture: Any, cfg: CueConfig,
         return SkinModel.learn(imgs, sk, ns, cfg.skin_min_bin_frac, cfg.skin_threshold)
     except ValueError:
         return None
+
+
+BARE_SEGMENTS = ("torso", "upper_arm_l", "upper_arm_r")
+"""Segments that may be bare skin (a bare torso, short sleeves) besides the forearms."""
+BARE_SHARE = 0.5
+"""A segment is bare when at least this share of its foreground pixels is skin-coloured."""
+
+
+def bare_segments(ext: CueExtractor, capture: Any, pose: Any, frame: int,
+                  ) -> tuple[str, ...]:
+    """Which of :data:`BARE_SEGMENTS` show skin at ``pose`` in ``frame``: the share of the
+    segment's projected pixels on the foreground whose back-projected skin probability reaches
+    the model's threshold, pooled over the cameras, is at least :data:`BARE_SHARE`."""
+    from swarmcap.cues.background import extract_foreground
+
+    if ext.rig is None or ext.shape is None or pose is None:
+        return ()
+    hits = dict.fromkeys(BARE_SEGMENTS, 0)
+    tots = dict.fromkeys(BARE_SEGMENTS, 0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CueWarning)
+        for c in range(len(ext.models)):
+            m = ext.models[c]
+            if m is None:
+                continue
+            try:
+                img = ext.check_image(c, frame, capture.frame(c, frame))
+            except Exception:  # noqa: BLE001 - an unreadable frame tells nothing
+                continue
+            if img is None:
+                continue
+            fg = np.ones(m.shape, bool) if m.subtractor is not None else extract_foreground(
+                img, m, ext.config.fg, ext.prior(c, pose), model_mask=ext.model_mask(c, pose))[0]
+            skin = ext.skin.probability(img) >= ext.skin.threshold
+            for seg in BARE_SEGMENTS:
+                sm = segment_masks(ext.rig[c], pose, ext.shape, (seg,), ext.projected(c, pose))
+                on = sm & fg
+                tots[seg] += int(on.sum())
+                hits[seg] += int((on & skin).sum())
+    return tuple(s for s in BARE_SEGMENTS if tots[s] > 50 and hits[s] >= BARE_SHARE * tots[s])

@@ -275,13 +275,15 @@ def trc_text(names: Sequence[str], xyz: FloatArray, fps: float, first_frame: int
     buf.write("DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
               "OrigDataStartFrame\tOrigNumFrames\n")
     buf.write(f"{fps:g}\t{fps:g}\t{T}\t{M}\tm\t{fps:g}\t{first_frame}\t{T}\n")
-    buf.write("Frame#\tTime\t" + "\t\t\t".join(names) + "\t\t\n")
+    # every name followed by three tabs, as OpenSim and Pose2Sim write it (Pose2Sim's marker
+    # augmenter counts the cells of this line)
+    buf.write("Frame#\tTime\t" + "".join(f"{n}\t\t\t" for n in names) + "\n")
     buf.write("\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, M + 1)) + "\n")
     buf.write("\n")
     f = _world_to_y_up(arr)
     for t in range(T):
         vals = "\t".join(_fmt(float(v)) for v in f[t].ravel())
-        buf.write(f"{first_frame + t}\t{t / fps:.6f}\t{vals}\n")
+        buf.write(f"{first_frame + t}\t{(first_frame - 1 + t) / fps:.6f}\t{vals}\n")
     return buf.getvalue()
 
 
@@ -300,7 +302,9 @@ def write_trc(path: str | os.PathLike[str], names: Sequence[str], xyz: FloatArra
     fps : float
         Frame rate [Hz].
     first_frame : int
-        Number written in the ``Frame#`` column of the first row.
+        Number written in the ``Frame#`` column of the first row: 1-based, as OpenSim and
+        Pose2Sim write it, so capture frame ``k`` is ``Frame# k + 1`` and its ``Time`` is
+        ``k / fps`` (``(Frame# − 1) / fps``).
 
     Notes
     -----
@@ -697,7 +701,7 @@ def _c3d_markers(p: Path, c: Any, layout: _C3dLayout, up_axis: str | None,
 
 
 def write_c3d(path: str | os.PathLike[str], names: Sequence[str], xyz: FloatArray,
-              fps: float) -> None:
+              fps: float, first_frame: int = 0) -> None:
     """Write marker positions as a C3D file (mm, Z up) with ezc3d, atomically.
 
     Parameters
@@ -709,6 +713,9 @@ def write_c3d(path: str | os.PathLike[str], names: Sequence[str], xyz: FloatArra
         World Z-up positions [m]; NaN samples are stored as zeros with residual -1.
     fps : float
         Frame rate [Hz].
+    first_frame : int
+        Capture frame (0-based) of the first sample: the header's first frame is
+        ``first_frame + 1`` (C3D numbers frames from 1), as is ``TRIAL:ACTUAL_START_FIELD``.
 
     Notes
     -----
@@ -734,6 +741,8 @@ def write_c3d(path: str | os.PathLike[str], names: Sequence[str], xyz: FloatArra
     c["data"]["points"] = pts
     c["data"]["meta_points"]["residuals"] = res
     c["data"]["meta_points"]["camera_masks"] = np.zeros((7, M, T), dtype=bool)
+    c["header"]["points"]["first_frame"] = int(first_frame)  # ezc3d: 0-based here
+    c.add_parameter("TRIAL", "ACTUAL_START_FIELD", [int(first_frame) + 1, 0])
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".c3d", dir=p.parent)

@@ -283,6 +283,23 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
                          "to start again there)")
     prepare_folder(out, force=force, resume=ck is not None, ours=RUN_FOLDER_MARKERS,
                    kind="run folder")
+    if (not label and config.estimate_body and config.stop != config.start
+            and getattr(capture.info, "height_source", "") == "default"):
+        # a subject of unknown stature, one pass (the plates are given): search the body first
+        from dataclasses import replace as _rep
+
+        from swarmcap.body import shape_from_height
+        from swarmcap.cues.rebuild import PlateCapture
+        from swarmcap.track.body_size import stature_by_tracking
+
+        height, body_rep = stature_by_tracking(
+            capture, _rep(config, work_scale=1.0), out / "body", cue_config=cue_config,
+            fitness_config=fitness_config, progress=progress)
+        capture = PlateCapture(capture, None, shape_from_height(height, capture.info.mass,
+                                                                capture.info.sex))
+        record = {**(record or {}), "body_estimate": {
+            "method": "stature re-tracked over the first frames, best mean fitness (de Leva "
+                      "proportions)", "height_m": float(height), **body_rep}}
     if config.threads is not None:
         numba.set_num_threads(max(1, min(int(config.threads),
                                          int(numba.config.NUMBA_NUM_THREADS))))  # type: ignore[attr-defined]
@@ -322,6 +339,13 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
             if capture.initial_pose is None:  # the subject's own skin, at the pose just found
                 rows_info["skin_learned"] = float(_learn_skin(
                     extractor, capture, cue_config, initial_pose, start, out))
+                bare = _bare_skin(extractor, capture, initial_pose, start, out)
+                if bare:
+                    engine, objective, fitness_config = _with_skin_segments(
+                        engine, fitness_config, rig, shape, config, bare)
+                    extractor.skin_region_segments = (*extractor.skin_region_segments,
+                                                      *(b for b in bare if b == "torso"))
+                rows_info["bare_segments"] = float(len(bare))
         else:
             rows_info = {}
         x0 = np.clip(np.asarray(initial_pose, np.float64).reshape(N_DOF), LOWER, UPPER)
@@ -334,6 +358,12 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     else:
         rows_info = {}
         _learn_skin(extractor, capture, cue_config, None, start, out)  # as before the stop
+        bare = _bare_skin(extractor, capture, None, start, out)
+        if bare:
+            engine, objective, fitness_config = _with_skin_segments(
+                engine, fitness_config, rig, shape, config, bare)
+            extractor.skin_region_segments = (*extractor.skin_region_segments,
+                                              *(b for b in bare if b == "torso"))
         prev = poses[-1]
         prev2 = poses[-2] if len(poses) > 1 else None
         first = frames[-1] + 1
@@ -463,7 +493,7 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
     }
     try:
         write_poses_csv(out / "poses.csv", P, frames=frames)
-        write_marker_files(out, P, shape, fps)
+        write_marker_files(out, P, shape, fps, first_frame=frames[0] if frames else start)
         write_fitness_csv(out / "fitness.csv", rows)
         write_run_toml(out, capture, config, timing, rng_seed=config.seed,
                        cue_config=cue_config, fitness_config=fitness_config, extra=record)
@@ -475,6 +505,38 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
         raise Interrupted(f"after the last frame ({frames[-1]}), while writing the run files; "
                           "continue with --resume to write them") from None
     return TrackResult(frames, P, rows, timing, out, {"budgets": budgets})
+
+
+def _bare_skin(extractor: Any, capture: Any, pose: FloatArray | None, frame: int,
+               out: Path) -> tuple[str, ...]:
+    """Segments that are bare skin at the initial pose (a bare torso, bare upper arms), kept in
+    ``out/cache`` for a resumed run (``pose`` None reads them back)."""
+    from swarmcap.cues.extractor import bare_segments
+
+    path = out / "cache" / "bare_segments.json"
+    if pose is None:
+        if path.is_file():
+            return tuple(json.loads(path.read_text()))
+        return ()
+    bare = bare_segments(extractor, capture, pose, frame)
+    atomic_write_bytes(path, json.dumps(list(bare)).encode())
+    return bare
+
+
+def _with_skin_segments(engine: Any, fitness_config: Any, rig: Any, shape: Any,
+                        config: TrackerConfig, bare: tuple[str, ...]) -> tuple[Any, Any, Any]:
+    """A fitness whose skin term also counts the bare segments: with a bare torso, a forearm
+    laid on the chest explains no skin the torso does not already explain, so the forearms
+    must find the arms' own skin."""
+    from dataclasses import replace as _replace
+
+    from swarmcap.fitness import FitnessConfig, FitnessEngine
+
+    fc = fitness_config or FitnessConfig()
+    segs = tuple(dict.fromkeys((*fc.skin_segments, *bare)))
+    fc = _replace(fc, skin_segments=segs)
+    engine = FitnessEngine(rig, shape, fc, threads=config.threads)
+    return engine, _Objective(engine), fc
 
 
 def _learn_skin(extractor: Any, capture: Any, cue_config: Any, pose: FloatArray | None,
