@@ -207,6 +207,27 @@ def register(app: typer.Typer) -> None:
             atomic_write_bytes(json_out, text.encode())
         _print_reference(doc)
 
+    @app.command("export")
+    def export_cmd(
+        run: Path = typer.Argument(..., help="Run folder written by swarmcap track."),
+        format: str = typer.Option(..., "--format", help="bvh (Blender, animation tools), trc "
+                                   "(OpenSim, Pose2Sim: markers and joints), c3d, mot (OpenSim "
+                                   "storage: the 26 DOF and joint angles), json or csv."),
+        out: Path | None = typer.Option(None, "--out", help="File to write (default "
+                                        "RUN/export/<capture>.<ext>)."),
+        units: str = typer.Option("m", "--units", help="BVH length unit: m or cm."),
+    ) -> None:
+        """Write a run for other tools: BVH (Y up), TRC, C3D, MOT, JSON or CSV."""
+        from swarmcap.io.exports import FORMATS, export
+        from swarmcap.io.outdir import check_writable
+
+        if format not in FORMATS:
+            raise InputError(f"--format: expected one of {', '.join(FORMATS)}, got {format!r}")
+        if out is not None:
+            check_writable(out, folder=False, what="--out")
+        for p in export(run, format, out, units):
+            typer.echo(f"wrote {p}")
+
     @app.command("report")
     def report_cmd(run: Path = typer.Argument(..., help="Run folder.")) -> None:
         """Write RUN/report.html (tables, plots, overlays, config)."""
