@@ -245,6 +245,22 @@ def bench_tpose(work: Path, balancing_run: Path, resume: bool) -> dict[str, Any]
             "background": doc.get("background")}
 
 
+def parsec_reports(res: dict[str, Any]) -> list[str]:
+    """Each PARSEC run's report, with the overlays of both bodies (ours and bodytrack's)."""
+    from swarmcap.report.html import write_run_report
+
+    out = []
+    for run in res.get("runs", {}).values():
+        rdir = Path(run["run_dir"])
+        for t, fr in run.get("frames", {}).items():
+            ov = fr.get("overlay")
+            if ov and Path(ov).is_file():
+                (rdir / "overlays").mkdir(exist_ok=True)
+                shutil.copy(ov, rdir / "overlays" / f"{int(t):06d}.png")
+        out.append(str(write_run_report(rdir)))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", type=Path, default=Path("bench/real.json"))
@@ -273,6 +289,7 @@ def main() -> None:
 
             doc["parsec"] = parsec_benchmark(parsec, args.work / "parsec",
                                              seeds=(0,) if args.quick else (0, 1, 2))
+            doc["parsec"]["reports"] = parsec_reports(doc["parsec"])
         else:
             doc["parsec"] = {"skipped": f"no data at {parsec}"}
     doc["total_s"] = time.perf_counter() - t0

@@ -59,7 +59,8 @@ def test_track_end_to_end(capture_dir: Path, tmp_path: Path) -> None:
     assert "leg_swaps" in ev
     assert (run / "plots" / "error_vs_frame.png").exists()
     html = write_run_report(run).read_text()
-    assert "Accuracy" in html and "overlays/000000.png" in html
+    assert "Accuracy" in html and "data:image/jpeg;base64," in html  # embedded: stands alone
+    assert "pelvis_top_view" in html and "fitness" in html
 
 
 def test_same_seed_same_poses_and_resume(capture_dir: Path, tmp_path: Path) -> None:

@@ -52,17 +52,22 @@ def write_run_report(run_dir: Path) -> Path:
     run: dict[str, Any] = {}
     if (run_dir / "run.toml").exists():
         run = read_toml_file(run_dir / "run.toml", "run.toml")
-    title = f"swarmcap run — {run_dir.name}"
-    parts.append(f"<h1>{html.escape(title)}</h1>")
     tr, cap, tim = (run.get(k, {}) for k in ("tracker", "capture", "timing"))
     if not all(isinstance(t, dict) for t in (tr, cap, tim)):
         raise InputError(f"{run_dir / 'run.toml'}: not a run.toml written by swarmcap track "
                          "(tracker, capture and timing must be tables)")
+    capture_name = Path(str(cap.get("path", ""))).name or run_dir.name
+    title = f"swarmcap run — {capture_name}"
+    parts.append(f"<h1>{html.escape(title)}</h1>")
     parts.append("<p class=small>" + html.escape(
         f"capture {cap.get('path', '?')} · method {tr.get('method', '?')} · particles "
         f"{tr.get('particles', '?')} · iterations {tr.get('iterations', '?')} · seed "
         f"{tr.get('seed', '?')} · {int(tim.get('frames', 0))} frames in "
         f"{_num(tim.get('total_s'), 1)} s ({_num(tim.get('s_per_frame'), 3)} s/frame)") + "</p>")
+    parts.append("<p class=small>Model colours in the overlays: <b style='color:#28c8e6'>"
+                 "cyan</b> the subject's left side, <b style='color:#e6c828'>yellow</b> the "
+                 "right side, <b style='color:#c83cc8'>magenta</b> the trunk and head; a thin "
+                 "white body, where drawn, is the ground truth.</p>")
 
     ev_path = run_dir / "evaluation.json"
     if ev_path.exists():
@@ -95,12 +100,12 @@ def write_run_report(run_dir: Path) -> Path:
 
     parts.extend(_reference_section(run_dir))
     parts.extend(_tracking_section(run_dir, run))
+    _run_plots(run_dir, run)
     plots = sorted((run_dir / "plots").glob("*.png")) if (run_dir / "plots").exists() else []
     if plots:
         parts.append("<h2>Plots</h2>")
         for p in plots:
-            parts.append(f'<img src="{html.escape(str(p.relative_to(run_dir)))}" '
-                         f'alt="{html.escape(p.stem)}">')
+            parts.append(_img(p, p.stem))
     ov = sorted((run_dir / "overlays").glob("*.png")) if (run_dir / "overlays").exists() else []
     vids = sorted((run_dir / "overlays").glob("*.mp4")) if (run_dir / "overlays").exists() else []
     if ov or vids:
@@ -115,11 +120,11 @@ def write_run_report(run_dir: Path) -> Path:
                 for p in ov) + "</p>")
         step = max(1, len(ov) // 12)
         for p in ov[::step][:12]:
-            parts.append(f'<p class=small>{html.escape(p.stem)}</p><img src="'
-                         f'{html.escape(str(p.relative_to(run_dir)))}" alt="{p.stem}">')
+            parts.append(f"<p class=small>frame {html.escape(p.stem)}</p>"
+                         + _img(p, f"frame {p.stem}", jpeg=True))
     if tim:
         parts.append("<h2>Timing</h2>" + _table(
-            ["stage", "seconds"], [[html.escape(k), _num(v, 3)] for k, v in tim.items()]))
+            ["what", "value"], [[html.escape(k), _timing_value(k, v)] for k, v in tim.items()]))
     if run:
         parts.append("<h2>Configuration</h2><pre>" + html.escape(
             json.dumps(run, indent=2, default=str)) + "</pre>")
@@ -197,3 +202,89 @@ def _tracking_section(run_dir: Path, run: dict[str, Any]) -> list[str]:
             f"from the visual hull in {len(rec)}: {html.escape(', '.join(rec[:40]))}"
             if lost else "never lost (no fitness collapse, never floating)") + "</p>")
     return out
+
+
+def _img(path: Path, alt: str, jpeg: bool = False) -> str:
+    """An ``<img>`` with the picture embedded (base64), so the report stands alone."""
+    import base64
+
+    data = path.read_bytes()
+    mime = "image/png"
+    if jpeg:  # overlay mosaics: a JPEG is a tenth of the PNG
+        import cv2
+        import numpy as np
+
+        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+        if img is not None:
+            ok, enc = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 85])
+            if ok:
+                data, mime = enc.tobytes(), "image/jpeg"
+    b64 = base64.b64encode(data).decode("ascii")
+    return f'<img src="data:{mime};base64,{b64}" alt="{html.escape(alt)}">'
+
+
+def _timing_value(key: str, value: Any) -> str:
+    if key == "frames" or key == "passes":
+        return html.escape(str(int(float(value))))
+    if key.endswith("_per_frame") or key == "s_per_frame":
+        return _num(value, 3) + " s/frame"
+    return _num(value, 3) + " s"
+
+
+def _run_plots(run_dir: Path, run: dict[str, Any]) -> None:
+    """Plots every run gets, truth or not: the pelvis path (top view), joint angles and the
+    fitness against time (lost and recovered frames marked), silhouette agreement per camera."""
+    import csv
+
+    import numpy as np
+
+    from swarmcap.body import DOF
+    from swarmcap.io.poses import read_poses_csv
+    from swarmcap.report.plots import plot_series, plot_trajectory
+
+    pc = run_dir / "poses.csv"
+    if not pc.is_file():
+        return
+    frames, poses, _, _ = read_poses_csv(pc)
+    fps = float(run.get("capture", {}).get("fps", 24.0) or 24.0)
+    t = np.asarray(frames, np.float64) / fps
+    plots = run_dir / "plots"
+    plot_trajectory(poses[:, :2], plots / "pelvis_top_view.png", fps)
+    deg = np.rad2deg
+    plot_series(t, {n: deg(poses[:, DOF[f"{n}_flexion"]]) for n in
+                    ("hip_l", "hip_r", "knee_l", "knee_r")}, plots / "angles_legs.png",
+                "angle [deg]", "Hip and knee flexion")
+    plot_series(t, {n: deg(poses[:, DOF[d]]) for n, d in
+                    (("shoulder_l flexion", "shoulder_l_flexion"),
+                     ("shoulder_r flexion", "shoulder_r_flexion"),
+                     ("shoulder_l abduction", "shoulder_l_abduction"),
+                     ("shoulder_r abduction", "shoulder_r_abduction"),
+                     ("elbow_l", "elbow_l_flexion"), ("elbow_r", "elbow_r_flexion"))},
+                plots / "angles_arms.png", "angle [deg]", "Shoulders and elbows")
+    fc = run_dir / "fitness.csv"
+    if not fc.is_file():
+        return
+    try:
+        rows = list(csv.DictReader(fc.read_text(encoding="utf-8").splitlines()))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(f"{fc}: not readable ({exc})") from None
+
+    def col(name: str) -> np.ndarray:
+        return np.array([float(r[name]) if r.get(name) not in (None, "") else np.nan
+                         for r in rows])
+
+    if not rows or "fitness_final" not in rows[0]:
+        return
+    tf = col("frame") / fps
+    marks = {}
+    if "lost" in rows[0]:
+        marks["lost"] = tf[col("lost") > 0]
+        marks["re-initialised"] = tf[col("recovered") > 0]
+    if "limbs_recovered" in rows[0]:
+        marks["limb searched again"] = tf[col("limbs_recovered") > 0]
+    plot_series(tf, {"fitness": col("fitness_final")}, plots / "fitness.png", "fitness",
+                "Fitness of the tracked pose", marks)
+    ious = {k[4:]: col(k) for k in rows[0] if k.startswith("iou_")}
+    if ious:
+        plot_series(tf, ious, plots / "silhouette_agreement.png", "IoU",
+                    "Silhouette agreement per camera (projected body vs foreground)")

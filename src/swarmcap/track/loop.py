@@ -437,6 +437,11 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
                         row["limbs_recovered"] = float(len(fixed))
                         if fixed:
                             row["fitness_final"] = f_new
+                from swarmcap.track.lost import silhouette_agreement
+
+                for name, iou in zip(rig.names, silhouette_agreement(rig, shape, cues, est),
+                                     strict=True):
+                    row[f"iou_{name}"] = iou
                 row["evaluations"] = float(objective.evaluations - e0)
                 row["fitness_s"] = objective.seconds - s0
                 row["cues_s"] = ft_cues

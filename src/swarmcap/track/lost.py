@@ -145,3 +145,24 @@ def recover_limbs(pose: FloatArray, fitness: float, rig: Any, shape: Any, cues: 
             pose, fitness = np.asarray(pso.best_x, np.float64), float(pso.best_f)
             fixed.append(limb)
     return pose, fitness, fixed
+
+
+def silhouette_agreement(rig: Any, shape: Any, cues: Any, pose: FloatArray) -> list[float]:
+    """Per camera: intersection over union of the projected body and the foreground (NaN for
+    a camera without a valid cue)."""
+    from swarmcap.body import SEGMENTS
+    from swarmcap.cues.skin import segment_masks
+
+    out = []
+    valid = np.asarray(cues.valid)
+    for c, cam in enumerate(rig):
+        if not valid[c] or not np.all(np.isfinite(pose)):
+            out.append(float("nan"))
+            continue
+        m = segment_masks(cam, pose, shape, SEGMENTS)
+        w, h = (int(v) for v in cues.sizes[c])
+        fg = np.asarray(cues.fg[c])[:h, :w]
+        m = m[:h, :w]
+        union = int((m | fg).sum())
+        out.append(float((m & fg).sum()) / union if union else float("nan"))
+    return out
