@@ -858,7 +858,7 @@ def learn_skin_from_capture(ext: CueExtractor, capture: Any, cfg: CueConfig,
 
 BARE_SEGMENTS = ("torso", "upper_arm_l", "upper_arm_r")
 """Segments that may be bare skin (a bare torso, short sleeves) besides the forearms."""
-BARE_SHARE = 0.5
+BARE_SHARE = 0.1
 """A segment is bare when at least this share of its foreground pixels is skin-coloured."""
 
 

@@ -326,7 +326,7 @@ def floor_from_feet(capture: Any, frames: Sequence[int], poses: FloatArray, shap
 
 
 HEIGHT_GRID = (1.50, 1.55, 1.60, 1.65, 1.70, 1.75, 1.80, 1.85, 1.90, 1.95)
-"""Statures [m] :func:`stature_by_tracking` tries first (then ±2.5 cm around the best)."""
+"""Statures [m] :func:`stature_by_tracking` tries."""
 
 
 def stature_by_tracking(capture: Any, config: Any, out_dir: Any, frames: int = 12,
@@ -337,8 +337,9 @@ def stature_by_tracking(capture: Any, config: Any, out_dir: Any, frames: int = 1
 
     For every candidate stature the body is built at de Leva's proportions, and the frames
     are tracked from scratch with it (automatic initial pose, the run's tracker settings, one
-    pass on the capture's plates); the candidate with the highest mean fitness wins, then
-    ±2.5 cm around it are tried.  Re-tracking matters: refining poses tracked with one body
+    pass on the capture's plates); the stature is the peak of a parabola fitted to the mean
+    fitness of the candidates within 10 cm of the best one (one short track per candidate is
+    noisy).  Re-tracking matters: refining poses tracked with one body
     favours that body (the poses have adapted to it), while a fresh track lets every body find
     its own poses.  Runs are kept in ``out_dir/<height>/``.
 
@@ -380,9 +381,15 @@ def stature_by_tracking(capture: Any, config: Any, out_dir: Any, frames: int = 1
     for h in heights:
         score(h)
     best = max(scores, key=lambda h: scores[h])
-    for h in (best - 0.025, best + 0.025):
-        if 0.5 <= h <= 2.5:
-            score(h)
-    best = max(scores, key=lambda h: scores[h])
-    return best, {"scores": {f"{h:.3f}": v for h, v in sorted(scores.items())},
-                  "frames": [start, stop]}
+    # a short track with one random start per stature is noisy: the peak of a parabola
+    # fitted to the scores within 10 cm of the best stature, when it opens downwards
+    near = sorted(h for h in scores if abs(h - best) <= 0.1 + 1e-9 and np.isfinite(scores[h]))
+    chosen = best
+    if len(near) >= 3:
+        a, b, _ = np.polyfit(near, [scores[h] for h in near], 2)
+        if a < 0:
+            chosen = float(np.clip(-b / (2 * a), near[0], near[-1]))
+    chosen = round(chosen, 3)
+    return chosen, {"scores": {f"{h:.3f}": v for h, v in sorted(scores.items())},
+                    "best_tried": float(best), "frames": [start, stop],
+                    "choice": "peak of a parabola through the scores within 10 cm of the best"}

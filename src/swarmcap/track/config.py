@@ -63,6 +63,14 @@ class TrackerConfig(_DictMixin):
     estimate_body : bool
         When the capture does not state the subject's stature, search it in the passes
         (:func:`swarmcap.track.body_size.stature_by_tracking`); ``run.toml`` ``[body]``.
+    learn_skin : bool
+        Without ``initial_pose.toml``, learn the skin colour at the automatic initial pose
+        (and count segments that are bare skin there in the skin term).  Off by default: on
+        the Pose2Sim trial (a bare torso) the learned model marks 50-69 % of the forearms' and
+        12-23 % of the torso's pixels as skin, and the forearm term then pulled the arms onto
+        the chest (12-joint distance to Pose2Sim 93 mm against 57.5 mm with the generic model);
+        counting a torso with 10 % skin as bare mends that (59 mm) but also marks two of five
+        clothed synthetic subjects as bare.
     background_passes : int
         Without a clean plate: at most this many passes, each on plates rebuilt from the
         previous pass's poses (:mod:`swarmcap.track.passes`); 1 = the temporal median only.
@@ -93,6 +101,7 @@ class TrackerConfig(_DictMixin):
     floor_z: float = 0.0
     recover_lost: bool = True
     estimate_body: bool = True
+    learn_skin: bool = False
     background_passes: int = 3
     background_tol_mm: float = 10.0
     glpso: GLPSOConfig = field(default_factory=GLPSOConfig)

@@ -336,7 +336,7 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
                                                                 objective, start, stop, rng)
             t_init = time.perf_counter() - t0
             rows_info = {"auto_init_fitness": float(init_info["fitness"])}
-            if capture.initial_pose is None:  # the subject's own skin, at the pose just found
+            if capture.initial_pose is None and config.learn_skin:  # the subject's own skin
                 rows_info["skin_learned"] = float(_learn_skin(
                     extractor, capture, cue_config, initial_pose, start, out))
                 bare = _bare_skin(extractor, capture, initial_pose, start, out)
@@ -357,8 +357,9 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
             apf = apf_initial_state(x0, n_apf, sigma, rng)
     else:
         rows_info = {}
-        _learn_skin(extractor, capture, cue_config, None, start, out)  # as before the stop
-        bare = _bare_skin(extractor, capture, None, start, out)
+        if config.learn_skin:
+            _learn_skin(extractor, capture, cue_config, None, start, out)  # as before the stop
+        bare = _bare_skin(extractor, capture, None, start, out) if config.learn_skin else ()
         if bare:
             engine, objective, fitness_config = _with_skin_segments(
                 engine, fitness_config, rig, shape, config, bare)
