@@ -195,6 +195,7 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]
             wall = time.perf_counter() - t0
             swarmcap("evaluate", str(run), "--reference", str(TRC), "--reference-2d",
                      str(OPENPOSE), "--confidence", "0.3")
+            swarmcap("report", str(run))  # now with the comparison
             (run / "wall_s.txt").write_text(f"{wall:.1f}\n")
         ref = json.loads((run / "reference.json").read_text())
         r3, r2 = ref["3d"], ref["2d"]

@@ -148,13 +148,14 @@ def register(app: typer.Typer) -> None:
                     plates=plates, record=record)
         typer.echo(f"wrote {out}: {len(res.frames)} frames, "
                    f"{res.timing['s_per_frame']:.3f} s/frame")
+        from swarmcap.report.html import write_run_report
+
         if truth is not None:
             from swarmcap.evaluate.run_eval import evaluate_run
-            from swarmcap.report.html import write_run_report
 
             ev = evaluate_run(out)
             _print_errors(ev, f"{cfg.label()} vs truth")
-            write_run_report(out)
+        typer.echo(f"report: {write_run_report(out)}")
 
     @app.command("evaluate")
     def evaluate_cmd(
