@@ -96,8 +96,10 @@ def register(app: typer.Typer) -> None:
         floor_z: float | None = typer.Option(None, "--floor-z", help="Height [m] of the floor "
                                              "the subject stands on (default 0: the "
                                              "calibration's; e.g. a treadmill belt)."),
-        overlay_videos: bool | None = typer.Option(None, "--overlay-videos", help="Also write "
-                                                   "overlays/<cam>.mp4 of every frame."),
+        overlay_videos: bool | None = typer.Option(None, "--overlay-videos/--no-overlay-videos",
+                                                   help="With overlays, also write "
+                                                   "overlays/<cam>.mp4 of every frame "
+                                                   "(default on)."),
         background_from: Path | None = typer.Option(None, "--background-from", help="Clean "
                                                     "plates from another trial of the session: "
                                                     "its run folder (the plates it rebuilt) or "

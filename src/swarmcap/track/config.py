@@ -51,7 +51,8 @@ class TrackerConfig(_DictMixin):
         Resolution the tracker works at, as a share of the footage's (0 = automatic: halved
         until the larger image side is at most 1280 px, :mod:`swarmcap.io.scaled`).
     overlay_videos : bool
-        Also write ``overlays/<cam>.mp4``: every frame of every camera with the model drawn.
+        With overlays (``overlay_every > 0``), also write ``overlays/<cam>.mp4``: every frame
+        of every camera with the model drawn.
     floor_z : float
         Height [m] of the floor the subject stands on, in the calibration's world (z up):
         0 for a lab floor at the calibration's origin; a treadmill belt or a stage above it
@@ -97,7 +98,7 @@ class TrackerConfig(_DictMixin):
     init_refine: bool = True
     work_scale: float = 0.0
     save_masks: bool = False
-    overlay_videos: bool = False
+    overlay_videos: bool = True
     floor_z: float = 0.0
     recover_lost: bool = True
     estimate_body: bool = True

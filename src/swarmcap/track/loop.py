@@ -503,7 +503,7 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
         write_fitness_csv(out / "fitness.csv", rows)
         write_run_toml(out, capture, config, timing, rng_seed=config.seed,
                        cue_config=cue_config, fitness_config=fitness_config, extra=record)
-        if config.overlay_videos:
+        if config.overlay_videos and config.overlay_every:
             from swarmcap.report.overlay import write_overlays
 
             write_overlays(capture, frames, P, out / "overlays", every=0, videos=True)

@@ -177,7 +177,7 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
 
     res = TrackResult(list(result.frames), np.asarray(result.poses), [], timing, out,
                       {"passes": history})
-    if config.overlay_every or config.overlay_videos:
+    if config.overlay_every:
         from swarmcap.report.overlay import write_overlays
 
         final = PlateCapture(work, loaded, shape)
