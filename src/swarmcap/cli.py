@@ -117,6 +117,27 @@ def _one_line_warning(message: Warning | str, category: type[Warning], filename:
     return f"warning: {text}\n"
 
 
+class _OncePerText:
+    """``warnings.showwarning`` that prints each distinct message once per command.
+
+    Python's own once-per-location registry is reset whenever code enters
+    ``warnings.catch_warnings`` (as the passes and the body-size search do), so the same
+    message would reach the terminal again each time a stage is re-run.
+    """
+
+    def __init__(self, previous: Any) -> None:
+        self.previous = previous
+        self.seen: set[str] = set()
+
+    def __call__(self, message: Warning | str, category: type[Warning], filename: str,
+                 lineno: int, file: Any = None, line: str | None = None) -> None:
+        text = " ".join(str(message).split())
+        if text in self.seen:
+            return
+        self.seen.add(text)
+        self.previous(message, category, filename, lineno, file, line)
+
+
 def _class_names(exc: BaseException) -> set[str]:
     return {cls.__name__ for cls in type(exc).__mro__}
 
@@ -157,6 +178,8 @@ def main(argv: list[str] | None = None) -> int:
     import warnings
 
     warnings.formatwarning = _one_line_warning  # users see the message, not our source lines
+    old_show = warnings.showwarning
+    warnings.showwarning = _OncePerText(old_show)
     _quiet_libraries()
     old_term = None
     try:
@@ -197,6 +220,7 @@ def main(argv: list[str] | None = None) -> int:
                    f"{_one_line(exc)}", err=True)
         return 1
     finally:
+        warnings.showwarning = old_show
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
     # typer returns the exit code of a typer.Exit raised inside a command (non-standalone mode);

@@ -617,3 +617,18 @@ def test_interrupt_exits_130_and_resumes(tmp_path: Path) -> None:
     res = run_cli([*args, "--out", str(run), "--resume"])
     assert res.rc == 0, res.text
     assert (run / "poses.csv").read_bytes() == (tmp_path / "full" / "poses.csv").read_bytes()
+
+
+def test_each_warning_once_across_passes(tmp_path: Path, tiny_capture: Path) -> None:
+    """No plate and no initial pose: the tracker re-builds its cues for every background pass,
+    and still each warning reaches the terminal once."""
+    cap = tmp_path / "cap"
+    shutil.copytree(tiny_capture, cap)
+    shutil.rmtree(cap / "background")
+    (cap / "initial_pose.toml").unlink()
+    res = run_cli(["track", str(cap), "--particles", "6", "--iterations", "1", "--no-progress",
+                   "--overlay-every", "0", "--out", str(tmp_path / "run")])
+    assert res.rc == 0 and "Traceback" not in res.text, res.text
+    lines = _warnings(res.err)
+    assert any("no initial pose" in w for w in lines), res.err
+    assert len(lines) == len(set(lines)), res.err

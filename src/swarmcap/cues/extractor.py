@@ -346,9 +346,8 @@ class CueExtractor:
         if skin is None:
             why = ("no skin visible at the initial pose in frame 0"
                    if getattr(capture, "initial_pose", None) is not None else
-                   "no initial pose (initial_pose.toml) to learn the skin colour at; the "
-                   "tracker learns it at its automatic initial pose")
-            warnings.warn(CueWarning(f"{root}: {why}; the generic skin model until then"),
+                   "no initial pose (initial_pose.toml) to learn the skin colour at")
+            warnings.warn(CueWarning(f"{root}: {why}; using the generic skin model"),
                           stacklevel=2)
             skin = default_skin_model()
         ext.skin = skin
