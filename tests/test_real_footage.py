@@ -159,25 +159,6 @@ def test_lost_person_detection(capture_dir: Path) -> None:
     assert is_lost(up, 1.3, [1.3, 1.31, 1.29], cap.rig, cap.shape, cues) == "floating"
 
 
-def test_stature_from_silhouettes(capture_dir: Path) -> None:
-    from types import SimpleNamespace
-
-    from swarmcap.body import shape_from_height
-    from swarmcap.track.body_size import stature_from_silhouettes
-
-    cap = open_capture(capture_dir)
-    poses = cap.truth_poses()
-    assert poses is not None
-    cues = [SimpleNamespace(fg=[cap.truth_mask(c, k) for c in range(4)], valid=np.ones(4, bool))
-            for k in range(6)]
-    st, rep = stature_from_silhouettes(cap, list(range(6)), poses, cap.shape, cues)
-    assert st is not None and abs(st / cap.shape.height - 1) < 0.02, rep
-    # a model 8 % too tall is measured back to about the subject's stature
-    tall = shape_from_height(cap.shape.height * 1.08)
-    st2, _ = stature_from_silhouettes(cap, list(range(6)), poses, tall, cues)
-    assert st2 is not None and st2 < tall.height - 0.05
-
-
 def _trc_of_joints(path: Path, xyz: np.ndarray, fps: float) -> None:
     from swarmcap.io.markers import write_trc
 

@@ -39,7 +39,6 @@ def soles_height(pose: FloatArray, shape: Any) -> float:
 def silhouettes_reach_floor(rig: Any, cues: Any, xy: Sequence[float], floor_z: float,
                             radius: float = 0.6) -> bool:
     """Whether points 2–15 cm above the floor near ``xy`` lie inside every valid silhouette."""
-    from swarmcap.track.body_size import _grid, _occupied
 
     g = _grid(np.array([xy[0], xy[1], 0.0]), radius, floor_z + 0.02, floor_z + 0.15, 0.04,
               0.04)
@@ -166,3 +165,33 @@ def silhouette_agreement(rig: Any, shape: Any, cues: Any, pose: FloatArray) -> l
         union = int((m | fg).sum())
         out.append(float((m & fg).sum()) / union if union else float("nan"))
     return out
+
+
+def _occupied(rig: Any, cues: Any, pts: FloatArray) -> NDArray[np.bool_]:
+    """Points ``(N, 3)`` inside the foreground of every valid camera."""
+    inside = np.ones(len(pts), bool)
+    valid = np.flatnonzero(np.asarray(cues.valid))
+    if valid.size < 2:
+        return np.zeros(len(pts), bool)
+    for c in valid:
+        cam = rig[int(c)]
+        uv = cam.project(pts)
+        w, h = cam.size
+        ok = np.isfinite(uv).all(axis=1)
+        u = np.where(ok, np.round(uv[:, 0]), -1).astype(np.int64)
+        v = np.where(ok, np.round(uv[:, 1]), -1).astype(np.int64)
+        ok &= (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        hit = np.zeros(len(pts), bool)
+        fg = np.asarray(cues.fg[c])
+        hit[ok] = fg[v[ok], u[ok]]
+        inside &= hit
+    return inside
+
+
+def _grid(centre: FloatArray, half_xy: float, z0: float, z1: float, step_xy: float,
+          step_z: float) -> FloatArray:
+    xs = np.arange(-half_xy, half_xy + 1e-9, step_xy) + centre[0]
+    ys = np.arange(-half_xy, half_xy + 1e-9, step_xy) + centre[1]
+    zs = np.arange(z0, z1 + 1e-9, step_z)
+    X, Y, Z = np.meshgrid(xs, ys, zs, indexing="ij")
+    return np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
