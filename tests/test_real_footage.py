@@ -293,3 +293,37 @@ def test_stature_search_by_tracking(capture_dir: Path, tmp_path: Path) -> None:
                                      heights=(1.55, 1.75, 1.95))
     assert set(rep["scores"]) >= {"1.550", "1.750", "1.950"}
     assert abs(h - 1.75) <= 0.05, rep
+
+
+def test_skin_learned_at_a_pose_in_a_later_frame(capture_dir: Path) -> None:
+    """The skin model learned at the true pose of frame 3 (as the tracker learns it at its
+    automatic initial pose) finds the subject's true skin pixels, far better than the generic
+    model and than one learned at a pose 40 cm off, and few of the clothes."""
+    from swarmcap.cues.extractor import CueConfig, CueExtractor, learn_skin_from_capture
+    from swarmcap.cues.skin import SkinModel, default_skin_model
+
+    cap = open_capture(capture_dir)
+    poses = cap.truth_poses()
+    assert poses is not None
+    ext = CueExtractor.from_capture(cap, CueConfig())
+
+    def rates(model: SkinModel) -> tuple[float, float]:
+        hit, miss = [], []
+        for c in range(len(cap.rig)):
+            parts = cap.truth_parts(c, 3)
+            assert parts is not None
+            p = model.probability(cap.frame(c, 3)) >= CueConfig().skin_threshold
+            hit.append(p[parts == 2].mean())
+            miss.append(p[(parts == 1) | (parts == 3)].mean())
+        return float(np.mean(hit)), float(np.mean(miss))
+
+    learned = learn_skin_from_capture(ext, cap, CueConfig(), pose=poses[3], frame=3)
+    off = poses[3].copy()
+    off[0] += 0.4
+    shifted = learn_skin_from_capture(ext, cap, CueConfig(), pose=off, frame=3)
+    assert learned is not None and shifted is not None
+    hit, miss = rates(learned)
+    assert hit > 0.7 and miss < 0.3, (hit, miss)
+    for other in (default_skin_model(), shifted):
+        h, m = rates(other)
+        assert hit - miss > h - m + 0.1, (hit, miss, h, m)

@@ -31,7 +31,7 @@ import json
 import time
 import warnings
 from collections import defaultdict
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -823,32 +823,11 @@ def learn_skin_from_capture(ext: CueExtractor, capture: Any, cfg: CueConfig,
     if pose is None or ext.rig is None or ext.shape is None:
         return None
     imgs, sk, ns = [], [], []
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", CueWarning)
-        for c in range(len(ext.models)):
-            m = ext.models[c]
-            if m is None:
-                continue
-            try:
-                img = ext.check_image(c, frame, capture.frame(c, frame))
-            except Exception:  # noqa: BLE001
-                continue
-            if img is None:
-                continue
-            if m.subtractor is not None:
-                fg = np.ones(m.shape, bool)      # MOG2/KNN: do not disturb their state
-            elif m.method == "given":
-                g = ext.given_mask(c, 0)
-                if g is None:
-                    continue
-                fg = g
-            else:
-                fg, _ = extract_foreground(img, m, cfg.fg, ext.prior(c, pose),
-                                           model_mask=ext.model_mask(c, pose))
-            s, n = skin_samples_from_pose(ext.rig[c], pose, ext.shape, fg)
-            imgs.append(img)
-            sk.append(s)
-            ns.append(n)
+    for c, img, fg in _views_at(ext, capture, pose, frame, cfg):
+        s, n = skin_samples_from_pose(ext.rig[c], pose, ext.shape, fg)
+        imgs.append(img)
+        sk.append(s)
+        ns.append(n)
     try:
         return SkinModel.learn(imgs, sk, ns, cfg.skin_min_bin_frac, cfg.skin_threshold)
     except ValueError:
@@ -866,16 +845,29 @@ def bare_segments(ext: CueExtractor, capture: Any, pose: Any, frame: int,
     """Which of :data:`BARE_SEGMENTS` show skin at ``pose`` in ``frame``: the share of the
     segment's projected pixels on the foreground whose back-projected skin probability reaches
     the model's threshold, pooled over the cameras, is at least :data:`BARE_SHARE`."""
-    from swarmcap.cues.background import extract_foreground
-
     if ext.rig is None or ext.shape is None or pose is None:
         return ()
     hits = dict.fromkeys(BARE_SEGMENTS, 0)
     tots = dict.fromkeys(BARE_SEGMENTS, 0)
+    for c, img, fg in _views_at(ext, capture, pose, frame, ext.config):
+        skin = ext.skin.probability(img) >= ext.skin.threshold
+        for seg in BARE_SEGMENTS:
+            sm = segment_masks(ext.rig[c], pose, ext.shape, (seg,), ext.projected(c, pose))
+            on = sm & fg
+            tots[seg] += int(on.sum())
+            hits[seg] += int((on & skin).sum())
+    return tuple(s for s in BARE_SEGMENTS if tots[s] > 50 and hits[s] >= BARE_SHARE * tots[s])
+
+
+def _views_at(ext: CueExtractor, capture: Any, pose: Any, frame: int, cfg: CueConfig,
+              ) -> Iterator[tuple[int, NDArray[np.uint8], NDArray[np.bool_]]]:
+    """``(camera, image, foreground)`` of every readable view of ``frame``, the foreground
+    segmented with the pose's prior (all ones for MOG2/KNN, whose state must not change;
+    the given mask for the ``"given"`` method).  The cue warnings of these side reads are
+    silenced: the tracking loop reports the same frames."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", CueWarning)
-        for c in range(len(ext.models)):
-            m = ext.models[c]
+        for c, m in enumerate(ext.models):
             if m is None:
                 continue
             try:
@@ -884,12 +876,14 @@ def bare_segments(ext: CueExtractor, capture: Any, pose: Any, frame: int,
                 continue
             if img is None:
                 continue
-            fg = np.ones(m.shape, bool) if m.subtractor is not None else extract_foreground(
-                img, m, ext.config.fg, ext.prior(c, pose), model_mask=ext.model_mask(c, pose))[0]
-            skin = ext.skin.probability(img) >= ext.skin.threshold
-            for seg in BARE_SEGMENTS:
-                sm = segment_masks(ext.rig[c], pose, ext.shape, (seg,), ext.projected(c, pose))
-                on = sm & fg
-                tots[seg] += int(on.sum())
-                hits[seg] += int((on & skin).sum())
-    return tuple(s for s in BARE_SEGMENTS if tots[s] > 50 and hits[s] >= BARE_SHARE * tots[s])
+            if m.subtractor is not None:
+                fg = np.ones(m.shape, bool)
+            elif m.method == "given":
+                g = ext.given_mask(c, frame)
+                if g is None:
+                    continue
+                fg = g
+            else:
+                fg, _ = extract_foreground(img, m, cfg.fg, ext.prior(c, pose),
+                                           model_mask=ext.model_mask(c, pose))
+            yield c, img, fg
