@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import tomllib
 from pathlib import Path
 
 import cv2
@@ -160,6 +161,9 @@ def test_benchmark_tracks_near_the_reference(bench):
         assert d["max"] < 100.0, (t, d)
         assert set(d["per_joint"]) == set(JOINT_NAMES)
     assert set(bench["summary"]["vs_reference_mm"]["1"]) == {"2000x5", "4000x5"}
+    # the body is PARSEC's own (BodyShapeParameters.txt): no stature search replaced it
+    doc = tomllib.loads((Path(run["run_dir"]) / "run.toml").read_text())
+    assert "body_estimate" not in doc, doc.get("body_estimate")
 
 
 @needs_data

@@ -86,8 +86,10 @@ class CaptureInfo:
         The whole parsed file, for settings other modules own (e.g. ``[tracker]``).
     height_source : str
         Where ``height`` comes from: ``"capture.toml"``, ``"Config.toml"`` (Pose2Sim's
-        ``participant_height``) or ``"default"`` (then the tracker may estimate the body from
-        the footage, :mod:`swarmcap.track.body_size`).
+        ``participant_height``), another file (e.g. PARSEC's ``BodyShapeParameters.txt``),
+        ``"given"`` (set in code: the default) or ``"default"``: nobody stated it, and only
+        then the tracker estimates the body from the footage
+        (:mod:`swarmcap.track.body_size`).
     """
 
     height: float = 1.75
@@ -103,7 +105,7 @@ class CaptureInfo:
     version: str = ""
     motion_source: str = ""
     tables: Mapping[str, Any] = field(default_factory=dict)
-    height_source: str = "default"
+    height_source: str = "given"
 
     def shape(self) -> BodyShape:
         """The subject's cuboid body."""

@@ -454,7 +454,8 @@ class ParsecCapture:
         self.info = CaptureInfo(height=self.sizing.height, sex=sex,
                                 shape_overrides=dict(self.sizing.overrides), fps=float(fps),
                                 cameras=tuple(self.rig.names), n_frames=self.n_frames,
-                                footage="images", generator="PARSEC bodytrack (Intel)")
+                                footage="images", generator="PARSEC bodytrack (Intel)",
+                                height_source="BodyShapeParameters.txt")
         self.shape = self.info.shape()
         self.layout: Any = None
 
