@@ -243,7 +243,18 @@ def bench_tpose(work: Path, balancing_run: Path, resume: bool) -> dict[str, Any]
                  "--no-progress", log=work / "tpose.log")
     doc = tomllib.loads((run / "run.toml").read_text())
     return {"run": str(run), "frames": int(doc["timing"]["frames"]), "body": doc.get("body"),
-            "background": doc.get("background")}
+            "background": doc.get("background"),
+            "body_vs_pose2sim": body_vs_pose2sim(run),
+            "iou_median": _median_iou(run)}
+
+
+def _median_iou(run: Path) -> dict[str, float]:
+    """Median per-camera silhouette agreement (``fitness.csv`` ``iou_<cam>``) of a run."""
+    import csv
+
+    rows = list(csv.DictReader((run / "fitness.csv").open()))
+    cols = [k for k in (rows[0] if rows else {}) if k.startswith("iou_")]
+    return {k[4:]: float(np.nanmedian([float(r[k] or "nan") for r in rows])) for k in cols}
 
 
 def parsec_reports(res: dict[str, Any]) -> list[str]:
@@ -274,6 +285,12 @@ def main() -> None:
     seeds = args.seeds[:1] if args.quick else args.seeds
     args.work.mkdir(parents=True, exist_ok=True)
     doc: dict[str, Any] = {"machine": machine(), "command": " ".join(sys.argv)}
+    if args.out.is_file() and set(args.sections) != {"pose2sim", "tpose", "parsec"}:
+        # a partial re-run keeps the other sections of the file (and says so)
+        old = json.loads(args.out.read_text())
+        doc = {**old, "machine": machine(),
+               "commands": [*old.get("commands", [old.get("command", "")]), doc["command"]]}
+        doc.pop("command", None)
     t0 = time.perf_counter()
     if not P2S.is_dir():
         doc["pose2sim"] = {"skipped": f"no data at {P2S}"}
@@ -293,7 +310,7 @@ def main() -> None:
             doc["parsec"]["reports"] = parsec_reports(doc["parsec"])
         else:
             doc["parsec"] = {"skipped": f"no data at {parsec}"}
-    doc["total_s"] = time.perf_counter() - t0
+    doc[f"total_s_{'_'.join(args.sections)}"] = time.perf_counter() - t0
     write_json(args.out, doc)
     print(json.dumps({k: v for k, v in doc.get("pose2sim", {}).items()
                       if k in ("seed_spread_mm", "acceptance")}, indent=1))
