@@ -69,10 +69,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from swarmcap.cues.masks import BoolImage, U8Image, bbox, fill_holes, grabcut, px_at_rows
 from swarmcap.cues.prior import PriorConfig, prior_foreground
-
-BoolImage = NDArray[np.bool_]
-U8Image = NDArray[np.uint8]
 
 METHODS = ("plate", "median", "mog2", "knn", "prior", "given")
 
@@ -494,7 +492,8 @@ def _horprasert(img: np.ndarray, mean: np.ndarray, inv_n2: np.ndarray, inv_n: np
 
 
 def _kernel(px: int, rows: int) -> np.ndarray | None:
-    k = int(round(px * rows / 540.0))
+    """Elliptic kernel of ``px`` pixels at 540 rows (:func:`px_at_rows`); None below 2 px."""
+    k = px_at_rows(px, rows)
     if k < 2:
         return None
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k | 1, k | 1))
@@ -574,40 +573,6 @@ def clean_mask(raw: BoolImage, cfg: ForegroundConfig,
     return out
 
 
-def fill_holes(mask: BoolImage, max_area: float) -> BoolImage:
-    """Fill background components that do not touch the border and are ≤ ``max_area`` px."""
-    box = bbox(mask)
-    if box is None or max_area <= 0:
-        return mask
-    x0, y0, x1, y1 = box
-    sub = mask[y0:y1, x0:x1]
-    inv = np.ascontiguousarray(~sub).view(np.uint8)
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(inv, connectivity=4)
-    if n <= 1:
-        return mask
-    h, w = sub.shape
-    sx, sy, sw, sh, area = (stats[:, i] for i in range(5))
-    border = (sx == 0) | (sy == 0) | (sx + sw == w) | (sy + sh == h)
-    fill = (~border) & (area <= max_area)
-    fill[0] = False
-    if not fill.any():
-        return mask
-    out = mask.copy()
-    out[y0:y1, x0:x1] |= fill[lab]
-    return out
-
-
-def bbox(mask: BoolImage, pad: int = 0) -> tuple[int, int, int, int] | None:
-    """Bounding box ``(x0, y0, x1, y1)`` (exclusive ends) of a mask, padded and clipped."""
-    rows = np.flatnonzero(mask.any(axis=1))
-    if rows.size == 0:
-        return None
-    cols = np.flatnonzero(mask[rows[0]:rows[-1] + 1].any(axis=0))
-    H, W = mask.shape
-    return (max(0, int(cols[0]) - pad), max(0, int(rows[0]) - pad),
-            min(W, int(cols[-1]) + 1 + pad), min(H, int(rows[-1]) + 1 + pad))
-
-
 def grabcut_refine(image: np.ndarray, mask: BoolImage, iters: int = 3,
                    band_px: int = 15, prior: BoolImage | None = None,
                    sure_fg: BoolImage | None = None) -> BoolImage:
@@ -654,16 +619,11 @@ def grabcut_refine(image: np.ndarray, mask: BoolImage, iters: int = 3,
         gc[sure_fg[y0:y1, x0:x1]] = cv2.GC_FGD
     if not (gc == cv2.GC_BGD).any() or not np.isin(gc, (cv2.GC_FGD, cv2.GC_PR_FGD)).any():
         return mask
-    bgd = np.zeros((1, 65), np.float64)
-    fgd = np.zeros((1, 65), np.float64)
-    cv2.setRNGSeed(0)
-    try:
-        cv2.grabCut(np.ascontiguousarray(img[y0:y1, x0:x1]), gc, None,  # type: ignore[call-overload]
-                    bgd, fgd, iters, cv2.GC_INIT_WITH_MASK)
-    except cv2.error:
+    cut = grabcut(img[y0:y1, x0:x1], gc, iters)
+    if cut is None:
         return mask
     out = np.zeros((H, W), bool)
-    out[y0:y1, x0:x1] = (gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD)
+    out[y0:y1, x0:x1] = cut
     return out
 
 

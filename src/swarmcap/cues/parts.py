@@ -27,6 +27,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmcap.cues.masks import bbox
+
 PART_BG = 0
 PART_LEGS = 1
 PART_SKIN = 2
@@ -133,8 +135,6 @@ def below_split(fg: NDArray[np.bool_], camera: object | None, point: np.ndarray 
     H, W = fg.shape
     out = np.zeros((H, W), bool)
     if box is None:
-        from swarmcap.cues.background import bbox
-
         box = bbox(fg)
         if box is None:
             return out

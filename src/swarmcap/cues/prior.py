@@ -37,10 +37,8 @@ from typing import Any
 
 import cv2
 import numpy as np
-from numpy.typing import NDArray
 
-BoolImage = NDArray[np.bool_]
-U8Image = NDArray[np.uint8]
+from swarmcap.cues.masks import BoolImage, U8Image, disk, fill_holes, grabcut, px_at_rows
 
 SKELETON_EDGES_BODY25B = (
     ("RHip", "RKnee"), ("RKnee", "RAnkle"), ("RAnkle", "RHeel"), ("RAnkle", "RBigToe"),
@@ -98,15 +96,6 @@ class PriorConfig:
     grabcut: bool = False
     grabcut_iters: int = 5
     max_rows: int = 720
-
-
-def _px(v: float, rows: int) -> int:
-    return max(1, int(round(v * rows / 540.0)))
-
-
-def _disk(r: int) -> NDArray[np.uint8]:
-    return np.asarray(cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)),
-                      np.uint8)
 
 
 def image_noise(gray: np.ndarray, where: np.ndarray | None = None) -> float:
@@ -195,12 +184,12 @@ def prior_foreground(image: np.ndarray, model_mask: np.ndarray,
         return _downscaled(img, M, cfg, background, known)
     if not M.any():
         return PriorResult(empty, empty, empty, img.copy(), np.zeros((H, W), np.uint8), 0.0)
-    r = _px(cfg.dilate_px, H)
+    r = px_at_rows(cfg.dilate_px, H)
     m8 = M.view(np.uint8)
-    hole = cv2.dilate(m8, _disk(r)) > 0
+    hole = cv2.dilate(m8, disk(r)) > 0
     # work on the bounding box of the hole, padded (inpainting and blur need context)
     ys, xs = np.nonzero(hole)
-    pad = 2 * r + _px(cfg.inpaint_px, H) + cfg.blur_px
+    pad = 2 * r + px_at_rows(cfg.inpaint_px, H) + cfg.blur_px
     y0, y1 = max(0, int(ys.min()) - pad), min(H, int(ys.max()) + 1 + pad)
     x0, x1 = max(0, int(xs.min()) - pad), min(W, int(xs.max()) + 1 + pad)
     sub = img[y0:y1, x0:x1]
@@ -217,7 +206,8 @@ def prior_foreground(image: np.ndarray, model_mask: np.ndarray,
         bg[use] = b[use]
         fill = hs & ~kn
     if fill.any():
-        bg = cv2.inpaint(bg, fill.view(np.uint8), _px(cfg.inpaint_px, H), cv2.INPAINT_TELEA)
+        bg = cv2.inpaint(bg, fill.view(np.uint8), px_at_rows(cfg.inpaint_px, H),
+                         cv2.INPAINT_TELEA)
     d: Any = cv2.absdiff(sub, bg)
     if d.ndim == 3:
         d = d.max(axis=2)
@@ -225,7 +215,7 @@ def prior_foreground(image: np.ndarray, model_mask: np.ndarray,
     if k > 1:
         d = cv2.GaussianBlur(d, (k, k), 0)
     gray: Any = sub if sub.ndim == 2 else cv2.cvtColor(sub, cv2.COLOR_BGR2GRAY)
-    inner = cv2.dilate(m8[y0:y1, x0:x1], _disk(max(1, r // 2))) > 0
+    inner = cv2.dilate(m8[y0:y1, x0:x1], disk(max(1, r // 2))) > 0
     ring = hs & ~inner
     sigma = image_noise(gray, ~hs)
     ring_sd = 1.4826 * float(np.median(d[ring])) if ring.any() else 0.0
@@ -278,12 +268,12 @@ def _downscaled(img: np.ndarray, M: BoolImage, cfg: PriorConfig,
 
 def _clean(raw: BoolImage, model: BoolImage, cfg: PriorConfig, rows: int) -> BoolImage:
     m: Any = raw.astype(np.uint8)
-    ko = _px(cfg.open_px, rows) // 2
+    ko = px_at_rows(cfg.open_px, rows) // 2
     if ko >= 1:
-        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, _disk(ko))
-    kc = _px(cfg.close_px, rows) // 2
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, disk(ko))
+    kc = px_at_rows(cfg.close_px, rows) // 2
     if kc >= 1:
-        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, _disk(kc))
+        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, disk(kc))
     n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
     if n <= 1:
         return np.zeros(raw.shape, bool)
@@ -294,8 +284,6 @@ def _clean(raw: BoolImage, model: BoolImage, cfg: PriorConfig, rows: int) -> Boo
     keep[1 + int(np.argmax(areas))] = True
     out = keep[lab]
     if cfg.hole_frac > 0:
-        from swarmcap.cues.background import fill_holes
-
         out = fill_holes(out, cfg.hole_frac * float(np.count_nonzero(out)))
     return np.asarray(out, bool)
 
@@ -303,18 +291,11 @@ def _clean(raw: BoolImage, model: BoolImage, cfg: PriorConfig, rows: int) -> Boo
 def _grabcut(gray: U8Image, d: U8Image, fg: BoolImage, hole: BoolImage, r: int,
              cfg: PriorConfig) -> BoolImage:
     gc = np.full(gray.shape, cv2.GC_BGD, np.uint8)
-    gc[cv2.dilate(hole.view(np.uint8), _disk(r)) > 0] = cv2.GC_PR_BGD
+    gc[cv2.dilate(hole.view(np.uint8), disk(r)) > 0] = cv2.GC_PR_BGD
     gc[fg] = cv2.GC_PR_FGD
-    im3 = cv2.merge([gray, d, cv2.GaussianBlur(gray, (0, 0), 2)])
-    bgd = np.zeros((1, 65), np.float64)
-    fgd = np.zeros((1, 65), np.float64)
-    cv2.setRNGSeed(0)
-    try:
-        cv2.grabCut(im3, gc, None, bgd, fgd, cfg.grabcut_iters,  # type: ignore[call-overload]
-                    cv2.GC_INIT_WITH_MASK)
-    except cv2.error:
-        return fg
-    return np.asarray((gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD))
+    im3 = np.asarray(cv2.merge([gray, d, cv2.GaussianBlur(gray, (0, 0), 2)]), np.uint8)
+    cut = grabcut(im3, gc, cfg.grabcut_iters)
+    return fg if cut is None else cut
 
 
 def skeleton_mask(camera: Any, points: np.ndarray, names: Sequence[str],

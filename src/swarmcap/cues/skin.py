@@ -33,6 +33,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmcap.cues.masks import bbox
+
 BINS = 16
 _SCALE = 256.0 / 1.0   # chromaticity [0, 1] → 8-bit code used for binning
 
@@ -198,8 +200,6 @@ class SkinModel:
         H, W = fg.shape
         out = np.zeros((H, W), bool)
         if box is None:
-            from swarmcap.cues.background import bbox
-
             box = bbox(fg)
             if box is None:
                 return out
