@@ -274,6 +274,39 @@ def test_extractor_threads_identical(scene):
         np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
 
 
+def test_extractor_close_stops_its_threads(scene):
+    import gc
+    import threading
+
+    gc.collect()
+    before = set(threading.enumerate())
+
+    def workers() -> list[threading.Thread]:
+        return [t for t in threading.enumerate() if t.name.startswith("cues") and t not in before]
+
+    frame = scene[0]
+    small = cv2.resize(frame, (160, 90), interpolation=cv2.INTER_AREA)
+    with _extractor(scene, threads=2) as ext:
+        a = ext(0, [frame, small])
+        assert workers()
+    assert not workers()
+    b = ext(0, [frame, small])                    # still usable after close: a new pool
+    ext.close()
+    ext.close()                                   # idempotent
+    assert not workers()
+    np.testing.assert_array_equal(a.fg, b.fg)
+    forgotten = _extractor(scene, threads=2)      # never closed: collected, threads stop
+    forgotten(0, [frame, small])
+    assert workers()
+    del forgotten
+    gc.collect()
+    for _ in range(200):
+        if not workers():
+            break
+        threading.Event().wait(0.01)
+    assert not workers()
+
+
 def test_framecues_save_load(scene, tmp_path):
     frame = scene[0]
     cues = _extractor(scene)(0, [frame, None])

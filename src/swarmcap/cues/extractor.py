@@ -30,11 +30,13 @@ import hashlib
 import json
 import time
 import warnings
+import weakref
 from collections import defaultdict
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import cv2
 import numpy as np
@@ -44,7 +46,6 @@ from swarmcap.cues.background import (
     BackgroundModel,
     ForegroundConfig,
     as_bgr,
-    bbox,
     classify_levels,
     extract_foreground,
     finish_foreground,
@@ -56,6 +57,7 @@ from swarmcap.cues.background import (
 )
 from swarmcap.cues.edges import CAP, dilate_disk, edge_distance
 from swarmcap.cues.floor import FloorMaps, confirm_floor_shadows
+from swarmcap.cues.masks import bbox, px_at_rows
 from swarmcap.cues.parts import below_knees, label_parts, leg_mask
 from swarmcap.cues.skin import (
     SKIN_REGION_SEGMENTS,
@@ -66,6 +68,9 @@ from swarmcap.cues.skin import (
     skin_samples_from_pose,
 )
 from swarmcap.errors import InputError
+
+_T = TypeVar("_T")
+_R = TypeVar("_R")
 
 
 class CueWarning(UserWarning):
@@ -222,10 +227,6 @@ class CueConfig:
         return asdict(self)
 
 
-def _scaled(px: int, rows: int) -> int:
-    return max(1, int(round(px * rows / 540.0)))
-
-
 class CueExtractor:
     """Per-frame cue extraction for one capture (see module docstring).
 
@@ -258,7 +259,9 @@ class CueExtractor:
                  cache_dir: str | Path | None = None, threads: int = 1) -> None:
         self.models = list(models)
         self.threads = max(1, int(threads))
-        self._pool: Any = None
+        self._pool: ThreadPoolExecutor | None = None
+        self._pool_size = 0
+        self._pool_finalizer: weakref.finalize[..., CueExtractor] | None = None
         self._floor: FloorMaps | None = None
         self._knees: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self._proj: tuple[NDArray[np.float64], list[NDArray[np.float64] | None]] | None = None
@@ -473,7 +476,7 @@ class CueExtractor:
         if m is None:
             return None
         h = int(self.sizes[c, 1])
-        return dilate_disk(m, _scaled(self.config.prior_px, h))
+        return dilate_disk(m, px_at_rows(self.config.prior_px, h))
 
     def uses_floor_check(self) -> bool:
         """Whether frames get the multi-view floor-shadow check (:mod:`swarmcap.cues.floor`)."""
@@ -578,13 +581,13 @@ class CueExtractor:
         parts = label_parts(fg, skin, legs, box)
         t3 = time.perf_counter()
         x0, y0, x1, y1 = box
-        pad = _scaled(cfg.edge_dilate_px, H) + 2
+        pad = px_at_rows(cfg.edge_dilate_px, H) + 2
         gx0, gy0, gx1, gy1 = max(0, x0 - pad), max(0, y0 - pad), min(W, x1 + pad), min(H, y1 + pad)
         gray = np.zeros((H, W), np.uint8)
         gray[gy0:gy1, gx0:gx1] = cv2.cvtColor(np.ascontiguousarray(img[gy0:gy1, gx0:gx1]),
                                               cv2.COLOR_BGR2GRAY)
         edges, dist = edge_distance(gray, fg, box, cfg.canny_low, cfg.canny_high,
-                                    _scaled(cfg.edge_dilate_px, H), cfg.edge_cap_px)
+                                    px_at_rows(cfg.edge_dilate_px, H), cfg.edge_cap_px)
         t4 = time.perf_counter()
         self.timings["skin"].append(1e3 * (t2 - t1))
         self.timings["parts"].append(1e3 * (t3 - t2))
@@ -672,7 +675,7 @@ class CueExtractor:
                 confirm_floor_shadows(self._floor, [r[1] if r is not None else None
                                                     for r in raws],
                                       [r[2] if r is not None else None for r in raws],
-                                      _scaled(self.config.fg.floor_open_px, self.H), rois)
+                                      px_at_rows(self.config.fg.floor_open_px, self.H), rois)
             self.timings["floor"].append(1e3 * (time.perf_counter() - t1))
         results = self._map(
             lambda ci: (None if floor and raws[ci[0]] is None
@@ -699,16 +702,45 @@ class CueExtractor:
         m = self.models[c]
         return m is not None and m.method in ("plate", "median")
 
-    def _map(self, fn: Any, items: list[Any]) -> list[Any]:
+    def close(self) -> None:
+        """Stop the worker threads of the cameras (idempotent).
+
+        The extractor stays usable: a later threaded call starts a new pool.  An extractor
+        that is never closed has its pool shut down when it is garbage collected (or at
+        interpreter exit); use it as a context manager (``with CueExtractor(...) as ext:``) or
+        call this in a ``finally`` to release the threads at a known point.
+        """
+        pool, fin = self._pool, self._pool_finalizer
+        self._pool, self._pool_finalizer = None, None
+        if fin is not None:
+            fin.detach()
+        if pool is not None:
+            pool.shutdown(wait=True)
+
+    def __enter__(self) -> CueExtractor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _executor(self) -> ThreadPoolExecutor:
+        """The pool of ``threads`` workers (started on first use; see :meth:`close`)."""
+        if self._pool is None or self._pool_size != self.threads:
+            self.close()
+            pool = ThreadPoolExecutor(self.threads, thread_name_prefix="cues")
+            # the finalizer holds the pool, not the extractor: a forgotten extractor is
+            # still collected, and its threads are stopped then
+            self._pool_finalizer = weakref.finalize(self, pool.shutdown, False)
+            self._pool, self._pool_size = pool, self.threads
+        return self._pool
+
+    def _map(self, fn: Callable[[_T], _R], items: list[_T]) -> list[_R]:
         """``fn`` over ``items``, in ``threads`` threads (CueWarnings re-issued here)."""
         if self.threads > 1 and len(items) > 1:
-            if self._pool is None:
-                from concurrent.futures import ThreadPoolExecutor
-
-                self._pool = ThreadPoolExecutor(self.threads)
+            pool = self._executor()
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", CueWarning)
-                results = list(self._pool.map(fn, items))
+                results = list(pool.map(fn, items))
             for w in caught:
                 warnings.warn(w.message, stacklevel=3)
             return results
