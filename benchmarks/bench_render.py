@@ -33,7 +33,7 @@ import numpy as np
 from swarmcap.body import DOF, shape_from_height, zero_pose
 from swarmcap.camera import Rig, look_at
 from swarmcap.synth.background import make_backgrounds
-from swarmcap.synth.render import RenderSettings, render_frame
+from swarmcap.synth.render import RenderCache, RenderSettings, render_frame
 from swarmcap.synth.surface import N_EXTRA, build_surface, random_appearance
 
 
@@ -65,7 +65,7 @@ def walking_poses(n: int, height: float = 1.75) -> tuple[np.ndarray, np.ndarray]
 
 
 def _time_frames(rig: Rig, bgs: list[np.ndarray], q: np.ndarray, extra: np.ndarray,
-                 settings: RenderSettings) -> list[float]:
+                 settings: RenderSettings, cache: RenderCache) -> list[float]:
     shape = shape_from_height(1.75)
     app = random_appearance(np.random.default_rng(1))
     rng = np.random.default_rng(2)
@@ -73,7 +73,7 @@ def _time_frames(rig: Rig, bgs: list[np.ndarray], q: np.ndarray, extra: np.ndarr
     for i in range(len(q)):
         t0 = time.perf_counter()
         surf = build_surface(shape, q[i], extra[i], app)
-        render_frame(rig, surf, bgs, settings, rng)
+        render_frame(rig, surf, bgs, settings, rng, cache=cache)
         times.append(time.perf_counter() - t0)
     return times
 
@@ -85,15 +85,16 @@ def main() -> None:
     args = ap.parse_args()
     n = 10 if args.quick else 40
     rig = paper_rig()
-    bgs = make_backgrounds(rig, np.random.default_rng(0), None)
+    cache = RenderCache()                 # rays and occluder layers, kept across frames
+    bgs = make_backgrounds(rig, np.random.default_rng(0), None, cache)
     q, extra = walking_poses(n)
     settings = RenderSettings()
-    _time_frames(rig, bgs, q[:2], extra[:2], settings)        # compile / warm the caches
+    _time_frames(rig, bgs, q[:2], extra[:2], settings, cache)        # compile / warm the caches
     default_threads = numba.get_num_threads()
     per_threads = {}
     for th in sorted({1, default_threads}):
         numba.set_num_threads(th)
-        ts = _time_frames(rig, bgs, q, extra, settings)
+        ts = _time_frames(rig, bgs, q, extra, settings, cache)
         per_threads[str(th)] = {"ms_per_frame": 1e3 * float(np.median(ts)),
                                 "ms_min": 1e3 * float(np.min(ts)),
                                 "fps_4x960x540": 1.0 / float(np.median(ts))}
@@ -104,7 +105,7 @@ def main() -> None:
                      ("no_noise_no_blur", RenderSettings(noise_sigma=0.0, blur_sigma=0.0)),
                      ("body_only", RenderSettings(noise_sigma=0.0, blur_sigma=0.0,
                                                   shadows=False))):
-        ts = _time_frames(rig, bgs, q[: max(5, n // 4)], extra[: max(5, n // 4)], st)
+        ts = _time_frames(rig, bgs, q[: max(5, n // 4)], extra[: max(5, n // 4)], st, cache)
         stages[name] = 1e3 * float(np.median(ts))
     main_fig = per_threads[str(default_threads)]
     result = {

@@ -10,11 +10,12 @@ import pytest
 from swarmcap.body import DOF, MARKER_NAMES, shape_from_height, zero_pose
 from swarmcap.camera import Camera, Rig, look_at
 from swarmcap.synth.background import PHOTOS_WITH_PEOPLE, list_photos, make_backgrounds
+from swarmcap.synth.intersect import intersect_primitive
 from swarmcap.synth.render import (
     Box,
+    RenderCache,
     RenderSettings,
     camera_rays,
-    intersect_primitive,
     render_frame,
     render_reference,
 )
@@ -295,6 +296,25 @@ def test_same_seed_same_bytes_different_seed_differs():
                          np.random.default_rng(7))
     diff = a.images[0].astype(float) - quiet.images[0]
     assert abs(diff.std() - 2.0) < 0.1 and abs(diff.mean()) < 0.1
+
+
+def test_render_cache_changes_nothing_but_the_time():
+    rig = small_rig((160, 90), n=2)
+    q, e = walking_pose(1.0)
+    s = build_surface(SHAPE, q, e, random_appearance(np.random.default_rng(3)))
+    cache = RenderCache()
+    bgs = make_backgrounds(rig, np.random.default_rng(1), None, cache)
+    assert bgs[1].tobytes() == make_backgrounds(rig, np.random.default_rng(1), None)[1].tobytes()
+    st = RenderSettings(occluders=(Box((0.8, -0.3, 0.0), (1.2, 0.3, 1.0)),))
+    fresh = render_frame(rig, s, bgs, st, np.random.default_rng(7))
+    for _ in range(2):                               # cold, then warm
+        kept = render_frame(rig, s, bgs, st, np.random.default_rng(7), cache=cache)
+        for k in range(len(rig)):
+            assert kept.images[k].tobytes() == fresh.images[k].tobytes()
+        assert np.array_equal(kept.masks, fresh.masks)
+        assert np.array_equal(kept.shadow, fresh.shadow)
+    assert cache.rays(rig[0]) is cache.rays(rig[0])
+    np.testing.assert_array_equal(cache.rays(rig[1]), camera_rays(rig[1]))
 
 
 def test_shadow_on_off_and_darker():

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.camera import Camera, Rig
+from swarmcap.synth.render import RenderCache
 
 FloatArray = NDArray[np.float64]
 
@@ -55,7 +56,8 @@ def readable_photos(photos_dir: Path | str | None) -> list[NDArray[np.uint8]]:
 
 
 def make_backgrounds(rig: Rig, rng: np.random.Generator,
-                     photos_dir: Path | str | None = None) -> list[NDArray[np.uint8]]:
+                     photos_dir: Path | str | None = None,
+                     cache: RenderCache | None = None) -> list[NDArray[np.uint8]]:
     """One clean plate per camera.
 
     Parameters
@@ -66,6 +68,8 @@ def make_backgrounds(rig: Rig, rng: np.random.Generator,
     photos_dir : path, optional
         Folder of real photos; when absent, missing or without usable images, a procedural room
         is rendered instead.
+    cache : swarmcap.synth.render.RenderCache, optional
+        Where the room's camera rays are taken from and kept (the renderer needs the same).
 
     Returns
     -------
@@ -75,7 +79,7 @@ def make_backgrounds(rig: Rig, rng: np.random.Generator,
     images = readable_photos(photos_dir)
     if images:
         return _photo_plates(rig, rng, images)
-    return room_backgrounds(rig, rng)
+    return room_backgrounds(rig, rng, cache)
 
 
 def _photo_plates(rig: Rig, rng: np.random.Generator,
@@ -141,8 +145,11 @@ def room_box(rig: Rig) -> tuple[FloatArray, FloatArray]:
     return lo, hi
 
 
-def room_backgrounds(rig: Rig, rng: np.random.Generator) -> list[NDArray[np.uint8]]:
-    """Procedural textured room seen by every camera (see module doc); BGR uint8 per camera."""
+def room_backgrounds(rig: Rig, rng: np.random.Generator,
+                     cache: RenderCache | None = None) -> list[NDArray[np.uint8]]:
+    """Procedural textured room seen by every camera (see module doc); BGR uint8 per camera
+    (``cache``: as for :func:`make_backgrounds`)."""
+    rays = cache if cache is not None else RenderCache()
     lo, hi = room_box(rig)
     # one room: colours and decorations drawn once, shared by all cameras
     floor_a = rng.uniform(90, 200, 3)
@@ -166,20 +173,19 @@ def room_backgrounds(rig: Rig, rng: np.random.Generator) -> list[NDArray[np.uint
         decos.append((axis, side, centre, width, z0, z1, rng.uniform(30, 220, 3)))
     out = []
     for cam in rig:
-        out.append(_room_view(cam, lo, hi, floor_a, floor_b, grout, wall, ceiling, decos, salt))
+        out.append(_room_view(cam, rays.rays(cam), lo, hi, floor_a, floor_b, grout, wall,
+                              ceiling, decos, salt))
     return out
 
 
-def _room_view(cam: Camera, lo: FloatArray, hi: FloatArray, floor_a: FloatArray,
-               floor_b: FloatArray, grout: FloatArray, wall: FloatArray, ceiling: FloatArray,
+def _room_view(cam: Camera, d: FloatArray, lo: FloatArray, hi: FloatArray,
+               floor_a: FloatArray, floor_b: FloatArray, grout: FloatArray, wall: FloatArray,
+               ceiling: FloatArray,
                decos: list[tuple[int, int, float, float, float, float, FloatArray]],
                salt: int) -> NDArray[np.uint8]:
-    from swarmcap.synth.render import camera_rays
-
     o = cam.center
     if np.any(o <= lo) or np.any(o >= hi):
         raise ValueError(f"camera {cam.name!r} at {o.round(2).tolist()} is outside the room")
-    d = camera_rays(cam)
     with np.errstate(divide="ignore", invalid="ignore"):
         t_axes = np.where(d > 0, (hi - o) / d, np.where(d < 0, (lo - o) / d, np.inf))
     axis = np.argmin(t_axes, axis=-1)

@@ -207,7 +207,7 @@ def write_capture(
     """
     import time
 
-    from swarmcap.synth.render import RenderSettings, render_frame
+    from swarmcap.synth.render import RenderCache, RenderSettings, render_frame
     from swarmcap.synth.surface import build_surface, random_appearance, surface_markers
 
     t_start = time.perf_counter()
@@ -226,15 +226,14 @@ def write_capture(
     appearance = random_appearance(rng_app)
     from swarmcap.synth.background import make_backgrounds
 
+    render_cache = RenderCache()
     backgrounds = [np.ascontiguousarray(b, dtype=np.uint8)
-                   for b in make_backgrounds(rig, rng_bg, backgrounds_dir)]
+                   for b in make_backgrounds(rig, rng_bg, backgrounds_dir, render_cache)]
     if cfg.occluders:
         # static boxes are part of the scene: they stand in the clean plates too
-        from swarmcap.synth.render import _occluder_layer
-
         for k, cam in enumerate(rig):
-            col, _, cov = _occluder_layer(cam, tuple(cfg.occluders),
-                                          np.asarray(cfg.light_dir, np.float64), cfg.ambient)
+            col, _, cov = render_cache.occluder_layer(
+                cam, tuple(cfg.occluders), np.asarray(cfg.light_dir, np.float64), cfg.ambient)
             backgrounds[k] = backgrounds[k].copy()
             backgrounds[k][cov] = col[cov]
 
@@ -260,7 +259,7 @@ def write_capture(
                 pose, extra = motion.poses[i], motion.extra[i]
                 surf = build_surface(motion.shape, pose, extra, appearance)
                 rf = render_frame(rig, surf, backgrounds, cfg,
-                                  np.random.default_rng([int(seed), 1, i]))
+                                  np.random.default_rng([int(seed), 1, i]), cache=render_cache)
                 markers[i] = surface_markers(motion.shape, pose, extra)
                 fname = frame_name(i)
                 for c, cam in enumerate(rig):

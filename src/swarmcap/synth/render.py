@@ -4,10 +4,11 @@ Method
 ------
 Every pixel of every camera is a ray from the camera centre through the *distorted* pixel
 centre: the unit world directions are computed once per camera with the exact inverse of the
-OpenCV model (:meth:`swarmcap.camera.Camera.rays`, iterated undistortion) and cached, so a body
-point seen at pixel ``(u, v)`` projects back to ``(u, v)`` with :meth:`Camera.project` (to
-about 1e-9 px).  Lens distortion is therefore rendered exactly, at each camera's full
-resolution, with a z-buffer (nearest hit) per pixel.
+OpenCV model (:meth:`swarmcap.camera.Camera.rays`, iterated undistortion) and kept from frame
+to frame by the caller's :class:`RenderCache`, so a body point seen at pixel ``(u, v)``
+projects back to ``(u, v)`` with :meth:`Camera.project` (to about 1e-9 px).  Lens distortion
+is therefore rendered exactly, at each camera's full resolution, with a z-buffer (nearest hit)
+per pixel.
 
 Per frame (:func:`render_frame`):
 
@@ -56,14 +57,11 @@ from numpy.typing import NDArray
 
 from swarmcap.camera import Camera, Rig
 from swarmcap.camera.model import distort_and_project
+from swarmcap.synth.intersect import _hit
 from swarmcap.synth.surface import KIND_CONE, Surface
 
 FloatArray = NDArray[np.float64]
 BGR = tuple[int, int, int]
-
-# columns of Surface.packed()
-_P0, _P1, _RAD, _AX, _SDIR, _SOFF, _TEX, _KIND = 0, 3, 6, 9, 18, 21, 22, 23
-
 
 # --------------------------------------------------------------------------- settings
 @dataclass(frozen=True)
@@ -171,135 +169,6 @@ class RenderedFrame:
     parts: NDArray[np.uint8] = field(repr=False)
     shadow: NDArray[np.bool_] = field(repr=False)
     depth: NDArray[np.float32] | None = field(default=None, repr=False)
-
-
-# --------------------------------------------------------------------------- intersections
-@njit(cache=True, inline="always")
-def _hit(prm: FloatArray, i: int, ox: float, oy: float, oz: float,
-         dx: float, dy: float, dz: float) -> tuple[float, float, float, float]:
-    """Entry distance and outward unit normal of unit ray (o, d) on primitive ``i``; inf = miss."""
-    inf = np.inf
-    if prm[i, _KIND] == 0.0:
-        # tapered capsule (round cone); closed form after I. Quilez, "Intersectors" (2018)
-        ax, ay, az = prm[i, 0], prm[i, 1], prm[i, 2]
-        bax = prm[i, 3] - ax
-        bay = prm[i, 4] - ay
-        baz = prm[i, 5] - az
-        ra = prm[i, 6]
-        rb = prm[i, 7]
-        oax = ox - ax
-        oay = oy - ay
-        oaz = oz - az
-        obx = ox - prm[i, 3]
-        oby = oy - prm[i, 4]
-        obz = oz - prm[i, 5]
-        rr = ra - rb
-        m0 = bax * bax + bay * bay + baz * baz
-        m1 = bax * oax + bay * oay + baz * oaz
-        m2 = bax * dx + bay * dy + baz * dz
-        m3 = dx * oax + dy * oay + dz * oaz
-        m5 = oax * oax + oay * oay + oaz * oaz
-        m6 = obx * dx + oby * dy + obz * dz
-        m7 = obx * obx + oby * oby + obz * obz
-        d2 = m0 - rr * rr
-        k2 = d2 - m2 * m2
-        k1 = d2 * m3 - m1 * m2 + m2 * rr * ra
-        k0 = d2 * m5 - m1 * m1 + m1 * rr * ra * 2.0 - m0 * ra * ra
-        h = k1 * k1 - k0 * k2
-        if h < 0.0:
-            return inf, 0.0, 0.0, 0.0
-        if k2 != 0.0:
-            t = (-np.sqrt(h) - k1) / k2
-            y = m1 - ra * rr + t * m2
-            if y > 0.0 and y < d2:
-                nx = d2 * (oax + t * dx) - bax * y
-                ny = d2 * (oay + t * dy) - bay * y
-                nz = d2 * (oaz + t * dz) - baz * y
-                nn = np.sqrt(nx * nx + ny * ny + nz * nz)
-                return t, nx / nn, ny / nn, nz / nn
-        h1 = m3 * m3 - m5 + ra * ra
-        h2 = m6 * m6 - m7 + rb * rb
-        if h1 <= 0.0 and h2 <= 0.0:
-            return inf, 0.0, 0.0, 0.0
-        best = inf
-        nx = 0.0
-        ny = 0.0
-        nz = 0.0
-        if h1 > 0.0:
-            t = -m3 - np.sqrt(h1)
-            best = t
-            nx = (oax + t * dx) / ra
-            ny = (oay + t * dy) / ra
-            nz = (oaz + t * dz) / ra
-        if h2 > 0.0:
-            t = -m6 - np.sqrt(h2)
-            if t < best:
-                best = t
-                nx = (obx + t * dx) / rb
-                ny = (oby + t * dy) / rb
-                nz = (obz + t * dz) / rb
-        return best, nx, ny, nz
-    # ellipsoid: |diag(1/r) A^T (x - c)| = 1
-    cx = ox - prm[i, 0]
-    cy = oy - prm[i, 1]
-    cz = oz - prm[i, 2]
-    r0 = prm[i, 6]
-    r1 = prm[i, 7]
-    r2 = prm[i, 8]
-    # A is row-major at 9..17 with columns = local axes: local_k = sum_j A[j, k] * v_j
-    lo0 = (prm[i, 9] * cx + prm[i, 12] * cy + prm[i, 15] * cz) / r0
-    lo1 = (prm[i, 10] * cx + prm[i, 13] * cy + prm[i, 16] * cz) / r1
-    lo2 = (prm[i, 11] * cx + prm[i, 14] * cy + prm[i, 17] * cz) / r2
-    ld0 = (prm[i, 9] * dx + prm[i, 12] * dy + prm[i, 15] * dz) / r0
-    ld1 = (prm[i, 10] * dx + prm[i, 13] * dy + prm[i, 16] * dz) / r1
-    ld2 = (prm[i, 11] * dx + prm[i, 14] * dy + prm[i, 17] * dz) / r2
-    a = ld0 * ld0 + ld1 * ld1 + ld2 * ld2
-    b = lo0 * ld0 + lo1 * ld1 + lo2 * ld2
-    c = lo0 * lo0 + lo1 * lo1 + lo2 * lo2 - 1.0
-    disc = b * b - a * c
-    if disc < 0.0:
-        return inf, 0.0, 0.0, 0.0
-    t = (-b - np.sqrt(disc)) / a
-    g0 = (lo0 + t * ld0) / r0
-    g1 = (lo1 + t * ld1) / r1
-    g2 = (lo2 + t * ld2) / r2
-    nx = prm[i, 9] * g0 + prm[i, 10] * g1 + prm[i, 11] * g2
-    ny = prm[i, 12] * g0 + prm[i, 13] * g1 + prm[i, 14] * g2
-    nz = prm[i, 15] * g0 + prm[i, 16] * g1 + prm[i, 17] * g2
-    nn = np.sqrt(nx * nx + ny * ny + nz * nz)
-    return t, nx / nn, ny / nn, nz / nn
-
-
-@njit(cache=True)
-def _hit_one(prm_row: FloatArray, ro: FloatArray,
-             rd: FloatArray) -> tuple[float, float, float, float]:
-    return _hit(prm_row.reshape(1, prm_row.shape[0]), 0, ro[0], ro[1], ro[2],
-                rd[0], rd[1], rd[2])
-
-
-def intersect_primitive(prm_row: FloatArray, ro: FloatArray,
-                        rd: FloatArray) -> tuple[float, float, float, float]:
-    """Ray / primitive intersection (the kernels' closed forms), for one ray.
-
-    Parameters
-    ----------
-    prm_row : ndarray, shape (24,)
-        One row of :meth:`Surface.packed`.
-    ro : ndarray, shape (3,)
-        Ray origin [m, world].
-    rd : ndarray, shape (3,)
-        Ray direction (normalised here).
-
-    Returns
-    -------
-    t, nx, ny, nz : float
-        Entry distance [m] along the unit ray (``inf`` when the ray misses; it may be negative
-        when the origin is inside) and the outward unit normal there.
-    """
-    d = np.asarray(rd, dtype=np.float64)
-    d = d / np.linalg.norm(d)
-    return _hit_one(np.ascontiguousarray(prm_row, dtype=np.float64),
-                    np.asarray(ro, dtype=np.float64), d)
 
 
 # --------------------------------------------------------------------------- kernels
@@ -462,47 +331,93 @@ def _noise_kernel(img: NDArray[np.uint8], sizes: NDArray[np.int64], seed: np.uin
 
 
 # --------------------------------------------------------------------------- caches
-_RAY_CACHE: dict[tuple[object, ...], FloatArray] = {}
-_STACK_CACHE: dict[tuple[object, ...], FloatArray] = {}
-_OCC_CACHE: dict[tuple[object, ...], tuple[NDArray[np.uint8], NDArray[np.float32],
-                                           NDArray[np.bool_]]] = {}
-_INF_CACHE: dict[tuple[int, int, int], NDArray[np.float32]] = {}
+CamKey = tuple[object, ...]
+OccluderLayer = tuple[NDArray[np.uint8], NDArray[np.float32], NDArray[np.bool_]]
 
 
-def _cam_key(cam: Camera) -> tuple[object, ...]:
+def _cam_key(cam: Camera) -> CamKey:
     return (cam.size, cam.K.tobytes(), cam.dist.tobytes(), cam.R.tobytes(), cam.t.tobytes())
 
 
 def camera_rays(cam: Camera) -> FloatArray:
-    """Unit world ray directions through every pixel centre, ``(H, W, 3)``; cached per camera."""
-    key = _cam_key(cam)
-    r = _RAY_CACHE.get(key)
-    if r is None:
-        w, h = cam.size
-        uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-        r = np.ascontiguousarray(cam.rays(np.stack([uu, vv], axis=-1)))
-        r.setflags(write=False)
-        if len(_RAY_CACHE) > 32:
-            _RAY_CACHE.clear()
-        _RAY_CACHE[key] = r
+    """Unit world ray directions through every pixel centre, ``(H, W, 3)`` (read only).
+
+    Computed on every call (iterated undistortion of every pixel); a :class:`RenderCache`
+    keeps them per camera.
+    """
+    w, h = cam.size
+    uu, vv = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    r = np.ascontiguousarray(cam.rays(np.stack([uu, vv], axis=-1)))
+    r.setflags(write=False)
     return r
 
 
-def _stacked_rays(rig: Rig) -> FloatArray:
-    key = tuple(_cam_key(c) for c in rig)
-    r = _STACK_CACHE.get(key)
-    if r is None:
-        W = max(c.width for c in rig)
-        H = max(c.height for c in rig)
-        r = np.zeros((len(rig), H, W, 3))
-        r[..., 2] = 1.0
-        for k, cam in enumerate(rig):
-            r[k, : cam.height, : cam.width] = camera_rays(cam)
-        r.setflags(write=False)
-        if len(_STACK_CACHE) > 4:
-            _STACK_CACHE.clear()
-        _STACK_CACHE[key] = r
-    return r
+class RenderCache:
+    """What :func:`render_frame` reuses from frame to frame of one scene.
+
+    Per camera (keyed by its size, intrinsics, distortion and pose) the pixel rays; per rig
+    the rays of all cameras stacked; per camera and occluder set the shaded occluder layer;
+    per image stack size the "no occluder" depth.  Everything held is read only, so the
+    results never depend on whether a cache was passed (only the time does).  Each table
+    is bounded (cleared when full).  A capture writer holds one for all its frames; a call
+    without one uses a fresh cache.
+    """
+
+    def __init__(self) -> None:
+        self._rays: dict[CamKey, FloatArray] = {}
+        self._stacks: dict[tuple[CamKey, ...], FloatArray] = {}
+        self._occluders: dict[tuple[object, ...], OccluderLayer] = {}
+        self._no_occluder: dict[tuple[int, int, int], NDArray[np.float32]] = {}
+
+    def rays(self, cam: Camera) -> FloatArray:
+        """:func:`camera_rays` of ``cam``, computed once."""
+        key = _cam_key(cam)
+        r = self._rays.get(key)
+        if r is None:
+            r = camera_rays(cam)
+            if len(self._rays) > 32:
+                self._rays.clear()
+            self._rays[key] = r
+        return r
+
+    def stacked_rays(self, rig: Rig) -> FloatArray:
+        """Rays of every camera, ``(C, H, W, 3)`` padded to the largest image (+z beyond)."""
+        key = tuple(_cam_key(c) for c in rig)
+        r = self._stacks.get(key)
+        if r is None:
+            W = max(c.width for c in rig)
+            H = max(c.height for c in rig)
+            r = np.zeros((len(rig), H, W, 3))
+            r[..., 2] = 1.0
+            for k, cam in enumerate(rig):
+                r[k, : cam.height, : cam.width] = self.rays(cam)
+            r.setflags(write=False)
+            if len(self._stacks) > 4:
+                self._stacks.clear()
+            self._stacks[key] = r
+        return r
+
+    def occluder_layer(self, cam: Camera, boxes: tuple[Box, ...], light: FloatArray,
+                       ambient: float) -> OccluderLayer:
+        """:func:`occluder_layer`, computed once per camera, boxes, light and ambient."""
+        key = (_cam_key(cam), boxes, tuple(light), ambient)
+        hit = self._occluders.get(key)
+        if hit is None:
+            hit = occluder_layer(cam, boxes, light, ambient, self.rays(cam))
+            if len(self._occluders) > 16:
+                self._occluders.clear()
+            self._occluders[key] = hit
+        return hit
+
+    def no_occluder_depth(self, C: int, H: int, W: int) -> NDArray[np.float32]:
+        """``(C, H, W)`` float32 of ``inf`` (read only): the depth of no occluder."""
+        d = self._no_occluder.get((C, H, W))
+        if d is None:
+            d = np.full((C, H, W), np.inf, np.float32)
+            d.setflags(write=False)
+            self._no_occluder.clear()
+            self._no_occluder[(C, H, W)] = d
+        return d
 
 
 def _box_hits(o: FloatArray, d: FloatArray, lo: FloatArray,
@@ -523,15 +438,12 @@ def _box_hits(o: FloatArray, d: FloatArray, lo: FloatArray,
     return np.where(hit, enter, np.inf), axis
 
 
-def _occluder_layer(cam: Camera, boxes: tuple[Box, ...], light: FloatArray,
-                    ambient: float) -> tuple[NDArray[np.uint8], NDArray[np.float32],
-                                             NDArray[np.bool_]]:
-    """Shaded colour (H, W, 3), depth (H, W) float32 and coverage (H, W) of the boxes."""
-    key = (_cam_key(cam), boxes, tuple(light), ambient)
-    hit = _OCC_CACHE.get(key)
-    if hit is not None:
-        return hit
-    rays = camera_rays(cam)
+def occluder_layer(cam: Camera, boxes: tuple[Box, ...], light: FloatArray, ambient: float,
+                   rays: FloatArray | None = None) -> OccluderLayer:
+    """Shaded colour (H, W, 3) uint8, depth (H, W) float32 [m] and coverage (H, W) bool of
+    static boxes seen by ``cam`` (``rays``: its :func:`camera_rays`, computed when None)."""
+    if rays is None:
+        rays = camera_rays(cam)
     o = cam.center
     h, w = cam.height, cam.width
     depth = np.full((h, w), np.inf)
@@ -547,12 +459,8 @@ def _occluder_layer(cam: Camera, boxes: tuple[Box, ...], light: FloatArray,
         lam = np.clip(normal @ light, 0.0, 1.0)
         shade = ambient + (1.0 - ambient) * lam
         col = np.where(near[..., None], np.asarray(b.color, float) * shade[..., None], col)
-    out = (np.clip(np.round(col), 0, 255).astype(np.uint8), depth.astype(np.float32),
-           np.isfinite(depth))
-    if len(_OCC_CACHE) > 16:
-        _OCC_CACHE.clear()
-    _OCC_CACHE[key] = out
-    return out
+    return (np.clip(np.round(col), 0, 255).astype(np.uint8), depth.astype(np.float32),
+            np.isfinite(depth))
 
 
 # --------------------------------------------------------------------------- screen boxes
@@ -675,7 +583,8 @@ def _check_inputs(rig: Rig, backgrounds: Sequence[NDArray[np.uint8]]) -> None:
 
 def render_frame(rig: Rig, surface: Surface, backgrounds: Sequence[NDArray[np.uint8]],
                  settings: RenderSettings, rng: np.random.Generator,
-                 occluders: Sequence[Box] | None = None) -> RenderedFrame:
+                 occluders: Sequence[Box] | None = None,
+                 cache: RenderCache | None = None) -> RenderedFrame:
     """Render the body into every camera, with exact truth masks, parts and shadow.
 
     Parameters
@@ -691,18 +600,23 @@ def render_frame(rig: Rig, surface: Surface, backgrounds: Sequence[NDArray[np.ui
         Source of the sensor noise (one draw per frame); same state, same bytes.
     occluders : sequence of Box, optional
         Static boxes; default ``settings.occluders``.
+    cache : RenderCache, optional
+        Rays and occluder layers kept from earlier frames (pass the same one for every frame
+        of a capture); default a fresh one.  The result does not depend on it.
 
     Returns
     -------
     RenderedFrame
     """
     _check_inputs(rig, backgrounds)
+    if cache is None:
+        cache = RenderCache()
     boxes = tuple(settings.occluders if occluders is None else occluders)
     C = len(rig)
     W = max(c.width for c in rig)
     H = max(c.height for c in rig)
     sizes = np.array([c.size for c in rig], dtype=np.int64)
-    rays = _stacked_rays(rig)
+    rays = cache.stacked_rays(rig)
     origins = np.stack([c.center for c in rig])
     light = np.asarray(settings.light_dir, dtype=np.float64)
     img = np.zeros((C, H, W, 3), np.uint8)
@@ -711,18 +625,12 @@ def render_frame(rig: Rig, surface: Surface, backgrounds: Sequence[NDArray[np.ui
     if boxes:
         occ_depth = np.full((C, H, W), np.inf, np.float32)
         for k, cam in enumerate(rig):
-            ocol, odep, ocov = _occluder_layer(cam, boxes, light, settings.ambient)
+            ocol, odep, ocov = cache.occluder_layer(cam, boxes, light, settings.ambient)
             occ_depth[k, : cam.height, : cam.width] = odep
             view = img[k, : cam.height, : cam.width]
             view[ocov] = ocol[ocov]
     else:
-        cached = _INF_CACHE.get((C, H, W))
-        if cached is None:
-            cached = np.full((C, H, W), np.inf, np.float32)
-            cached.setflags(write=False)
-            _INF_CACHE.clear()
-            _INF_CACHE[(C, H, W)] = cached
-        occ_depth = cached
+        occ_depth = cache.no_occluder_depth(C, H, W)
     prm = surface.packed()
     colors = surface.color.astype(np.float64)
     bbox = np.zeros((C, len(surface), 4), np.int64)

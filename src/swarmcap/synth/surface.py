@@ -57,6 +57,7 @@ from swarmcap.body import (
     forward_kinematics,
     shape_from_height,
 )
+from swarmcap.synth.intersect import intersect_primitive
 
 FloatArray = NDArray[np.float64]
 
@@ -593,8 +594,6 @@ def surface_markers(shape: BodyShape, pose: FloatArray,
     ndarray, shape (39, 3)
         World positions [m], order of :data:`swarmcap.body.MARKER_NAMES`.
     """
-    from swarmcap.synth.render import intersect_primitive
-
     F = piece_frames(shape, pose, extra)
     surf = build_surface(shape, pose, extra, Appearance())
     prm = surf.packed()
