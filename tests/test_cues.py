@@ -8,9 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
+from swarmcap.body.labels import PartLabel
 from swarmcap.cues import (
-    PART_LEGS,
-    PART_SKIN,
     CueConfig,
     CueExtractor,
     CueWarning,
@@ -259,8 +258,8 @@ def test_extractor_shapes_padding_and_figures(scene):
     assert (cues.edge_dist[1, 90:] == 255).all()
     assert iou(cues.fg[0], mask) > 0.95
     p = cues.parts[0]
-    assert iou(p == PART_LEGS, parts == 1) > 0.85
-    sk, ts = p == PART_SKIN, parts == 2
+    assert iou(p == PartLabel.LEGS, parts == 1) > 0.85
+    sk, ts = p == PartLabel.SKIN, parts == 2
     assert (sk & ts).sum() / sk.sum() > 0.85 and (sk & ts).sum() / ts.sum() > 0.8
     assert set(ext.timing_summary()) >= {"foreground", "skin", "parts", "edges", "total"}
 

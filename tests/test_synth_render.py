@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from swarmcap.body import DOF, MARKER_NAMES, shape_from_height, zero_pose
+from swarmcap.body.labels import PartLabel
 from swarmcap.camera import Camera, Rig, look_at
 from swarmcap.synth.background import PHOTOS_WITH_PEOPLE, list_photos, make_backgrounds
 from swarmcap.synth.intersect import intersect_primitive
@@ -25,9 +26,6 @@ from swarmcap.synth.surface import (
     EXTRA_DOFS,
     KIND_CONE,
     KIND_ELLIPSOID,
-    PART_LEGS,
-    PART_REST,
-    PART_SKIN,
     Appearance,
     _marker_specs,
     build_surface,
@@ -353,15 +351,15 @@ def test_part_labels_legs_low_skin_on_face_and_hands():
         dep = fr.depth[c, : cam.height, : cam.width]
         lab = fr.parts[c, : cam.height, : cam.width]
         X = cam.center + dep[..., None] * rays
-        legs = X[lab == PART_LEGS]
+        legs = X[lab == PartLabel.LEGS]
         assert legs.size and np.all(legs[:, 2] < q[DOF["pelvis_tz"]] + 0.09)
-        skin = X[lab == PART_SKIN]
+        skin = X[lab == PartLabel.SKIN]
         d_head = np.linalg.norm(skin - head, axis=1)
         d_hand = np.min([np.linalg.norm(skin - h, axis=1) for h in hands], axis=0)
         assert np.all((d_head < 0.2) | (d_hand < 0.15))
         seen_face |= bool(np.any(d_head < 0.2))
         seen_hand |= bool(np.any(d_hand < 0.15))
-        assert np.any(lab == PART_REST)
+        assert np.any(lab == PartLabel.REST)
     assert seen_face and seen_hand
 
 

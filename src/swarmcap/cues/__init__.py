@@ -20,18 +20,14 @@ from swarmcap.cues.background import (
 from swarmcap.cues.edges import edge_distance
 from swarmcap.cues.extractor import CueConfig, CueExtractor, CueWarning, FrameCues
 from swarmcap.cues.parts import (
-    PART_BG,
     PART_COLOURS,
-    PART_LEGS,
-    PART_REST,
-    PART_SKIN,
     label_parts,
     leg_mask,
 )
 from swarmcap.cues.skin import SkinModel, default_skin_model, hull_mask
 
 __all__ = [
-    "METHODS", "PART_BG", "PART_COLOURS", "PART_LEGS", "PART_REST", "PART_SKIN",
+    "METHODS", "PART_COLOURS",
     "BackgroundModel", "CueConfig", "CueExtractor", "CueWarning", "ForegroundConfig",
     "FrameCues", "SkinModel", "classify", "clean_mask", "default_skin_model", "edge_distance",
     "extract_foreground", "grabcut_refine", "hull_mask", "label_parts", "leg_mask",

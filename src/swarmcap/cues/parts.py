@@ -1,7 +1,8 @@
 """Rough body-part labels: legs from the person's height, skin, rest (paper §2.2).
 
-Labels (truth and cue part images alike): :data:`PART_BG` 0, :data:`PART_LEGS` 1 (thighs,
-shins, feet), :data:`PART_SKIN` 2 (face, hands, bare forearms), :data:`PART_REST` 3.
+Labels (truth and cue part images alike, :class:`swarmcap.body.labels.PartLabel`):
+``BACKGROUND`` 0, ``LEGS`` 1 (thighs, shins, feet), ``SKIN`` 2 (face, hands, bare forearms),
+``REST`` 3.
 
 The legs rule is view dependent.  In each camera we find the image direction ``d`` of world
 "down" (−Z) at the person, and a split point ``p``; a foreground pixel ``x`` is a leg pixel
@@ -27,12 +28,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmcap.body.labels import PartLabel
 from swarmcap.cues.masks import bbox
-
-PART_BG = 0
-PART_LEGS = 1
-PART_SKIN = 2
-PART_REST = 3
 
 
 def down_direction(camera: object | None, point: np.ndarray | None = None,
@@ -174,14 +171,15 @@ def label_parts(fg: NDArray[np.bool_], skin: NDArray[np.bool_] | None,
     out = np.zeros((H, W), np.uint8)
     x0, y0, x1, y1 = box if box is not None else (0, 0, W, H)
     f = fg[y0:y1, x0:x1]
-    sub = f.astype(np.uint8) * np.uint8(PART_REST)
+    sub = f.astype(np.uint8) * np.uint8(PartLabel.REST)
     if legs is not None:
-        sub[legs[y0:y1, x0:x1] & f] = PART_LEGS
+        sub[legs[y0:y1, x0:x1] & f] = PartLabel.LEGS
     if skin is not None:
-        sub[skin[y0:y1, x0:x1] & f] = PART_SKIN
+        sub[skin[y0:y1, x0:x1] & f] = PartLabel.SKIN
     out[y0:y1, x0:x1] = sub
     return out
 
 
 PART_COLOURS = np.array([[0, 0, 0], [255, 128, 0], [80, 160, 255], [60, 200, 60]], np.uint8)
-"""BGR preview colour of each part label (bg black, legs blue, skin orange, rest green)."""
+"""BGR preview colour of each :class:`~swarmcap.body.labels.PartLabel` (row = label: background
+black, legs blue, skin orange, rest green)."""

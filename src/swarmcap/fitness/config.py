@@ -6,9 +6,9 @@ masks (union of the rasterised cuboids, see :mod:`swarmcap.fitness.reference` fo
 rule) and the cue masks of :class:`FrameCuesLike`:
 
 Model masks ``M`` (all 11 cuboids), ``M_L`` (``FitnessConfig.leg_segments``) and ``M_S``
-(``FitnessConfig.skin_segments``); cue masks ``F = fg``, ``L = fg ∧ (parts == 1)`` (legs)
-and ``S = fg ∧ (parts == 2)`` (skin), padding outside each camera's ``sizes`` cleared.  With
-the symmetric overlap
+(``FitnessConfig.skin_segments``); cue masks ``F = fg``, ``L = fg ∧ (parts == LEGS)``
+and ``S = fg ∧ (parts == SKIN)`` (:class:`~swarmcap.body.labels.PartLabel`), padding outside
+each camera's ``sizes`` cleared.  With the symmetric overlap
 
     ``ov(A, B) = ½ (|A ∩ B| / |B| + |A ∩ B| / |A|)``     (a ratio with an empty denominator is 0)
 
@@ -82,7 +82,6 @@ MODES = ("full", "legs", "arms")
 # cue groups, in the order of the kernel's bitset groups
 GROUP_ALL, GROUP_LEGS, GROUP_SKIN = 0, 1, 2
 N_GROUPS = 3
-PART_LEGS, PART_SKIN = 1, 2
 N_COUNTS = 7
 """Raw counts per (pose, camera): ``|M|, |M∩F|, |M_L|, |M_L∩L|, |M_S|, |M_S∩S|, n_samples``."""
 

@@ -35,13 +35,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.body.kinematics import forward_kinematics_reference, transform_points
+from swarmcap.body.labels import PartLabel
 from swarmcap.body.shape import BodyShape, local_corners
 from swarmcap.body.skeleton import LOWER, N_SEGMENTS, UPPER, check_poses
 from swarmcap.camera.model import Rig
 from swarmcap.fitness.config import (
     N_GROUPS,
-    PART_LEGS,
-    PART_SKIN,
     FitnessConfig,
     FrameCuesLike,
     RawCounts,
@@ -180,7 +179,8 @@ def cue_masks(cues: FrameCuesLike) -> NDArray[np.bool_]:
     """Cue masks ``(C, 3, H, W)``: foreground, leg labels, skin labels, padding cleared."""
     fg = np.asarray(cues.fg, dtype=bool)
     parts = np.asarray(cues.parts)
-    masks = np.stack([fg, fg & (parts == PART_LEGS), fg & (parts == PART_SKIN)], axis=1)
+    masks = np.stack([fg, fg & (parts == PartLabel.LEGS),
+                      fg & (parts == PartLabel.SKIN)], axis=1)
     sizes = np.asarray(cues.sizes, dtype=np.int64)
     for c in range(masks.shape[0]):
         w, h = int(sizes[c, 0]), int(sizes[c, 1])

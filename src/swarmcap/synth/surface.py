@@ -57,6 +57,7 @@ from swarmcap.body import (
     forward_kinematics,
     shape_from_height,
 )
+from swarmcap.body.labels import PartLabel
 from swarmcap.synth.intersect import intersect_primitive
 
 FloatArray = NDArray[np.float64]
@@ -76,10 +77,6 @@ EXTRA = {name: i for i, name in enumerate(EXTRA_DOFS)}
 KIND_CONE = 0
 KIND_ELLIPSOID = 1
 
-PART_BACKGROUND = 0
-PART_LEGS = 1
-PART_SKIN = 2
-PART_REST = 3
 
 BGR = tuple[int, int, int]
 
@@ -201,7 +198,7 @@ class Surface:
     color : ndarray, shape (N, 2, 3), uint8
         BGR colour A and B.
     part : ndarray, shape (N, 2), uint8
-        Part label A and B (1 legs, 2 skin, 3 rest of the body; see :mod:`swarmcap.cues`).
+        :class:`~swarmcap.body.labels.PartLabel` of A and B (legs, skin or rest).
     texture : ndarray, shape (N,)
         Relative amplitude of the fixed cloth texture (0 = flat).
     segment : ndarray, shape (N,), int64
@@ -473,7 +470,7 @@ def build_surface(shape: BodyShape, pose: FloatArray, extra: FloatArray | None,
         tex[i] = _LOOK_TEXTURE[pc.look]
         look = pc.look
         a_col, b_col = ap.shirt, ap.skin
-        a_part, b_part = PART_REST, PART_SKIN
+        a_part, b_part = PartLabel.REST, PartLabel.SKIN
         if look == "sleeve_upper" or look == "sleeve_fore":
             cover = cover_upper if look == "sleeve_upper" else cover_fore
             axis = p1[i] - p0[i]
@@ -485,14 +482,15 @@ def build_surface(shape: BodyShape, pose: FloatArray, extra: FloatArray | None,
         elif look == "hem":
             # trousers up to 55 % of the pelvis height, the shirt above
             a_col, b_col = ap.trousers, ap.shirt
-            a_part, b_part = PART_REST, PART_REST
+            a_part, b_part = PartLabel.REST, PartLabel.REST
             sdir[i] = M[:3, 2]
             soff[i] = 0.55 * L["pelvis"] - pc.a[2]
         else:
             a_col = {"shirt": ap.shirt, "trousers": ap.trousers, "shoes": ap.shoes,
                      "skin": ap.skin, "hair": ap.hair}[look]
-            a_part = {"shirt": PART_REST, "trousers": PART_LEGS, "shoes": PART_LEGS,
-                      "skin": PART_SKIN, "hair": PART_REST}[look]
+            a_part = {"shirt": PartLabel.REST, "trousers": PartLabel.LEGS,
+                      "shoes": PartLabel.LEGS, "skin": PartLabel.SKIN,
+                      "hair": PartLabel.REST}[look]
             b_col, b_part = a_col, a_part
             sdir[i] = M[:3, 2]
         color[i, 0], color[i, 1] = a_col, b_col
