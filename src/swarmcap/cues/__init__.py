@@ -24,12 +24,12 @@ from swarmcap.cues.parts import (
     label_parts,
     leg_mask,
 )
-from swarmcap.cues.skin import SkinModel, default_skin_model, hull_mask
+from swarmcap.cues.skin import SkinModel, default_skin_model
 
 __all__ = [
     "METHODS", "PART_COLOURS",
     "BackgroundModel", "CueConfig", "CueExtractor", "CueWarning", "ForegroundConfig",
     "FrameCues", "SkinModel", "classify", "clean_mask", "default_skin_model", "edge_distance",
-    "extract_foreground", "grabcut_refine", "hull_mask", "label_parts", "leg_mask",
+    "extract_foreground", "grabcut_refine", "label_parts", "leg_mask",
     "median_background", "plate_model", "subtractor_model",
 ]

@@ -411,9 +411,9 @@ def subtractor_model(method: str, frames: Sequence[np.ndarray], history: int = 2
     return BackgroundModel(mean=mean, sigma=0.0, method=method, subtractor=sub)
 
 
-def classify(image: np.ndarray, model: BackgroundModel, cfg: ForegroundConfig,
-             roi: tuple[int, int, int, int] | None = None) -> tuple[BoolImage, BoolImage]:
-    """Raw per-pixel foreground and shadow masks (no cleaning).
+def classify(image: np.ndarray, model: BackgroundModel,
+             cfg: ForegroundConfig) -> tuple[BoolImage, BoolImage]:
+    """Raw per-pixel foreground and shadow masks of the whole image (no cleaning).
 
     Parameters
     ----------
@@ -421,8 +421,6 @@ def classify(image: np.ndarray, model: BackgroundModel, cfg: ForegroundConfig,
         BGR frame of the model's size.
     model : BackgroundModel
     cfg : ForegroundConfig
-    roi : (x0, y0, x1, y1), optional
-        Unused for plate/median (the whole image is tested); kept for subclasses.
 
     Returns
     -------

@@ -291,19 +291,6 @@ def default_skin_model() -> SkinModel:
     return SkinModel(p.astype(np.float32), threshold=0.4)
 
 
-def hull_mask(points: np.ndarray, shape: tuple[int, int]) -> NDArray[np.bool_]:
-    """Filled convex hull ``(H, W)`` bool of 2D points ``(N, 2)`` px (NaN points dropped)."""
-    H, W = shape
-    out = np.zeros((H, W), np.uint8)
-    pts = np.asarray(points, np.float64).reshape(-1, 2)
-    pts = pts[np.all(np.isfinite(pts), axis=1)]
-    if len(pts) >= 3:
-        pts = np.clip(pts, -4 * max(H, W), 4 * max(H, W))
-        hull = cv2.convexHull(np.round(pts).astype(np.int32))
-        cv2.fillConvexPoly(out, hull, 1)
-    return out.astype(bool)
-
-
 SKIN_SEGMENTS = ("head", "forearm_l", "forearm_r")
 NONSKIN_SEGMENTS = ("pelvis", "torso", "thigh_l", "thigh_r")
 SKIN_REGION_SEGMENTS = ("head", "upper_arm_l", "upper_arm_r", "forearm_l", "forearm_r")

@@ -27,8 +27,6 @@ from swarmcap.io.calibration import atomic_write_bytes
 
 U8 = NDArray[np.uint8]
 
-IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
-VIDEO_EXTENSIONS = (".mp4", ".avi", ".mov", ".mkv", ".webm")
 _FRAME_RE = re.compile(r"^(\d+)\.(png|jpe?g|bmp|tiff?)$", re.IGNORECASE)
 
 
@@ -238,12 +236,3 @@ class VideoWriter:
         self._w.release()
         self._tmp.unlink(missing_ok=True)
 
-
-def open_frames(path: str | os.PathLike[str], what: str = "") -> FrameSource:
-    """An image folder or a video file, by what ``path`` is."""
-    p = Path(path)
-    if p.is_dir():
-        return ImageSequence(p, what)
-    if p.suffix.lower() in VIDEO_EXTENSIONS:
-        return VideoFile(p, what)
-    raise InputError(f"{p}: neither an image folder nor a video file ({what or p})")
