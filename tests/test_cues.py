@@ -27,7 +27,11 @@ from swarmcap.cues import (
     plate_model,
     subtractor_model,
 )
-from swarmcap.cues.background import fill_holes
+from swarmcap.cues.background import (
+    classify_levels,
+    classify_levels_reference,
+    fill_holes,
+)
 
 
 def toy_scene(W: int = 320, H: int = 180, seed: int = 0, dx: int = 0, noise: float = 2.5,
@@ -94,6 +98,31 @@ def test_horprasert_shadow_is_not_foreground(scene):
     fg, _ = extract_foreground(frame, model, ForegroundConfig())
     assert iou(fg, mask) > 0.95
     assert (fg & shadow).sum() / shadow.sum() < 0.05
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_horprasert_kernel_matches_numpy_reference(seed):
+    """The numba colour test equals its NumPy reference pixel for pixel (both float32; the
+    kernel's fastmath could only move pixels within ulps of a threshold, and none is here)."""
+    frame, plate, *_ = toy_scene(seed=seed, shadow=0.5 + 0.08 * seed)
+    rng = np.random.default_rng(seed)
+    noise = rng.integers(0, 256, (120, 160, 3), dtype=np.uint8)
+    near = np.clip(noise.astype(int) + rng.integers(-30, 31, noise.shape), 0, 255)
+    cases = [(frame, plate_model(plate, [frame])),
+             (noise, plate_model(near.astype(np.uint8), sigma=2.0))]
+    cfgs = [ForegroundConfig(),
+            ForegroundConfig(k_cand=0.5, k_cd=2.0, k_br=2.0, tan_cd=0.2, shadow_deep=0.95),
+            ForegroundConfig(bright_tol=0.0, shadow_lo=0.3, sigma_min=4.0)]
+    seen = set()
+    for img, model in cases:
+        for cfg in cfgs:
+            for roi in (None, (37, 11, 150, 100)):
+                fg, sh = classify_levels(img, model, cfg, roi)
+                fg_ref, sh_ref = classify_levels_reference(img, model, cfg, roi)
+                np.testing.assert_array_equal(fg, fg_ref)
+                np.testing.assert_array_equal(sh, sh_ref)
+                seen |= {f"fg{v}" for v in np.unique(fg)} | {f"sh{v}" for v in np.unique(sh)}
+    assert seen == {"fg0", "fg1", "sh0", "sh1", "sh2"}     # every outcome was compared
 
 
 def test_dark_object_is_foreground_not_shadow():

@@ -443,27 +443,84 @@ def classify_levels(image: np.ndarray, model: BackgroundModel, cfg: ForegroundCo
     if model.subtractor is not None:
         out = model.subtractor.apply(img)  # type: ignore[attr-defined]
         return (out == 255).view(np.uint8), (out == 127).view(np.uint8)
-    sigma = max(model.sigma, cfg.sigma_min)
     inv_n2, inv_n = model.norms()
-    thr = max(cfg.k_cand, min(cfg.k_cd, cfg.k_br) / np.sqrt(3.0)) * sigma
     fg = np.zeros((H, W), np.uint8)
     sh = np.zeros((H, W), np.uint8)
-    x0, y0, x1, y1 = (0, 0, W, H) if roi is None else roi
-    f32: Any = np.float32
-    _horprasert(img, model.mean, inv_n2, inv_n, f32(thr), f32(cfg.k_cd * sigma),
-                f32(cfg.tan_cd), f32(cfg.k_br * sigma), f32(cfg.bright_tol),
-                f32(cfg.shadow_lo), f32(cfg.shadow_deep), fg, sh,
-                max(0, int(y0)), min(H, int(y1)), max(0, int(x0)), min(W, int(x1)))
+    _horprasert(img, model.mean, inv_n2, inv_n, *_thresholds(model, cfg), fg, sh,
+                *_rows_cols(roi, H, W))
     return fg, sh
+
+
+F32 = np.float32
+_Thresholds = tuple[F32, F32, F32, F32, F32, F32, F32]
+
+
+def _thresholds(model: BackgroundModel, cfg: ForegroundConfig) -> _Thresholds:
+    """The colour test's thresholds, float32: ``thr, cd_abs, tan_cd, br_abs, bright_tol,
+    shadow_lo, shadow_deep`` (the parameters of :func:`_horprasert`)."""
+    sigma = max(model.sigma, cfg.sigma_min)
+    thr = max(cfg.k_cand, min(cfg.k_cd, cfg.k_br) / np.sqrt(3.0)) * sigma
+    return (F32(thr), F32(cfg.k_cd * sigma), F32(cfg.tan_cd), F32(cfg.k_br * sigma),
+            F32(cfg.bright_tol), F32(cfg.shadow_lo), F32(cfg.shadow_deep))
+
+
+def _rows_cols(roi: tuple[int, int, int, int] | None, H: int, W: int
+               ) -> tuple[int, int, int, int]:
+    """``y0, y1, x0, x1`` of ``roi = (x0, y0, x1, y1)`` clipped to the image (all of it: None)."""
+    x0, y0, x1, y1 = (0, 0, W, H) if roi is None else roi
+    return max(0, int(y0)), min(H, int(y1)), max(0, int(x0)), min(W, int(x1))
+
+
+def classify_levels_reference(image: np.ndarray, model: BackgroundModel, cfg: ForegroundConfig,
+                              roi: tuple[int, int, int, int] | None = None
+                              ) -> tuple[U8Image, U8Image]:
+    """Slow, obvious NumPy form of :func:`classify_levels` for plate/median models.
+
+    The colour test of the module docstring written with whole-image arrays, in float32 as
+    the kernel :func:`_horprasert` computes it.  The kernel is compiled with ``fastmath``
+    (its sums may be reassociated, products fused), so a pixel whose brightness or
+    chromaticity distortion lies within a few float32 ulps of a threshold may fall on the
+    other side; every other pixel agrees exactly (``tests/test_cues.py`` holds the kernel to
+    this).
+
+    Returns
+    -------
+    fg, shadow : ndarray (H, W) uint8
+        Foreground 0/1 and shadow levels (0 none, 1 shallow, 2 deep); 0 outside ``roi``.
+    """
+    img = as_bgr(image)
+    H, W = img.shape[:2]
+    if model.subtractor is not None:
+        raise ValueError("classify_levels_reference: plate/median models only")
+    inv_n2, inv_n = model.norms()
+    thr, cd_abs, tan_cd, br_abs, bright_tol, shadow_lo, shadow_deep = _thresholds(model, cfg)
+    one = np.float32(1.0)
+    i = img.astype(np.float32)
+    e = model.mean.astype(np.float32)
+    tested = np.abs(i - e).max(axis=2) > thr                 # the candidate pre-test
+    alpha = (i[..., 0] * e[..., 0] + i[..., 1] * e[..., 1] + i[..., 2] * e[..., 2]) * inv_n2
+    r = i - alpha[..., None] * e
+    cd = np.sqrt(r[..., 0] * r[..., 0] + r[..., 1] * r[..., 1] + r[..., 2] * r[..., 2])
+    enorm = one / inv_n                                      # |E|
+    rel = br_abs * inv_n                                     # k_br sigma / |E|
+    fg = tested & ((cd > cd_abs + tan_cd * np.abs(alpha) * enorm) | (alpha < shadow_lo)
+                   | (alpha > one + rel + bright_tol))
+    shadow = tested & ~fg & (alpha < one - rel)
+    level = np.where(shadow, np.where(alpha < shadow_deep, 2, 1), 0).astype(np.uint8)
+    inside = np.zeros((H, W), bool)
+    y0, y1, x0, x1 = _rows_cols(roi, H, W)
+    inside[y0:y1, x0:x1] = True
+    return (fg & inside).astype(np.uint8), np.where(inside, level, 0).astype(np.uint8)
 
 
 @njit(cache=True, nogil=True, fastmath=True)
 def _horprasert(img: np.ndarray, mean: np.ndarray, inv_n2: np.ndarray, inv_n: np.ndarray,
-                thr: float, cd_abs: float, tan_cd: float, br_abs: float, bright_tol: float,
-                shadow_lo: float, shadow_deep: float, fg: np.ndarray, sh: np.ndarray,
+                thr: F32, cd_abs: F32, tan_cd: F32, br_abs: F32, bright_tol: F32,
+                shadow_lo: F32, shadow_deep: F32, fg: np.ndarray, sh: np.ndarray,
                 y0: int, y1: int, x0: int, x1: int) -> None:
     """Numba kernel of :func:`classify` over rows ``y0:y1``, columns ``x0:x1`` (one pass;
-    releases the GIL, so cameras can run in threads)."""
+    releases the GIL, so cameras can run in threads).  Reference:
+    :func:`classify_levels_reference`."""
     for y in range(y0, y1):
         for x in range(x0, x1):
             i0 = np.float32(img[y, x, 0])
