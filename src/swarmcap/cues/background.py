@@ -174,7 +174,7 @@ class BackgroundModel:
         Image noise level [grey levels] (robust estimate, see :func:`estimate_noise`).
     method : str
         Which model built it.
-    subtractor : object or None
+    subtractor : cv2.BackgroundSubtractor or None
         The OpenCV subtractor for ``"mog2"``/``"knn"``.
     known : ndarray (H, W) bool or None
         ``"prior"`` models: where ``mean`` is a valid background colour (elsewhere it is
@@ -185,7 +185,7 @@ class BackgroundModel:
     mean: U8Image
     sigma: float
     method: str = "plate"
-    subtractor: object | None = None
+    subtractor: cv2.BackgroundSubtractor | None = None
     known: BoolImage | None = None
     _inv: tuple[NDArray[np.float32], NDArray[np.float32]] | None = field(default=None,
                                                                           repr=False)
@@ -394,16 +394,17 @@ def subtractor_model(method: str, frames: Sequence[np.ndarray], history: int = 2
                      shape: tuple[int, int] | None = None) -> BackgroundModel:
     """OpenCV MOG2 / KNN baseline, warmed up on ``frames`` (shadow detection on)."""
     if method == "mog2":
-        sub: object = cv2.createBackgroundSubtractorMOG2(history=history, detectShadows=True)
+        sub: cv2.BackgroundSubtractor = cv2.createBackgroundSubtractorMOG2(
+            history=history, detectShadows=True)
     elif method == "knn":
         sub = cv2.createBackgroundSubtractorKNN(history=history, detectShadows=True)
     else:
         raise ValueError(f"not a subtractor method: {method!r}")
     imgs = [as_bgr(f) for f in frames]
     for f in imgs:
-        sub.apply(f)  # type: ignore[attr-defined]
+        sub.apply(f)
     if imgs:
-        mean = as_bgr(sub.getBackgroundImage())  # type: ignore[attr-defined]
+        mean = as_bgr(np.asarray(sub.getBackgroundImage()))
     elif shape is not None:
         mean = np.zeros((*shape, 3), np.uint8)
     else:
@@ -441,7 +442,7 @@ def classify_levels(image: np.ndarray, model: BackgroundModel, cfg: ForegroundCo
     img = as_bgr(image)
     H, W = img.shape[:2]
     if model.subtractor is not None:
-        out = model.subtractor.apply(img)  # type: ignore[attr-defined]
+        out = np.asarray(model.subtractor.apply(img))
         return (out == 255).view(np.uint8), (out == 127).view(np.uint8)
     inv_n2, inv_n = model.norms()
     fg = np.zeros((H, W), np.uint8)

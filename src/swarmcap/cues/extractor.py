@@ -36,12 +36,15 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from types import TracebackType
 from typing import Any, TypeVar
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmcap.body import JOINT_NAMES, SEGMENTS, BodyShape, joint_positions
+from swarmcap.camera import Rig
 from swarmcap.cues.background import (
     BackgroundModel,
     ForegroundConfig,
@@ -59,6 +62,7 @@ from swarmcap.cues.edges import CAP, dilate_disk, edge_distance
 from swarmcap.cues.floor import FloorMaps, confirm_floor_shadows
 from swarmcap.cues.masks import bbox, px_at_rows
 from swarmcap.cues.parts import below_knees, label_parts, leg_mask
+from swarmcap.cues.protocols import CaptureLike, GivenForeground
 from swarmcap.cues.skin import (
     SKIN_REGION_SEGMENTS,
     SkinModel,
@@ -141,7 +145,7 @@ class FrameCues:
         if self.edges is not None:
             arrs["edges"] = np.packbits(self.edges, axis=-1)
         buf = io.BytesIO()
-        np.savez(buf, **arrs)  # type: ignore[arg-type]
+        np.savez(buf, allow_pickle=False, **arrs)
         atomic_write_bytes(path, buf.getvalue())
 
     @classmethod
@@ -254,7 +258,8 @@ class CueExtractor:
 
     def __init__(self, models: Sequence[BackgroundModel | None],
                  config: CueConfig | None = None, skin: SkinModel | None = None,
-                 rig: Any = None, shape: Any = None, names: Sequence[str] | None = None,
+                 rig: Rig | None = None, shape: BodyShape | None = None,
+                 names: Sequence[str] | None = None,
                  sizes: Sequence[tuple[int, int]] | None = None,
                  cache_dir: str | Path | None = None, threads: int = 1) -> None:
         self.models = list(models)
@@ -282,14 +287,15 @@ class CueExtractor:
             elif sizes is not None:
                 sz.append((int(sizes[c][0]), int(sizes[c][1])))
             elif rig is not None:
-                sz.append(tuple(rig[c].size))  # type: ignore[arg-type]
+                w, h = rig[c].size
+                sz.append((int(w), int(h)))
             else:
                 raise ValueError(f"CueExtractor: camera {self.names[c]} has no model and no size")
         self.sizes = np.array(sz, np.int64).reshape(C, 2)
         self.H = int(self.sizes[:, 1].max()) if C else 0
         self.W = int(self.sizes[:, 0].max()) if C else 0
         self.cache_dir = Path(cache_dir) if cache_dir is not None else None
-        self.given: Any = None
+        self.given: GivenForeground | None = None
         """``"given"`` models: ``callable(cam, frame) -> (H, W) bool`` (the capture's
         ``given_foreground``); set by :meth:`from_capture`."""
         self.timings: dict[str, list[float]] = defaultdict(list)
@@ -298,14 +304,15 @@ class CueExtractor:
 
     # ------------------------------------------------------------------ building
     @classmethod
-    def from_capture(cls, capture: Any, config: CueConfig | None = None,
+    def from_capture(cls, capture: CaptureLike, config: CueConfig | None = None,
                      skin: SkinModel | None = None, train_frames: Sequence[int] | None = None,
                      cache_dir: str | Path | None = None) -> CueExtractor:
         """Build background models and the skin model for a capture.
 
         Parameters
         ----------
-        capture : swarmcap.io.capture.Capture
+        capture : CaptureLike
+            E.g. :class:`swarmcap.io.capture.Capture`.
         config : CueConfig, optional
         skin : SkinModel, optional
             Default: loaded from the cache dir (``skin_histogram.npy``) when present, else
@@ -330,7 +337,7 @@ class CueExtractor:
             models.append(build_model(capture, c, name, cfg.fg, train_frames))
         ext = cls(models, cfg, None, rig, getattr(capture, "shape", None), names)
         if cfg.fg.method == "given":
-            ext.given = capture.given_foreground
+            ext.given = getattr(capture, "given_foreground", None)
         root = Path(getattr(capture, "root", "."))
         cache = Path(cache_dir) / "cues" if cache_dir is not None else None
         skin_path = (cache / f"skin_{ext.skin_key(capture)}.npy") if cache else None
@@ -365,7 +372,7 @@ class CueExtractor:
             h.update(b"none" if m is None else m.fingerprint().encode())
         return h.hexdigest()[:12]
 
-    def skin_key(self, capture: Any) -> str:
+    def skin_key(self, capture: CaptureLike) -> str:
         """Hash of what a skin model learned from ``capture`` is made of: the cue settings,
         the background models, the initial pose it is learned at and the body shape."""
         h = hashlib.sha1(self._base_key().encode())
@@ -424,13 +431,19 @@ class CueExtractor:
         """Projected pose (union of all cuboids), (H_c, W_c) bool; None without pose/rig/shape."""
         if pose is None or self.rig is None or self.shape is None:
             return None
-        from swarmcap.body import SEGMENTS
-
         return segment_masks(self.rig[c], pose, self.shape, SEGMENTS, self.projected(c, pose))
 
     def projected(self, c: int, pose: np.ndarray) -> NDArray[np.float64]:
         """:func:`~swarmcap.cues.skin.project_cuboids` of ``pose`` in camera ``c``, (S, 8, 2)
-        [px] (kept for the last pose: the prior, skin region and leg split all ask)."""
+        [px] (kept for the last pose: the prior, skin region and leg split all ask).
+
+        Raises
+        ------
+        ValueError
+            If the extractor has no rig or no body shape.
+        """
+        if self.rig is None or self.shape is None:
+            raise ValueError("CueExtractor.projected needs a rig and a body shape")
         p = np.asarray(pose, np.float64)
         cached = self._proj
         if cached is None or not np.array_equal(cached[0], p):
@@ -451,8 +464,6 @@ class CueExtractor:
         cached = self._knees
         if cached is not None and np.array_equal(cached[0], p):
             return cached[1]
-        from swarmcap.body.markers import JOINT_NAMES, joint_positions
-
         j = joint_positions(p[None], self.shape)[0]
         k = j[[JOINT_NAMES.index("LKnee"), JOINT_NAMES.index("RKnee")]]
         self._knees = (p.copy(), k)
@@ -661,9 +672,9 @@ class CueExtractor:
         C = len(imgs)
         priors = [self.prior(c, pose) for c in range(C)]
         rois = [self.roi(c, priors[c]) for c in range(C)]
-        raws: list[Any] = [None] * C
+        raws: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * C
         floor = self.uses_floor_check()
-        if floor:
+        if floor and self.rig is not None:          # (uses_floor_check implies a rig)
             raws = self._map(lambda ci: self.raw_foreground(ci[0], frame_index, ci[1],
                                                             rois[ci[0]]),
                              list(enumerate(imgs)))
@@ -720,7 +731,8 @@ class CueExtractor:
     def __enter__(self) -> CueExtractor:
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
         self.close()
 
     def _executor(self) -> ThreadPoolExecutor:
@@ -746,7 +758,7 @@ class CueExtractor:
             return results
         return [fn(x) for x in items]
 
-    def read_images(self, capture: Any, i: int) -> list[np.ndarray | None]:
+    def read_images(self, capture: CaptureLike, i: int) -> list[np.ndarray | None]:
         """Frame ``i`` of every camera of a capture; None (and a warning) where unreadable."""
         imgs: list[np.ndarray | None] = []
         for c in range(len(self.models)):
@@ -758,7 +770,7 @@ class CueExtractor:
                 imgs.append(None)
         return imgs
 
-    def cached(self, capture: Any, i: int, pose: np.ndarray | None = None) -> FrameCues:
+    def cached(self, capture: CaptureLike, i: int, pose: np.ndarray | None = None) -> FrameCues:
         """Cues of frame ``i`` of ``capture``, from the cache when there (see module doc)."""
         path = None if (self.cache_dir is None or pose is not None) else (
             self.cache_dir / f"{i:06d}.npz")
@@ -781,7 +793,7 @@ class CueExtractor:
         return {k: float(np.mean(v)) for k, v in self.timings.items() if v}
 
 
-def build_model(capture: Any, c: int, name: str, cfg: ForegroundConfig,
+def build_model(capture: CaptureLike, c: int, name: str, cfg: ForegroundConfig,
                 train_frames: Sequence[int]) -> BackgroundModel | None:
     """Background model of camera ``c`` of a capture (None when no frame can be read)."""
     frames: list[np.ndarray] = []
@@ -799,13 +811,14 @@ def build_model(capture: Any, c: int, name: str, cfg: ForegroundConfig,
     method = cfg.method
     plate = None
     if method == "given":
-        if not callable(getattr(capture, "given_foreground", None)):
+        given: GivenForeground | None = getattr(capture, "given_foreground", None)
+        if given is None or not callable(given):
             raise InputError(f"camera {name!r}: foreground method 'given' needs a capture "
                              "that gives its own masks (given_foreground(cam, frame)); "
                              f"{type(capture).__name__} does not")
         w, h = capture.rig[c].size
         try:
-            first = capture.given_foreground(c, int(train_frames[0]) if train_frames else 0)
+            first = given(c, int(train_frames[0]) if train_frames else 0)
         except Exception:  # noqa: BLE001 - said per frame by the extractor
             first = None
         return given_model((h, w), first)
@@ -845,8 +858,8 @@ def build_model(capture: Any, c: int, name: str, cfg: ForegroundConfig,
     return subtractor_model(method, frames, cfg.mog_history)
 
 
-def learn_skin_from_capture(ext: CueExtractor, capture: Any, cfg: CueConfig,
-                            pose: Any = None, frame: int = 0) -> SkinModel | None:
+def learn_skin_from_capture(ext: CueExtractor, capture: CaptureLike, cfg: CueConfig,
+                            pose: np.ndarray | None = None, frame: int = 0) -> SkinModel | None:
     """Skin model from a known pose in one frame: the capture's initial pose in frame 0 by
     default, or ``pose`` in ``frame`` (e.g. the automatic initial pose: the subject's own
     skin, a bare torso included).  None without pose, rig/shape or visible skin."""
@@ -872,7 +885,7 @@ BARE_SHARE = 0.1
 """A segment is bare when at least this share of its foreground pixels is skin-coloured."""
 
 
-def bare_segments(ext: CueExtractor, capture: Any, pose: Any, frame: int,
+def bare_segments(ext: CueExtractor, capture: CaptureLike, pose: np.ndarray | None, frame: int,
                   ) -> tuple[str, ...]:
     """Which of :data:`BARE_SEGMENTS` show skin at ``pose`` in ``frame``: the share of the
     segment's projected pixels on the foreground whose back-projected skin probability reaches
@@ -891,7 +904,8 @@ def bare_segments(ext: CueExtractor, capture: Any, pose: Any, frame: int,
     return tuple(s for s in BARE_SEGMENTS if tots[s] > 50 and hits[s] >= BARE_SHARE * tots[s])
 
 
-def _views_at(ext: CueExtractor, capture: Any, pose: Any, frame: int, cfg: CueConfig,
+def _views_at(ext: CueExtractor, capture: CaptureLike, pose: np.ndarray, frame: int,
+              cfg: CueConfig,
               ) -> Iterator[tuple[int, NDArray[np.uint8], NDArray[np.bool_]]]:
     """``(camera, image, foreground)`` of every readable view of ``frame``, the foreground
     segmented with the pose's prior (all ones for MOG2/KNN, whose state must not change;

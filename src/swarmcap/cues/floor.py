@@ -43,6 +43,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from swarmcap.camera import Camera, Rig
+
 
 class FloorMaps:
     """Floor point of every pixel of every camera of a rig (computed lazily, cached).
@@ -55,7 +57,7 @@ class FloorMaps:
         Height of the floor plane [m].
     """
 
-    def __init__(self, rig: Any, floor_z: float = 0.0) -> None:
+    def __init__(self, rig: Rig, floor_z: float = 0.0) -> None:
         self.rig = rig
         self.floor_z = float(floor_z)
         self._maps: dict[int, NDArray[np.float32]] = {}
@@ -113,7 +115,7 @@ class FloorMaps:
         return m
 
 
-def floor_points(cam: Any, pixels: NDArray[np.float64], floor_z: float = 0.0
+def floor_points(cam: Camera, pixels: NDArray[np.float64], floor_z: float = 0.0
                  ) -> NDArray[np.float64]:
     """Floor points ``(N, 2)`` [m] (world x, y) seen through distorted pixels ``(N, 2)``.
 

@@ -109,8 +109,9 @@ def grabcut(image: U8Image, labels: U8Image, iters: int) -> BoolImage | None:
     fgd = np.zeros((1, 65), np.float64)
     cv2.setRNGSeed(0)
     try:
-        cv2.grabCut(np.ascontiguousarray(image), labels, None,  # type: ignore[call-overload]
-                    bgd, fgd, int(iters), cv2.GC_INIT_WITH_MASK)
+        # the rectangle is read only by GC_INIT_WITH_RECT
+        cv2.grabCut(np.ascontiguousarray(image), labels, (0, 0, 0, 0), bgd, fgd, int(iters),
+                    cv2.GC_INIT_WITH_MASK)
     except cv2.error:
         return None
     return np.asarray((labels == cv2.GC_FGD) | (labels == cv2.GC_PR_FGD))

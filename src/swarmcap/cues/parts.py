@@ -29,10 +29,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.body.labels import PartLabel
+from swarmcap.camera import Camera
 from swarmcap.cues.masks import bbox
 
 
-def down_direction(camera: object | None, point: np.ndarray | None = None,
+def down_direction(camera: Camera | None, point: np.ndarray | None = None,
                    pixel: tuple[float, float] | None = None,
                    plane_z: float = 1.0) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
     """Image direction of world down (−Z) at a world point or at the ray through a pixel.
@@ -58,15 +59,15 @@ def down_direction(camera: object | None, point: np.ndarray | None = None,
         return fallback, None
     X = None if point is None else np.asarray(point, np.float64)
     if X is None and pixel is not None:
-        ray = camera.rays(np.asarray(pixel, np.float64))  # type: ignore[attr-defined]
-        c = camera.center  # type: ignore[attr-defined]
+        ray = camera.rays(np.asarray(pixel, np.float64))
+        c = camera.center
         if abs(ray[2]) > 1e-9:
             lam = (plane_z - c[2]) / ray[2]
             if lam > 0:
                 X = c + lam * ray
     if X is None:
         return fallback, None
-    pts = camera.project(np.stack([X, X - np.array([0.0, 0.0, 0.3])]))  # type: ignore[attr-defined]
+    pts = camera.project(np.stack([X, X - np.array([0.0, 0.0, 0.3])]))
     if not np.all(np.isfinite(pts)):
         return fallback, None
     v = pts[1] - pts[0]
@@ -76,7 +77,7 @@ def down_direction(camera: object | None, point: np.ndarray | None = None,
     return v / n, pts[0]
 
 
-def leg_mask(fg: NDArray[np.bool_], camera: object | None = None,
+def leg_mask(fg: NDArray[np.bool_], camera: Camera | None = None,
              pose: np.ndarray | None = None, leg_frac: float = 0.5,
              hip_offset: float = 0.0,
              box: tuple[int, int, int, int] | None = None) -> NDArray[np.bool_]:
@@ -101,7 +102,7 @@ def leg_mask(fg: NDArray[np.bool_], camera: object | None = None,
     return below_split(fg, camera, point, leg_frac, box)
 
 
-def below_knees(fg: NDArray[np.bool_], camera: object | None = None,
+def below_knees(fg: NDArray[np.bool_], camera: Camera | None = None,
                 knees: np.ndarray | None = None, knee_frac: float = 0.285,
                 box: tuple[int, int, int, int] | None = None) -> NDArray[np.bool_]:
     """Foreground pixels below the higher knee, ``(H, W)`` bool (same line rule as the legs).
@@ -116,13 +117,13 @@ def below_knees(fg: NDArray[np.bool_], camera: object | None = None,
     if knees is not None and camera is not None and np.all(np.isfinite(knees)):
         k = np.asarray(knees, np.float64).reshape(-1, 3)
         d, _ = down_direction(camera, point=k.mean(axis=0))
-        pts = camera.project(k)  # type: ignore[attr-defined]
+        pts = camera.project(k)
         if np.all(np.isfinite(pts)):
             point = k[int(np.argmin(pts @ d))]
     return below_split(fg, camera, point, knee_frac, box)
 
 
-def below_split(fg: NDArray[np.bool_], camera: object | None, point: np.ndarray | None,
+def below_split(fg: NDArray[np.bool_], camera: Camera | None, point: np.ndarray | None,
                 frac: float, box: tuple[int, int, int, int] | None = None
                 ) -> NDArray[np.bool_]:
     """Foreground pixels below the image line through the projection of a world ``point``,

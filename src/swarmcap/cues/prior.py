@@ -38,6 +38,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from swarmcap.camera import Camera
 from swarmcap.cues.masks import BoolImage, U8Image, disk, fill_holes, grabcut, px_at_rows
 
 SKELETON_EDGES_BODY25B = (
@@ -298,7 +299,7 @@ def _grabcut(gray: U8Image, d: U8Image, fg: BoolImage, hole: BoolImage, r: int,
     return fg if cut is None else cut
 
 
-def skeleton_mask(camera: Any, points: np.ndarray, names: Sequence[str],
+def skeleton_mask(camera: Camera, points: np.ndarray, names: Sequence[str],
                   edges: Sequence[tuple[str, str]] = SKELETON_EDGES_BODY25B,
                   radius: float = 0.06, torso: Sequence[str] | None = TORSO_BODY25B,
                   size: tuple[int, int] | None = None) -> BoolImage:

@@ -30,7 +30,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.body import SEG, SEGMENTS, BodyShape
+from swarmcap.camera import Camera
 from swarmcap.cues.background import median_background
+from swarmcap.cues.protocols import CaptureLike
 from swarmcap.cues.skin import segment_masks
 
 U8 = NDArray[np.uint8]
@@ -82,7 +84,7 @@ def exclusion_shape(shape: BodyShape, margin: float, foot: float) -> BodyShape:
     return replace(shape, box_lo=lo, box_hi=hi)
 
 
-def plates_from_poses(capture: Any, frames: Sequence[int], poses: NDArray[np.float64],
+def plates_from_poses(capture: CaptureLike, frames: Sequence[int], poses: NDArray[np.float64],
                       shape: BodyShape, cfg: RebuildConfig | None = None,
                       progress: Callable[[int, int], None] | None = None,
                       ) -> list[tuple[U8, NDArray[np.bool_]]]:
@@ -147,7 +149,7 @@ def plates_from_poses(capture: Any, frames: Sequence[int], poses: NDArray[np.flo
     return out
 
 
-def column_mask(camera: Any, pose: NDArray[np.float64], half_width: float, z0: float,
+def column_mask(camera: Camera, pose: NDArray[np.float64], half_width: float, z0: float,
                 z1: float) -> NDArray[np.bool_]:
     """Image ``(H, W)`` bool of the vertical box ``|x - x_p|, |y - y_p| <= half_width``,
     ``z0 <= z <= z1`` around the pelvis position of ``pose`` (world, m)."""
@@ -169,7 +171,8 @@ class PlateCapture:
     resized to the camera's image size when they differ; and, when ``shape`` is given, whose
     body is that one (a body estimated from the footage)."""
 
-    def __init__(self, capture: Any, plates: Sequence[U8] | None, shape: Any = None) -> None:
+    def __init__(self, capture: CaptureLike, plates: Sequence[U8] | None,
+                 shape: BodyShape | None = None) -> None:
         if plates is not None and len(plates) != len(capture.rig):
             raise ValueError(f"PlateCapture: {len(plates)} plates for {len(capture.rig)} cameras")
         self.base = capture
@@ -182,7 +185,7 @@ class PlateCapture:
 
     def background(self, cam: int | str) -> U8 | None:
         if self.plates is None:
-            return self.base.background(cam)  # type: ignore[no-any-return]
+            return self.base.background(cam)
         c = self.base.rig.names.index(cam) if isinstance(cam, str) else int(cam)
         plate = self.plates[c]
         w, h = self.base.rig[c].size
@@ -242,7 +245,7 @@ def align_plate(plate: U8, frames: Sequence[U8]) -> tuple[U8, tuple[float, float
     return np.ascontiguousarray(out), (float(dx), float(dy))
 
 
-def plates_from_other_run(capture: Any, source: Path, n_frames: int = 9,
+def plates_from_other_run(capture: CaptureLike, source: Path, n_frames: int = 9,
                           ) -> tuple[list[U8], dict[str, Any]]:
     """Clean plates for ``capture`` from another trial's run (``--background-from``): the
     plates found by :func:`find_plates`, each aligned onto this trial's footage

@@ -33,6 +33,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmcap.body import SEG, BodyShape, cuboid_corners
+from swarmcap.camera import Camera
 from swarmcap.cues.masks import bbox
 
 BINS = 16
@@ -297,17 +299,15 @@ SKIN_REGION_SEGMENTS = ("head", "upper_arm_l", "upper_arm_r", "forearm_l", "fore
 """Cuboids near which skin can be seen (face, neck, bare arms, hands)."""
 
 
-def project_cuboids(camera: object, pose: np.ndarray, shape: object) -> NDArray[np.float64]:
+def project_cuboids(camera: Camera, pose: np.ndarray, shape: BodyShape) -> NDArray[np.float64]:
     """Projected corners of all cuboids of ``pose`` in one camera, ``(S, 8, 2)`` [px]
     (NaN where a corner cannot be projected)."""
-    from swarmcap.body import cuboid_corners
-
-    corners = cuboid_corners(np.asarray(pose, np.float64)[None], shape)[0]  # type: ignore[arg-type]
+    corners = cuboid_corners(np.asarray(pose, np.float64)[None], shape)[0]
     S = corners.shape[0]
-    return camera.project(corners.reshape(-1, 3)).reshape(S, 8, 2)  # type: ignore[attr-defined, no-any-return]
+    return np.asarray(camera.project(corners.reshape(-1, 3)), np.float64).reshape(S, 8, 2)
 
 
-def segment_masks(camera: object, pose: np.ndarray | None, shape: object,
+def segment_masks(camera: Camera, pose: np.ndarray | None, shape: BodyShape,
                   segments: Sequence[str],
                   projected: NDArray[np.float64] | None = None) -> NDArray[np.bool_]:
     """Union of the projected hulls of the named cuboids of ``pose`` in one camera.
@@ -326,12 +326,10 @@ def segment_masks(camera: object, pose: np.ndarray | None, shape: object,
     -------
     ndarray (H, W) bool
     """
-    from swarmcap.body import SEG
-
     if projected is None:
         assert pose is not None
         projected = project_cuboids(camera, pose, shape)
-    w, h = camera.size  # type: ignore[attr-defined]
+    w, h = camera.size
     out = np.zeros((h, w), np.uint8)
     lim = 4 * max(h, w)
     for s in segments:  # one image for all hulls: no full-size temporaries per segment
@@ -343,7 +341,7 @@ def segment_masks(camera: object, pose: np.ndarray | None, shape: object,
     return out.view(bool)
 
 
-def skin_samples_from_pose(camera: object, pose: np.ndarray, shape: object,
+def skin_samples_from_pose(camera: Camera, pose: np.ndarray, shape: BodyShape,
                            fg: np.ndarray, min_arm_px: int = 200,
                            ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """Skin and non-skin sample masks for one camera from a known pose.

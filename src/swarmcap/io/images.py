@@ -216,7 +216,7 @@ class VideoWriter:
         os.close(fd)
         self._tmp = Path(tmp)
         self.size = (int(size[0]), int(size[1]))
-        fourcc = cv2.VideoWriter_fourcc(*"mp4v")  # type: ignore[attr-defined]
+        fourcc = cv2.VideoWriter.fourcc("m", "p", "4", "v")
         self._w = cv2.VideoWriter(str(self._tmp), fourcc, float(fps), self.size)
         if not self._w.isOpened():
             self._tmp.unlink(missing_ok=True)
