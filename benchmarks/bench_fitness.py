@@ -200,4 +200,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    import swarmcap
+
+    swarmcap.tune_openmp()  # libgomp's spin policy, before numba starts its threads
     raise SystemExit(main())

@@ -92,4 +92,7 @@ def main() -> None:
                           "median_seconds": float(np.median([r["seconds"] for r in rows]))})
 
 if __name__ == "__main__":
+    import swarmcap
+
+    swarmcap.tune_openmp()  # libgomp's spin policy, before numba starts its threads
     main()

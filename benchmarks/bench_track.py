@@ -83,4 +83,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    import swarmcap
+
+    swarmcap.tune_openmp()  # libgomp's spin policy, before numba starts its threads
     main()

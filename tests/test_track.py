@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numba
 import numpy as np
 import pytest
 
@@ -68,7 +69,9 @@ def test_same_seed_same_poses_and_resume(capture_dir: Path, tmp_path: Path) -> N
 
     cap = open_capture(capture_dir)
     a = track(cap, _cfg(overlay_every=0), tmp_path / "a", progress=False).poses
+    before = numba.get_num_threads()
     b = track(cap, _cfg(overlay_every=0, threads=1), tmp_path / "b", progress=False).poses
+    assert numba.get_num_threads() == before  # the run's thread count is restored
     np.testing.assert_array_equal(a, b)
     c = track(cap, _cfg(overlay_every=0, seed=8), tmp_path / "c", progress=False).poses
     assert not np.array_equal(a, c)

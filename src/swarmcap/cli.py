@@ -23,7 +23,7 @@ from typing import Any
 
 import typer
 
-from swarmcap import __version__
+from swarmcap import __version__, tune_openmp
 from swarmcap.errors import InputError, Interrupted
 
 app = typer.Typer(
@@ -177,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit code (0 ok, 1 internal error, 2 bad input, 130 interrupted)."""
     import warnings
 
+    tune_openmp()  # the process's one OpenMP setting, before any parallel work
     warnings.formatwarning = _one_line_warning  # users see the message, not our source lines
     old_show = warnings.showwarning
     warnings.showwarning = _OncePerText(old_show)

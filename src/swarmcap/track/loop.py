@@ -184,7 +184,16 @@ class _Objective:
         return np.asarray(f, dtype=np.float64)
 
 
-def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
+def track(capture: Any, config: TrackerConfig, out_dir: Path, **kwargs: Any) -> TrackResult:
+    """Track a capture; write the run folder (see :func:`_track`); numba's thread count is
+    ``config.threads`` while it runs and restored after."""
+    from swarmcap.track.threads import numba_threads
+
+    with numba_threads(config.threads):
+        return _track(capture, config, out_dir, **kwargs)
+
+
+def _track(capture: Any, config: TrackerConfig, out_dir: Path, *,
           initial_pose: FloatArray | None = None, progress: bool = True,
           resume: bool = False, force: bool = False, cue_config: Any = None,
           fitness_config: Any = None,
@@ -300,9 +309,6 @@ def track(capture: Any, config: TrackerConfig, out_dir: Path, *,
         record = {**(record or {}), "body_estimate": {
             "method": "stature re-tracked over the first frames, best mean fitness (de Leva "
                       "proportions)", "height_m": float(height), **body_rep}}
-    if config.threads is not None:
-        numba.set_num_threads(max(1, min(int(config.threads),
-                                         int(numba.config.NUMBA_NUM_THREADS))))  # type: ignore[attr-defined]
     fps = float(capture.info.fps)
     shape = capture.shape
     rig = capture.rig
