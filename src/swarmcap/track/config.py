@@ -8,9 +8,9 @@ from typing import Any
 
 import numpy as np
 
+from swarmcap.config import DictMixin as _DictMixin
 from swarmcap.errors import InputError
 from swarmcap.optim import APFConfig, GLPSOConfig, SigmaConfig, paper_budgets
-from swarmcap.optim.config import _DictMixin
 
 METHODS = ("glpso", "pso", "apf")
 
