@@ -126,7 +126,7 @@ def test_config_file_wins_over_defaults_and_options_over_file(capture_dir: Path,
 
     cfg = tmp_path / "t.toml"
     cfg.write_text("[tracker]\nmethod = 'pso'\nparticles = 10\niterations = 2\nseed = 5\n"
-                   "overlay_every = 0\n")
+                   "overlay_every = 0\n[cues]\ncanny_low = 35.0\n[fitness]\nw2 = 0.5\n")
     run = tmp_path / "r1"
     assert main(["track", str(capture_dir), "--config", str(cfg), "--frames", "0:2",
                  "--no-progress", "--out", str(run)]) == 0
@@ -135,12 +135,47 @@ def test_config_file_wins_over_defaults_and_options_over_file(capture_dir: Path,
     assert (tr["method"], tr["particles"], tr["iterations"], tr["seed"]) == ("pso", 10, 2, 5)
     assert "particles" not in tr["glpso"] and "iterations" not in tr["glpso"]
     assert "particles" not in tr["apf"] and "layers" not in tr["apf"]
-    assert "cues" in doc and "fitness" in doc
+    assert doc["cues"]["canny_low"] == 35.0 and doc["fitness"]["w2"] == 0.5
     run2 = tmp_path / "r2"
     assert main(["track", str(capture_dir), "--config", str(cfg), "--seed", "6",
                  "--frames", "0:2", "--no-progress", "--out", str(run2)]) == 0
     tr2 = tomllib.loads((run2 / "run.toml").read_text())["tracker"]
     assert (tr2["method"], tr2["particles"], tr2["seed"]) == ("pso", 10, 6)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[tracker]\nseed = 1\n[cuess]\ncanny_low = 1.0\n")
+    assert main(["track", str(capture_dir), "--config", str(bad), "--out",
+                 str(tmp_path / "r3")]) == 2
+    assert not (tmp_path / "r3").exists()
+
+
+def test_run_config_is_one_tree_in_run_toml_and_in_the_fingerprint(capture_dir: Path,
+                                                                      tmp_path: Path) -> None:
+    """run.toml holds the whole RunConfig (it reads back equal); the checkpoint's fingerprint
+    covers the cue and fitness settings too."""
+    from swarmcap.cues import CueConfig
+    from swarmcap.io.capture import open_capture
+    from swarmcap.track import RunConfig
+
+    cap = open_capture(capture_dir)
+    run = RunConfig.of(_cfg(overlay_every=0, floor_z=0.01), CueConfig(canny_low=35.0))
+    assert run.cues.fg.floor_z == run.fitness.floor_z == 0.01  # one source: the tracker's
+
+    def stop_at_1(t: int, pose: np.ndarray) -> None:
+        if t == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(Interrupted):
+        track(cap, run, tmp_path / "r", progress=False, on_frame=stop_at_1)
+    other = RunConfig.of(run.tracker)
+    with pytest.raises(InputError, match=r"cues\.canny_low: 35\.0 → 40\.0"):
+        track(cap, other, tmp_path / "r", progress=False, resume=True)
+    with pytest.raises(InputError, match="in the RunConfig"):
+        track(cap, run, tmp_path / "x", cue_config=CueConfig())
+    track(cap, run, tmp_path / "r", progress=False, resume=True)
+    assert RunConfig.from_file(tmp_path / "r" / "run.toml") == run
+    (tmp_path / "c.toml").write_text("")
+    run.write_toml(tmp_path / "c.toml")
+    assert RunConfig.from_file(tmp_path / "c.toml") == run
 
 
 def test_tracker_config_round_trips_through_run_toml(tmp_path: Path) -> None:

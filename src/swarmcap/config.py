@@ -16,14 +16,11 @@ import dataclasses
 import types
 import typing
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 
 from swarmcap.errors import InputError
-
-if TYPE_CHECKING:
-    from _typeshed import DataclassInstance
 
 _T = TypeVar("_T")
 
@@ -108,8 +105,11 @@ def unknown_keys_message(where: str, unknown: list[str], known: list[str]) -> st
             f"expected some of {sorted(known)}")
 
 
-def config_to_dict(cfg: DataclassInstance) -> dict[str, Any]:
-    """Plain nested dict of a config dataclass (TOML-ready); ``None`` values are left out."""
+def config_to_dict(cfg: object) -> dict[str, Any]:
+    """Plain nested dict of a config dataclass instance (TOML-ready); ``None`` values are left
+    out.  Raises TypeError for anything else."""
+    if not dataclasses.is_dataclass(cfg) or isinstance(cfg, type):
+        raise TypeError(f"{cfg!r} is not a dataclass instance")
     out: dict[str, Any] = {}
     for f in dataclasses.fields(cfg):
         v = getattr(cfg, f.name)
@@ -153,7 +153,7 @@ class DictMixin:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (TOML-ready); ``None`` values are left out."""
-        return config_to_dict(self)  # type: ignore[arg-type]
+        return config_to_dict(self)
 
     @classmethod
     def from_dict(cls: type[_T], d: Mapping[str, Any] | None, where: str = "") -> _T:

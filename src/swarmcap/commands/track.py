@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -11,7 +12,7 @@ from swarmcap.errors import InputError
 from swarmcap.io.frames import parse_range
 
 
-def _print_errors(res: dict, title: str) -> None:  # type: ignore[type-arg]
+def _print_errors(res: dict[str, Any], title: str) -> None:
     from rich.console import Console
     from rich.table import Table
 
@@ -31,7 +32,7 @@ def _print_errors(res: dict, title: str) -> None:  # type: ignore[type-arg]
                         f"150 mm: {res['frames_over_150mm']}")
 
 
-def _print_reference(doc: dict) -> None:  # type: ignore[type-arg]
+def _print_reference(doc: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
 
@@ -90,7 +91,8 @@ def register(app: typer.Typer) -> None:
                                                 "until the larger side is at most 1280 px)."),
         calibration: Path | None = typer.Option(None, help="Calibration file to use (when the "
                                                 "folder has several, or none of its own)."),
-        config: Path | None = typer.Option(None, help="TOML with a [tracker] table: its "
+        config: Path | None = typer.Option(None, help="TOML with [tracker], [cues] and "
+                                           "[fitness] tables (e.g. a run's run.toml): its "
                                            "settings replace the defaults, and only the options "
                                            "given on the command line replace its settings."),
         floor_z: float | None = typer.Option(None, "--floor-z", help="Height [m] of the floor "
@@ -117,13 +119,13 @@ def register(app: typer.Typer) -> None:
         """Track a capture frame by frame; write poses, markers, joints, fitness, overlays."""
         from swarmcap.io.capture import open_capture
         from swarmcap.io.outdir import check_writable
-        from swarmcap.track import TrackerConfig, track
+        from swarmcap.track import RunConfig, track
 
         if resume and force:
             raise InputError("--resume and --force exclude each other (continue the run, or "
                              "replace it)")
         check_writable(out, folder=True, what="--out")
-        base = TrackerConfig.from_file(config) if config is not None else TrackerConfig()
+        base = RunConfig.from_file(config) if config is not None else RunConfig()
         start, stop = parse_range(frames)
         cfg = base.with_options(method=method, particles=particles, iterations=iterations,
                                 global_particles=global_particles,
@@ -143,8 +145,8 @@ def register(app: typer.Typer) -> None:
             from swarmcap.cues.rebuild import plates_from_other_run
             from swarmcap.io.scaled import working_capture
 
-            plates, rep = plates_from_other_run(working_capture(cap, cfg.work_scale or "auto"),
-                                                background_from)
+            plates, rep = plates_from_other_run(
+                working_capture(cap, cfg.tracker.work_scale or "auto"), background_from)
             record = {"background": {"method": "plates of another run, aligned", **rep}}
         res = track(cap, cfg, out, progress=progress, resume=resume, force=force,
                     plates=plates, record=record)
@@ -156,7 +158,7 @@ def register(app: typer.Typer) -> None:
             from swarmcap.evaluate.run_eval import evaluate_run
 
             ev = evaluate_run(out)
-            _print_errors(ev, f"{cfg.label()} vs truth")
+            _print_errors(ev, f"{cfg.tracker.label()} vs truth")
         typer.echo(f"report: {write_run_report(out)}")
 
     @app.command("evaluate")

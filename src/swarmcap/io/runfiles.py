@@ -12,10 +12,19 @@ import json
 import math
 import os
 import tomllib
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeAlias
 
 from swarmcap.errors import InputError
+
+TomlValue: TypeAlias = ("str | int | float | bool | None | Sequence[TomlValue] "
+                        "| Mapping[str, TomlValue]")
+"""A value of a TOML (or JSON) document as Python reads it (None: JSON's null, left out of
+TOML)."""
+
+TomlTable: TypeAlias = Mapping[str, TomlValue]
+"""A TOML table, e.g. the extra tables a run records in ``run.toml``."""
 
 
 def read_toml_file(path: str | os.PathLike[str], what: str = "file") -> dict[str, Any]:

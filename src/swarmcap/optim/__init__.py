@@ -1,4 +1,5 @@
-"""swarmcap.optim: ask/tell PSO, the per-frame PSO/GLPSO schedules, the annealed particle filter.
+"""swarmcap.optim: ask/tell PSO, the per-frame PSO/GLPSO schedules, the annealed particle filter,
+and the one protocol the tracker uses for all of them (:mod:`swarmcap.optim.frame`).
 
 Everything works on an objective callable ``objective(poses (P, 26), mode) -> (P,)`` (larger
 is better, ``-inf`` invalid; modes ``"full"``, ``"legs"``, ``"arms"``), so no image is needed.
@@ -14,6 +15,12 @@ from swarmcap.optim.apf import (
     survival_rate,
 )
 from swarmcap.optim.config import APFConfig, GLPSOConfig, PSOConfig, SigmaConfig
+from swarmcap.optim.frame import (
+    FrameOptimizer,
+    FrameResult,
+    OptimiserSpec,
+    make_optimizer,
+)
 from swarmcap.optim.glpso import (
     PELVIS_POSITION,
     glpso_frame,
@@ -28,8 +35,11 @@ from swarmcap.optim.pso import PSO, Objective, reflect_into
 __all__ = [
     "APFConfig",
     "APFState",
+    "FrameOptimizer",
+    "FrameResult",
     "GLPSOConfig",
     "Objective",
+    "OptimiserSpec",
     "PELVIS_POSITION",
     "PSO",
     "PSOConfig",
@@ -41,6 +51,7 @@ __all__ = [
     "glpso_frame",
     "initial_swarm",
     "layer_stds",
+    "make_optimizer",
     "paper_budgets",
     "predict_pelvis",
     "pso_frame",

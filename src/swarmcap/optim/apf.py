@@ -202,8 +202,8 @@ def apf_frame(
     rng : numpy.random.Generator
         Randomness (required).
     cfg : APFConfig, optional
-        Schedule, decay, mode, β tolerance (its ``layers``/``survival`` are ignored here:
-        the arguments rule).
+        Schedule, decay, mode, β tolerance (its ``survival`` is not read here: ``alpha``
+        is; :class:`swarmcap.optim.frame.APFFrame` passes ``cfg.survival``).
 
     Returns
     -------

@@ -17,12 +17,19 @@ poses with each candidate body (it favours the body those poses were tracked wit
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.body import shape_from_height
+from swarmcap.track.config import RunConfig, TrackerConfig
+
+if TYPE_CHECKING:
+    from swarmcap.cues import CueConfig
+    from swarmcap.fitness import FitnessConfig
+    from swarmcap.track.protocols import TrackCapture
 
 FloatArray = NDArray[np.float64]
 
@@ -31,9 +38,10 @@ HEIGHT_GRID = (1.50, 1.55, 1.60, 1.65, 1.70, 1.75, 1.80, 1.85, 1.90, 1.95)
 """Statures [m] :func:`stature_by_tracking` tries."""
 
 
-def stature_by_tracking(capture: Any, config: Any, out_dir: Any, frames: int = 12,
-                        heights: Sequence[float] = HEIGHT_GRID, cue_config: Any = None,
-                        fitness_config: Any = None, progress: bool = False,
+def stature_by_tracking(capture: TrackCapture, config: RunConfig | TrackerConfig,
+                        out_dir: Path, frames: int = 12, heights: Sequence[float] = HEIGHT_GRID,
+                        cue_config: CueConfig | None = None,
+                        fitness_config: FitnessConfig | None = None, progress: bool = False,
                         ) -> tuple[float, dict[str, Any]]:
     """The stature whose body the tracker fits best over the first ``frames`` frames.
 
@@ -53,16 +61,18 @@ def stature_by_tracking(capture: Any, config: Any, out_dir: Any, frames: int = 1
         ``scores`` (stature → mean fitness), ``frames``.
     """
     from dataclasses import replace
-    from pathlib import Path
 
     from swarmcap.cues.rebuild import PlateCapture
-    from swarmcap.track.loop import track
+    from swarmcap.track.tracking_pass import track_pass
 
+    run = (config if isinstance(config, RunConfig)
+           else RunConfig.of(config, cue_config, fitness_config))
     out = Path(out_dir)
-    start = int(config.start)
+    start = int(run.tracker.start)
     stop = min(int(capture.n_frames), start + int(frames))
-    cfg = replace(config, start=start, stop=stop, overlay_every=0, overlay_videos=False,
-                  background_passes=1, save_masks=False, work_scale=1.0)
+    cfg = run.with_tracker(replace(run.tracker, start=start, stop=stop, overlay_every=0,
+                                   overlay_videos=False, background_passes=1,
+                                   save_masks=False, work_scale=1.0))
     scores: dict[float, float] = {}
     info = capture.info
 
@@ -71,11 +81,10 @@ def stature_by_tracking(capture: Any, config: Any, out_dir: Any, frames: int = 1
         if h in scores:
             return scores[h]
         shape = shape_from_height(h, info.mass, info.sex)
-        run = out / f"{h:.3f}"
-        res = track(PlateCapture(capture, None, shape), cfg, run, progress=progress,
-                    resume=(run / "checkpoint.npz").exists(), force=run.exists(),
-                    cue_config=cue_config, fitness_config=fitness_config,
-                    label=f"stature {h:.3f} m")
+        folder = out / f"{h:.3f}"
+        res = track_pass(PlateCapture(capture, None, shape), cfg, folder, progress=progress,
+                         resume=(folder / "checkpoint.npz").exists(), force=folder.exists(),
+                         label=f"stature {h:.3f} m")
         f = [r.get("fitness_final", np.nan) for r in res.fitness_rows]
         scores[h] = float(np.nanmean(f)) if f else -np.inf
         return scores[h]

@@ -2,17 +2,27 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from swarmcap.config import DictMixin as _DictMixin
 from swarmcap.errors import InputError
+from swarmcap.io.runfiles import TomlTable
 from swarmcap.optim import APFConfig, GLPSOConfig, SigmaConfig, paper_budgets
 
+if TYPE_CHECKING:
+    from swarmcap.cues import CueConfig
+    from swarmcap.fitness import FitnessConfig
+    from swarmcap.optim.frame import OptimiserSpec
+
 METHODS = ("glpso", "pso", "apf")
+
+OptionValue = int | float | str | bool | None
+"""A command-line option's value (None: not given)."""
 
 
 @dataclass(frozen=True)
@@ -142,10 +152,10 @@ class TrackerConfig(_DictMixin):
 
     def budgets(self) -> tuple[int, int, int]:
         """GLPSO (global, legs, arms) particle counts."""
-        base = paper_budgets(self.particles)
-        given = (self.global_particles, self.legs_particles, self.arms_particles)
-        return tuple(int(v) if v is not None else b  # type: ignore[return-value]
-                     for v, b in zip(given, base, strict=True))
+        g, legs, arms = paper_budgets(self.particles)
+        return (g if self.global_particles is None else int(self.global_particles),
+                legs if self.legs_particles is None else int(self.legs_particles),
+                arms if self.arms_particles is None else int(self.arms_particles))
 
     def label(self) -> str:
         """Short name such as ``glpso-300x20``."""
@@ -166,17 +176,14 @@ class TrackerConfig(_DictMixin):
 
     @classmethod
     def from_file(cls, path: Path) -> TrackerConfig:
-        """A tracker TOML: the ``[tracker]`` table (or the whole file when it has none)."""
-        from swarmcap.io.runfiles import read_toml_file
+        """The ``[tracker]`` table of a settings TOML (or the whole file when it has none):
+        :meth:`RunConfig.from_file`'s tracker."""
+        return RunConfig.from_file(path).tracker
 
-        doc = read_toml_file(path, "tracker config")
-        tbl = doc.get("tracker", doc)
-        return cls.from_dict(tbl, where=f"{path}: [tracker]" if "tracker" in doc else str(path))
-
-    def with_options(self, **options: Any) -> TrackerConfig:
+    def with_options(self, **options: OptionValue) -> TrackerConfig:
         """A copy with the given options replaced; ``None`` means "not given", so only what
         the user typed overrides the file (``--frames`` gives ``start``/``stop`` together)."""
-        given = {k: v for k, v in options.items() if v is not None}
+        given: dict[str, Any] = {k: v for k, v in options.items() if v is not None}
         if "stop" in options and "start" in given:
             given["stop"] = options["stop"]
         return replace(self, **given)
@@ -186,8 +193,141 @@ MAX_PARTICLES = 100_000
 MAX_ITERATIONS = 10_000
 
 
-def _at_least(name: str, value: Any, lo: int, hi: int) -> None:
+def _at_least(name: str, value: OptionValue, lo: int, hi: int) -> None:
     if isinstance(value, bool) or not isinstance(value, int):
         raise InputError(f"--{name}: expected a whole number, got {value!r}")
     if not lo <= value <= hi:
         raise InputError(f"--{name} must be {lo}..{hi}, got {value}")
+
+
+RUN_RECORD_TABLES = ("swarmcap", "capture", "seed", "timing", "versions", "body",
+                     "body_estimate", "background")
+"""Tables of ``run.toml`` that record a run rather than set it (ignored when a run.toml is
+read as a configuration)."""
+
+SETTINGS_TABLES = ("tracker", "cues", "fitness")
+
+
+def _default_cues() -> CueConfig:
+    from swarmcap.cues import CueConfig
+
+    return CueConfig()
+
+
+def _default_fitness() -> FitnessConfig:
+    from swarmcap.fitness import FitnessConfig
+
+    return FitnessConfig()
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Every setting of a run, one tree: what ``run.toml`` records whole and what a resumed
+    run's checkpoint must share.
+
+    Attributes
+    ----------
+    tracker : TrackerConfig
+        The frame loop and the optimiser: ``method``, ``particles``, ``iterations``, the GLPSO
+        budgets, ``apf_layers`` and the ``glpso``/``apf``/``sigma`` tables (``[tracker]`` of
+        ``run.toml``; :meth:`optimiser` is the optimiser's share of it).
+    cues : swarmcap.cues.CueConfig
+        ``[cues]``.
+    fitness : swarmcap.fitness.FitnessConfig
+        ``[fitness]``.
+
+    Notes
+    -----
+    ``tracker.floor_z`` is the one source of the floor height: :meth:`of` copies a non-zero
+    value into ``cues.fg.floor_z`` and ``fitness.floor_z``, which read it.
+    """
+
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    cues: CueConfig = field(default_factory=_default_cues)
+    fitness: FitnessConfig = field(default_factory=_default_fitness)
+
+    @classmethod
+    def of(cls, tracker: TrackerConfig, cues: CueConfig | None = None,
+           fitness: FitnessConfig | None = None) -> RunConfig:
+        """The tree of the three parts (defaults for the ones not given), with the tracker's
+        floor height copied into the cues and the fitness when it is not 0."""
+        cc = cues if cues is not None else _default_cues()
+        fc = fitness if fitness is not None else _default_fitness()
+        if tracker.floor_z != 0.0:  # the floor the subject stands on: prior, shadow check
+            fc = replace(fc, floor_z=tracker.floor_z)
+            cc = replace(cc, fg=replace(cc.fg, floor_z=tracker.floor_z))
+        return cls(tracker, cc, fc)
+
+    def optimiser(self) -> OptimiserSpec:
+        """The optimiser's settings (method, swarm sizes, iterations, layers, tables)."""
+        from swarmcap.optim.frame import OptimiserSpec
+
+        t = self.tracker
+        return OptimiserSpec(method=t.method, particles=t.particles, iterations=t.iterations,
+                             budgets=t.budgets(), apf_layers=t.apf_layers, glpso=t.glpso,
+                             apf=t.apf, sigma=t.sigma)
+
+    def with_tracker(self, tracker: TrackerConfig) -> RunConfig:
+        """The same cues and fitness with another tracker config (floor height re-applied)."""
+        return RunConfig.of(tracker, self.cues, self.fitness)
+
+    def with_options(self, **options: OptionValue) -> RunConfig:
+        """:meth:`TrackerConfig.with_options` on the tracker part."""
+        return self.with_tracker(self.tracker.with_options(**options))
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"tracker": …, "cues": …, "fitness": …}``, plain and TOML-ready."""
+        from swarmcap.config import config_to_dict
+
+        return {"tracker": self.tracker.to_dict(), "cues": config_to_dict(self.cues),
+                "fitness": config_to_dict(self.fitness)}
+
+    def fingerprint_dict(self) -> dict[str, Any]:
+        """The settings a run's poses depend on (:meth:`TrackerConfig.result_dict`, all of
+        the cues and the fitness): a resumed run must share them."""
+        d = self.to_dict()
+        d["tracker"] = self.tracker.result_dict()
+        return d
+
+    @classmethod
+    def from_dict(cls, d: TomlTable, where: str = "") -> RunConfig:
+        """From ``{"tracker": …, "cues": …, "fitness": …}`` (a missing table: defaults;
+        ``run.toml``'s record tables are ignored, any other key raises InputError)."""
+        from swarmcap.config import config_from_dict, unknown_keys_message
+        from swarmcap.cues import CueConfig
+        from swarmcap.fitness import FitnessConfig
+
+        where = where or "config"
+        unknown = sorted(set(d) - set(SETTINGS_TABLES) - set(RUN_RECORD_TABLES))
+        if unknown:
+            raise InputError(unknown_keys_message(where, unknown, list(SETTINGS_TABLES)))
+
+        def table(key: str) -> TomlTable | None:
+            v = d.get(key)
+            if v is None or isinstance(v, Mapping):
+                return v
+            raise InputError(f"{where}: {key}: expected a table, got {v!r}")
+
+        tracker = TrackerConfig.from_dict(table("tracker"), where=f"{where}: [tracker]")
+        cues = config_from_dict(CueConfig, table("cues"), where=f"{where}: [cues]")
+        fitness = config_from_dict(FitnessConfig, table("fitness"), where=f"{where}: [fitness]")
+        return cls.of(tracker, cues, fitness)
+
+    @classmethod
+    def from_file(cls, path: Path) -> RunConfig:
+        """A settings TOML: ``[tracker]``, ``[cues]``, ``[fitness]`` tables (e.g. a run's
+        ``run.toml``), or a file of tracker keys only (no table)."""
+        from swarmcap.io.runfiles import read_toml_file
+
+        doc = read_toml_file(path, "tracker config")
+        if not any(k in doc for k in SETTINGS_TABLES):
+            return cls.of(TrackerConfig.from_dict(doc, where=str(path)))
+        return cls.from_dict(doc, where=str(path))
+
+    def write_toml(self, path: Path) -> None:
+        """Write the tree as a TOML file that :meth:`from_file` reads back."""
+        import tomli_w
+
+        from swarmcap.io.calibration import atomic_write_bytes
+
+        atomic_write_bytes(path, tomli_w.dumps(self.to_dict()).encode())

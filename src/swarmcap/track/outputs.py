@@ -1,4 +1,5 @@
-"""Run-folder files: ``markers.trc/.c3d``, ``joints.trc``, ``fitness.csv``.
+"""Run-folder files: ``markers.trc/.c3d``, ``joints.trc``, ``fitness.csv``, ``run.toml``, and
+the :class:`RunWriter` that writes a run's outputs (masks, overlays, then the files).
 
 ``poses.csv`` is :mod:`swarmcap.io.poses`.
 
@@ -11,6 +12,7 @@ import csv
 import io
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,8 +21,15 @@ from swarmcap.body import BodyShape, joint_positions, virtual_markers
 from swarmcap.body.markers import JOINT_NAMES, MARKER_NAMES
 from swarmcap.io.calibration import atomic_write_bytes
 from swarmcap.io.poses import format_cell
+from swarmcap.io.runfiles import TomlTable, TomlValue
+
+if TYPE_CHECKING:
+    from swarmcap.fitness.config import FrameCuesLike
+    from swarmcap.track.config import RunConfig, TrackerConfig
+    from swarmcap.track.protocols import TrackCapture
 
 _INT_COLUMNS = ("frame", "evaluations", "valid")
+
 
 
 def write_fitness_csv(path: Path, rows: Sequence[Mapping[str, float]]) -> None:
@@ -109,3 +118,121 @@ def write_marker_files(run_dir: Path, poses: NDArray[np.float64], shape: BodySha
                   first_frame=first_frame)
         written.append(run_dir / f"{prefix}markers.c3d")
     return written
+
+
+def write_run_toml(out: Path, capture: TrackCapture, run: RunConfig, timing: Mapping[str, float],
+                   extra: TomlTable | None = None) -> None:
+    """``run.toml``: the whole settings tree that ran (``[tracker]``, ``[cues]``,
+    ``[fitness]``: :meth:`RunConfig.to_dict`), the seed, versions, timings, the capture
+    (``[capture]`` work_scale, work_size, cameras) and the body (``[body]``), plus ``extra``
+    tables (``[body_estimate]``, ``[background]``).  Written last: a run folder with
+    ``run.toml`` is complete."""
+    import platform
+
+    import cv2
+    import numba
+    import scipy
+    import tomli_w
+
+    from swarmcap import __version__
+
+    doc: dict[str, object] = {
+        "swarmcap": {"version": __version__},
+        "capture": {"path": str(Path(capture.root).resolve()), "n_frames": int(capture.n_frames),
+                    "fps": float(capture.info.fps), "cameras": list(capture.rig.names),
+                    "work_scale": float(getattr(capture, "scale", 1.0)),
+                    "work_size": [list(c.size) for c in capture.rig]},
+        **run.to_dict(),
+        "seed": int(run.tracker.seed),
+        "timing": {k: float(v) for k, v in timing.items()},
+        "versions": {"python": platform.python_version(), "numpy": np.__version__,
+                     "scipy": scipy.__version__, "numba": numba.__version__,
+                     "opencv": cv2.__version__, "platform": platform.platform()},
+    }
+    shape = capture.shape
+    body: dict[str, object] = {"height": float(shape.height), "sex": str(capture.info.sex)}
+    if capture.info.mass is not None:
+        body["mass"] = float(capture.info.mass)
+    try:
+        from swarmcap.io.capture import shape_overrides
+
+        body["overrides"] = shape_overrides(shape, str(capture.info.sex), capture.info.mass)
+    except ValueError:
+        pass
+    doc["body"] = body
+    doc.update({k: _toml_ready(v) for k, v in (extra or {}).items() if v is not None})
+    atomic_write_bytes(out / "run.toml", tomli_w.dumps(doc).encode())
+
+
+def _toml_ready(d: TomlValue) -> TomlValue:
+    """Drop None values (TOML has no null), recursively."""
+    if isinstance(d, Mapping):
+        return {k: _toml_ready(v) for k, v in d.items() if v is not None}
+    if isinstance(d, list | tuple):
+        return [_toml_ready(v) for v in d]
+    return d
+
+
+class RunWriter:
+    """The run folder's outputs: per frame (masks, overlays), and at the end the pose, marker
+    and fitness files, ``run.toml`` and the overlay videos.
+
+    Parameters
+    ----------
+    out : Path
+        The run folder.
+    capture : TrackCapture
+        The working capture (images, rig, body, truth drawn in overlays).
+    tracker : TrackerConfig
+        ``overlay_every``, ``overlay_videos``, ``save_masks``, ``start``.
+    start : int
+        The run's first frame (overlays of every ``overlay_every``-th frame from it).
+    """
+
+    def __init__(self, out: Path, capture: TrackCapture, tracker: TrackerConfig,
+                 start: int) -> None:
+        self.out, self.capture, self.tracker, self.start = out, capture, tracker, start
+        self.truth = capture.truth_poses() if tracker.overlay_every else None
+
+    def frame(self, t: int, images: Sequence[NDArray[np.uint8] | None], cues: FrameCuesLike,
+              pose: NDArray[np.float64]) -> None:
+        """Frame ``t``'s masks (with ``save_masks``) and overlay (every ``overlay_every``)."""
+        rig = self.capture.rig
+        if self.tracker.save_masks:
+            from swarmcap.io.images import write_png
+
+            for c, name in enumerate(rig.names):
+                w, h = (int(v) for v in cues.sizes[c])
+                write_png(self.out / "masks" / name / f"{t:06d}.png",
+                          np.ascontiguousarray(cues.fg[c, :h, :w]).astype(np.uint8) * 255)
+        every = self.tracker.overlay_every
+        if not every or (t - self.start) % every:
+            return
+        import cv2
+
+        from swarmcap.report.overlay import overlay_views
+
+        imgs = [im if im is not None else np.zeros((cam.height, cam.width, 3), np.uint8)
+                for im, cam in zip(images, rig, strict=True)]
+        truth = self.truth[t] if self.truth is not None and t < len(self.truth) else None
+        mosaic = overlay_views(imgs, rig, self.capture.shape, pose, truth, label=f"#{t}")
+        ok, enc = cv2.imencode(".png", mosaic)
+        if ok:
+            atomic_write_bytes(self.out / "overlays" / f"{t:06d}.png", enc.tobytes())
+
+    def finish(self, frames: list[int], poses: NDArray[np.float64],
+               rows: Sequence[Mapping[str, float]], run: RunConfig,
+               timing: Mapping[str, float], extra: TomlTable | None) -> None:
+        """``poses.csv``, the marker files, ``fitness.csv``, ``run.toml``, overlay videos."""
+        from swarmcap.io.poses import write_poses_csv
+
+        cap, out = self.capture, self.out
+        write_poses_csv(out / "poses.csv", poses, frames=frames)
+        write_marker_files(out, poses, cap.shape, float(cap.info.fps),
+                           first_frame=frames[0] if frames else self.start)
+        write_fitness_csv(out / "fitness.csv", rows)
+        write_run_toml(out, cap, run, timing, extra)
+        if self.tracker.overlay_videos and self.tracker.overlay_every:
+            from swarmcap.report.overlay import write_overlays
+
+            write_overlays(cap, frames, poses, out / "overlays", every=0, videos=True)

@@ -21,20 +21,26 @@ import shutil
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from swarmcap.body import joint_positions
+from swarmcap.body import BodyShape, joint_positions
 from swarmcap.errors import InputError
-from swarmcap.track.config import TrackerConfig
+from swarmcap.track.config import RunConfig, TrackerConfig
+from swarmcap.track.protocols import TrackCapture
+from swarmcap.track.tracking_pass import OnFrame, TrackResult
+
+if TYPE_CHECKING:
+    from swarmcap.cues import CueConfig
 
 PASS_FILES = ("poses.csv", "markers.trc", "markers.c3d", "joints.trc", "fitness.csv")
 
 
-def needs_rebuilt_plates(capture: Any, config: TrackerConfig, cue_config: Any) -> bool:
+def needs_rebuilt_plates(capture: TrackCapture, config: TrackerConfig,
+                         cue_config: CueConfig | None) -> bool:
     """No camera has a clean plate, the cue method is ``plate`` and passes are allowed."""
-    method = getattr(getattr(cue_config, "fg", None), "method", "plate")
+    method = cue_config.fg.method if cue_config is not None else "plate"
     if method != "plate" or config.background_passes < 2:
         return False
     for c in range(len(capture.rig)):
@@ -46,7 +52,7 @@ def needs_rebuilt_plates(capture: Any, config: TrackerConfig, cue_config: Any) -
     return True
 
 
-def pose_change_mm(a: np.ndarray, b: np.ndarray, shape: Any) -> float:
+def pose_change_mm(a: np.ndarray, b: np.ndarray, shape: BodyShape) -> float:
     """Mean distance [mm] of the 14 joint centres between two pose sequences ``(T, 26)``."""
     ok = np.all(np.isfinite(a), axis=1) & np.all(np.isfinite(b), axis=1)
     if not ok.any():
@@ -74,16 +80,20 @@ def _save_plates(folder: Path, names: list[str], plates: list[tuple[np.ndarray, 
         write_png(folder / f"{n}_unknown.png", (~known).astype(np.uint8) * 255)
 
 
-def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
+def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                         initial_pose: np.ndarray | None = None, progress: bool = True,
-                        resume: bool = False, force: bool = False, cue_config: Any = None,
-                        fitness_config: Any = None, on_frame: Any = None) -> Any:
+                        resume: bool = False, force: bool = False,
+                        on_frame: OnFrame | None = None) -> TrackResult:
     """Track with passes on rebuilt plates (see the module docstring); returns the final
-    pass's :class:`~swarmcap.track.loop.TrackResult` with ``info["passes"]``."""
+    pass's :class:`~swarmcap.track.tracking_pass.TrackResult` with ``info["passes"]``."""
     from swarmcap.cues.rebuild import PlateCapture, RebuildConfig, plates_from_poses
     from swarmcap.io.outdir import prepare_folder
     from swarmcap.io.scaled import working_capture
-    from swarmcap.track.loop import RUN_FOLDER_MARKERS, track, write_run_toml
+    from swarmcap.track.outputs import write_run_toml
+    from swarmcap.track.state import RUN_FOLDER_MARKERS
+    from swarmcap.track.tracking_pass import track_pass
+
+    config = run.tracker
 
     out = Path(out_dir)
     if resume and out.is_dir() and any(out.iterdir()) and not (out / "passes").is_dir():
@@ -94,22 +104,21 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
                    kind="run folder")
     t0 = time.perf_counter()
     work = working_capture(capture, config.work_scale or "auto")
-    inner = replace(config, work_scale=1.0, background_passes=1, overlay_every=0,
-                    overlay_videos=False)
+    inner = run.with_tracker(replace(config, work_scale=1.0, background_passes=1,
+                                     overlay_every=0, overlay_videos=False))
     names = list(work.rig.names)
     history: list[dict[str, Any]] = []
     prev = None
-    result: Any = None
+    result: TrackResult | _Result | None = None
     pose0 = initial_pose
-    loaded: Any = None
+    loaded: list[np.ndarray] | None = None
     shape = work.shape
     body_report: dict[str, Any] | None = None
     for k in range(1, config.background_passes + 1):
         pdir = out / "passes" / str(k)
         cap_k = work
         unknown: dict[str, float] = {}
-        if k > 1:
-            assert result is not None
+        if k > 1 and result is not None:
             bg_dir = out / "background" / f"pass{k}"
             loaded = _load_plates(bg_dir, names) if resume else None
             if loaded is None:
@@ -125,8 +134,7 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
                 from swarmcap.track.body_size import stature_by_tracking
 
                 height, body_report = stature_by_tracking(
-                    PlateCapture(work, loaded), inner, out / "body",
-                    cue_config=cue_config, fitness_config=fitness_config, progress=progress)
+                    PlateCapture(work, loaded), inner, out / "body", progress=progress)
                 shape = shape_from_height(height, work.info.mass, work.info.sex)
             cap_k = PlateCapture(work, loaded, shape)
         done = (pdir / "run.toml").is_file()
@@ -136,12 +144,11 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
             frames, poses, _, _ = read_poses_csv(pdir / "poses.csv")
             result = _Result([int(f) for f in frames], poses)
         else:
-            result = track(cap_k, inner, pdir, initial_pose=pose0, progress=progress,
-                           resume=resume and (pdir / "checkpoint.npz").exists(),
-                           force=pdir.exists() and not resume, cue_config=cue_config,
-                           fitness_config=fitness_config,
-                           on_frame=on_frame if k == config.background_passes else None,
-                           label=f"pass {k}/{config.background_passes}")
+            result = track_pass(cap_k, inner, pdir, initial_pose=pose0, progress=progress,
+                                resume=resume and (pdir / "checkpoint.npz").exists(),
+                                force=pdir.exists() and not resume,
+                                on_frame=on_frame if k == config.background_passes else None,
+                                label=f"pass {k}/{config.background_passes}")
         rec: dict[str, Any] = {"pass": k, "background": "temporal median" if k == 1
                                else "rebuilt from the previous pass"}
         if unknown:
@@ -152,7 +159,8 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
         if prev is not None and rec["change_mm"] < config.background_tol_mm:
             break
         prev = np.array(result.poses)
-    assert result is not None
+    if result is None:  # background_passes >= 2 here: the loop ran
+        raise RuntimeError("no pass was tracked")
     last = out / "passes" / str(history[-1]["pass"])
     for name in PASS_FILES:
         shutil.copy2(last / name, out / name)
@@ -171,10 +179,7 @@ def track_without_plate(capture: Any, config: TrackerConfig, out_dir: Path, *,
                                   "height_m": float(shape.height), **body_report}
     extra["background"] = {"passes": history, "final_pass": int(history[-1]["pass"]),
                            "method": "rebuilt from the tracked poses (no clean plate)"}
-    write_run_toml(out, PlateCapture(work, None, shape), config, timing, rng_seed=config.seed,
-                   cue_config=cue_config, fitness_config=fitness_config, extra=extra)
-    from swarmcap.track.loop import TrackResult
-
+    write_run_toml(out, PlateCapture(work, None, shape), run, timing, extra)
     res = TrackResult(list(result.frames), np.asarray(result.poses), [], timing, out,
                       {"passes": history})
     if config.overlay_every:
