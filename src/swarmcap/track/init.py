@@ -13,7 +13,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,11 +22,18 @@ from swarmcap.body import DOF, LOWER, UPPER, BodyShape, zero_pose
 from swarmcap.camera import Rig
 from swarmcap.errors import InputError
 from swarmcap.optim import PSO, SigmaConfig, glpso_frame, paper_budgets
+from swarmcap.optim.pso import Objective
+
+if TYPE_CHECKING:
+    from swarmcap.cues import CueExtractor
+    from swarmcap.fitness import FitnessEngine
+    from swarmcap.fitness.config import FrameCuesLike
+    from swarmcap.track.protocols import TrackCapture
 
 FloatArray = NDArray[np.float64]
 
 
-def visual_hull_centre(rig: Rig, cues: Any, extent: float = 6.0, step: float = 0.08,
+def visual_hull_centre(rig: Rig, cues: FrameCuesLike, extent: float = 6.0, step: float = 0.08,
                        min_views: int | None = None) -> tuple[FloatArray, int]:
     """Median (x, y) [m] of grid points at 0.6-1.4 m height inside every valid silhouette.
 
@@ -62,7 +69,7 @@ def visual_hull_centre(rig: Rig, cues: Any, extent: float = 6.0, step: float = 0
     return np.median(hull[:, :2], axis=0), int(hull.shape[0])
 
 
-def walking_direction(rig: Rig, cues_a: Any, cues_b: Any, dt: float,
+def walking_direction(rig: Rig, cues_a: FrameCuesLike, cues_b: FrameCuesLike, dt: float,
                       min_speed: float = 0.4) -> float | None:
     """Direction of travel [rad, world x → y] between two frames ``dt`` s apart, from the
     visual hull centres; None when slower than ``min_speed`` m/s (standing, turning on the
@@ -80,7 +87,7 @@ def walking_direction(rig: Rig, cues_a: Any, cues_b: Any, dt: float,
     return float(np.arctan2(d[1], d[0]))
 
 
-def find_initial_pose(objective: Any, rig: Rig, shape: BodyShape, cues: Any,
+def find_initial_pose(objective: Objective, rig: Rig, shape: BodyShape, cues: FrameCuesLike,
                       rng: np.random.Generator, headings: int = 12, keep: int = 2,
                       particles: int = 300, iterations: int = 20,
                       refine_steps: int = 4, walk_direction: float | None = None,
@@ -187,7 +194,7 @@ FOOT_GAIN = 0.04
 """How much more of its feet must lie on the foreground for it to win."""
 
 
-def foot_support(rig: Rig, shape: BodyShape, cues: Any, pose: FloatArray) -> float:
+def foot_support(rig: Rig, shape: BodyShape, cues: FrameCuesLike, pose: FloatArray) -> float:
     """Share of the feet's projected pixels on the foreground, averaged over valid views.
 
     The cuboid body has no feet; a foot is modelled here only to tell front from back: a box
@@ -231,7 +238,8 @@ def foot_support(rig: Rig, shape: BodyShape, cues: Any, pose: FloatArray) -> flo
     return total / n if n else 0.0
 
 
-def initial_pose_from_capture(capture: Any, extractor: Any, engine: Any, objective: Any,
+def initial_pose_from_capture(capture: TrackCapture, extractor: CueExtractor,
+                              engine: FitnessEngine, objective: Objective,
                               start: int, stop: int, rng: np.random.Generator,
                               lookahead_s: float = 0.25) -> tuple[FloatArray, dict[str, Any]]:
     """:func:`find_initial_pose` for frame ``start`` of a capture, with the direction of

@@ -13,10 +13,17 @@ the new pose replaces the tracked one when it fits better.  Both are marked in
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
+
+from swarmcap.body import BodyShape
+from swarmcap.camera import Rig
+from swarmcap.optim.pso import Objective
+
+if TYPE_CHECKING:
+    from swarmcap.fitness.config import FrameCuesLike
 
 FloatArray = NDArray[np.float64]
 
@@ -28,7 +35,7 @@ FLOAT_M = 0.30
 """Both soles higher than this above the floor, while the silhouettes reach it: floating."""
 
 
-def soles_height(pose: FloatArray, shape: Any) -> float:
+def soles_height(pose: FloatArray, shape: BodyShape) -> float:
     """Height [m] of the lower sole (bottom of the lower shin cuboid) of a pose."""
     from swarmcap.body import SEG, cuboid_corners
 
@@ -36,7 +43,7 @@ def soles_height(pose: FloatArray, shape: Any) -> float:
     return float(C[[SEG["shin_l"], SEG["shin_r"]], :, 2].min())
 
 
-def silhouettes_reach_floor(rig: Any, cues: Any, xy: Sequence[float], floor_z: float,
+def silhouettes_reach_floor(rig: Rig, cues: FrameCuesLike, xy: Sequence[float], floor_z: float,
                             radius: float = 0.6) -> bool:
     """Whether points 2–15 cm above the floor near ``xy`` lie inside every valid silhouette."""
 
@@ -45,8 +52,8 @@ def silhouettes_reach_floor(rig: Any, cues: Any, xy: Sequence[float], floor_z: f
     return bool(_occupied(rig, cues, g).any())
 
 
-def is_lost(pose: FloatArray, fitness: float, recent: Sequence[float], rig: Any, shape: Any,
-            cues: Any, floor_z: float = 0.0) -> str:
+def is_lost(pose: FloatArray, fitness: float, recent: Sequence[float], rig: Rig, shape: BodyShape,
+            cues: FrameCuesLike, floor_z: float = 0.0) -> str:
     """Why the frame is lost (``"collapse"``, ``"floating"``), or ``""``."""
     hist = [f for f in recent[-WINDOW:] if np.isfinite(f)]
     if len(hist) >= 3:
@@ -59,9 +66,10 @@ def is_lost(pose: FloatArray, fitness: float, recent: Sequence[float], rig: Any,
     return ""
 
 
-def check_and_recover(pose: FloatArray, fitness: float, recent: Sequence[float], rig: Any,
-                      shape: Any, cues: Any, objective: Any, rng: np.random.Generator,
-                      floor_z: float = 0.0) -> tuple[FloatArray, dict[str, float]]:
+def check_and_recover(pose: FloatArray, fitness: float, recent: Sequence[float], rig: Rig,
+                      shape: BodyShape, cues: FrameCuesLike, objective: Objective,
+                      rng: np.random.Generator, floor_z: float = 0.0,
+                      ) -> tuple[FloatArray, dict[str, float]]:
     """The frame's pose, re-initialised when the person was lost; and the row fields
     ``lost``, ``recovered`` (0/1) and, after a recovery, ``fitness_recovered``."""
     why = is_lost(pose, fitness, recent, rig, shape, cues, floor_z)
@@ -95,7 +103,8 @@ LIMB_SUPPORT = 0.35
 the valid views) is lost."""
 
 
-def limb_support(rig: Any, shape: Any, cues: Any, pose: FloatArray) -> dict[str, float]:
+def limb_support(rig: Rig, shape: BodyShape, cues: FrameCuesLike,
+                 pose: FloatArray) -> dict[str, float]:
     """Per limb: the share of its distal cuboid's projected pixels (forearm with the hand,
     shin with the foot's height) that lie on the foreground, averaged over valid views."""
     from swarmcap.cues.skin import project_cuboids, segment_masks
@@ -115,8 +124,8 @@ def limb_support(rig: Any, shape: Any, cues: Any, pose: FloatArray) -> dict[str,
     return out
 
 
-def recover_limbs(pose: FloatArray, fitness: float, rig: Any, shape: Any, cues: Any,
-                  objective: Any, rng: np.random.Generator, particles: int = 60,
+def recover_limbs(pose: FloatArray, fitness: float, rig: Rig, shape: BodyShape, cues: FrameCuesLike,
+                  objective: Objective, rng: np.random.Generator, particles: int = 60,
                   iterations: int = 10) -> tuple[FloatArray, float, list[str]]:
     """Search again, over their whole joint ranges, the limbs that lie off the silhouettes.
 
@@ -146,7 +155,8 @@ def recover_limbs(pose: FloatArray, fitness: float, rig: Any, shape: Any, cues: 
     return pose, fitness, fixed
 
 
-def silhouette_agreement(rig: Any, shape: Any, cues: Any, pose: FloatArray) -> list[float]:
+def silhouette_agreement(rig: Rig, shape: BodyShape, cues: FrameCuesLike,
+                         pose: FloatArray) -> list[float]:
     """Per camera: intersection over union of the projected body and the foreground (NaN for
     a camera without a valid cue)."""
     from swarmcap.body import SEGMENTS
@@ -167,7 +177,7 @@ def silhouette_agreement(rig: Any, shape: Any, cues: Any, pose: FloatArray) -> l
     return out
 
 
-def _occupied(rig: Any, cues: Any, pts: FloatArray) -> NDArray[np.bool_]:
+def _occupied(rig: Rig, cues: FrameCuesLike, pts: FloatArray) -> NDArray[np.bool_]:
     """Points ``(N, 3)`` inside the foreground of every valid camera."""
     inside = np.ones(len(pts), bool)
     valid = np.flatnonzero(np.asarray(cues.valid))
