@@ -187,6 +187,8 @@ def run_pass(setup: PassSetup, *, progress: bool = True, on_frame: OnFrame | Non
                  else "no frame finished")
         raise Interrupted(f"at frame {state.frames[-1] + 1 if state.frames else first} ("
                           f"{saved} in {s.out / CHECKPOINT}); continue with --resume") from None
+    finally:
+        work.extractor.close()
     state.save(work.optimizer.carried())
     return _finish(work, done, time.perf_counter() - loop_t0,
                    {"cue_setup_s": t_cue_setup, "auto_init_s": t_init}, record)
