@@ -12,6 +12,7 @@ from swarmcap.body.skeleton import DOF, LOWER, SEG, UPPER, check_poses
 from swarmcap.camera.model import Rig
 from swarmcap.errors import InputError
 from swarmcap.fitness.config import (
+    MODES,
     N_COUNTS,
     N_GROUPS,
     FitnessConfig,
@@ -19,7 +20,17 @@ from swarmcap.fitness.config import (
     RawCounts,
     edge_score_lut,
 )
-from swarmcap.fitness.kernel import evaluate_swarm
+from swarmcap.fitness.kernel import (
+    EMPTY_LO,
+    BodyArrays,
+    CameraArrays,
+    FitnessParams,
+    FrameArrays,
+    Outputs,
+    Scratch,
+    SharedScratch,
+    evaluate_swarm,
+)
 from swarmcap.fitness.priors import FOOT_SEGMENTS
 from swarmcap.fitness.reference import cue_masks
 
@@ -51,6 +62,22 @@ def pack_rows(masks: NDArray[np.bool_], n_words: int) -> NDArray[np.uint64]:
     return out.view("<u8").astype(np.uint64, copy=False)
 
 
+def fitness_params(config: FitnessConfig, mode: str) -> FitnessParams:
+    """The kernel's :class:`~swarmcap.fitness.kernel.FitnessParams` of ``config`` in ``mode``."""
+    t1, t2, t3 = config.terms(mode)
+    return FitnessParams(
+        use_f1=bool(t1), use_f2=bool(t2), use_f3=bool(t3),
+        w1=float(config.w1), w2=float(config.w2), w3=float(config.w3),
+        part_weight=float(config.part_weight), edge_step=float(config.edge_step),
+        lut=edge_score_lut(config.edge_trunc), near=float(config.near),
+        floor_weight=float(config.floor_weight), floor_tolerance=float(config.floor_tolerance),
+        floor_z=float(config.floor_z),
+        foot_segments=np.array([SEG[s] for s in FOOT_SEGMENTS], dtype=np.int64),
+        neutral_weight=float(config.neutral_weight),
+        neutral_inv_var=float(1.0 / np.deg2rad(config.neutral_sigma_deg) ** 2),
+        neutral_dofs=np.array([DOF[d] for d in config.neutral_dofs], dtype=np.int64))
+
+
 class FitnessEngine:
     """Scores swarms of poses against one frame's cues (paper §2.3).
 
@@ -80,36 +107,32 @@ class FitnessEngine:
         max_threads = int(getattr(numba.config, "NUMBA_NUM_THREADS", 1))
         self.threads = None if threads is None else max(1, min(int(threads), max_threads))
         K, dist, R, t, size = rig.packed()
-        self._cams = tuple(np.ascontiguousarray(a) for a in (K, dist, R, t))
         self._sizes = np.ascontiguousarray(size, dtype=np.int64)
+        self._cams = CameraArrays(np.ascontiguousarray(K), np.ascontiguousarray(dist),
+                                  np.ascontiguousarray(R), np.ascontiguousarray(t), self._sizes)
         self.W = int(size[:, 0].max())
         self.H = int(size[:, 1].max())
         self.n_words = (self.W + 63) // 64
         parents, seg_dof, seg_axis, seg_sign = kinematic_tables()
-        self._kin = (np.ascontiguousarray(shape.offsets), parents, seg_dof, seg_axis, seg_sign)
-        self._corners = np.ascontiguousarray(local_corners(shape))
-        self._groups = np.ascontiguousarray(self.config.segment_groups())
-        self._lower = np.ascontiguousarray(LOWER, dtype=np.float64)
-        self._upper = np.ascontiguousarray(UPPER, dtype=np.float64)
-        cfg = self.config
-        self._fparams = np.array([cfg.w1, cfg.w2, cfg.w3, cfg.part_weight, cfg.edge_trunc,
-                                  cfg.edge_step, cfg.near, cfg.floor_weight,
-                                  cfg.floor_tolerance, cfg.floor_z, cfg.neutral_weight,
-                                  1.0 / np.deg2rad(cfg.neutral_sigma_deg) ** 2],
-                                 dtype=np.float64)
-        self._prior_idx = np.array([SEG[s] for s in FOOT_SEGMENTS]
-                                   + [DOF[d] for d in cfg.neutral_dofs], dtype=np.int64)
-        self._lut = edge_score_lut(cfg.edge_trunc)
-        self._scratch: tuple[np.ndarray, ...] | None = None
+        self._body = BodyArrays(
+            lower=np.ascontiguousarray(LOWER, dtype=np.float64),
+            upper=np.ascontiguousarray(UPPER, dtype=np.float64),
+            offsets=np.ascontiguousarray(shape.offsets), parents=parents, seg_dof=seg_dof,
+            seg_axis=seg_axis, seg_sign=seg_sign,
+            corners=np.ascontiguousarray(local_corners(shape)),
+            groups=np.ascontiguousarray(self.config.segment_groups()))
+        self._params = {mode: fitness_params(self.config, mode) for mode in MODES}
+        self._scratch: Scratch | None = None
         C, S = len(rig), len(SEG)
         # cuboids shared by a whole swarm (GLPSO's local stages), drawn once per call
-        self._base = (np.zeros(S, dtype=np.bool_),
-                      np.zeros((C, N_GROUPS, self.H, self.n_words), dtype=np.uint64),
-                      np.full((C, self.H), 1 << 40, dtype=np.int64),
-                      np.full((C, self.H), -1, dtype=np.int64),
-                      np.zeros((C, 2), dtype=np.int64), np.zeros((C, S), dtype=np.int64),
-                      np.zeros((C, S), dtype=np.float64))
-        self._frame: tuple[np.ndarray, ...] | None = None
+        self._shared = SharedScratch(
+            fixed=np.zeros(S, dtype=np.bool_),
+            bits=np.zeros((C, N_GROUPS, self.H, self.n_words), dtype=np.uint64),
+            wlo=np.full((C, self.H), EMPTY_LO, dtype=np.int64),
+            whi=np.full((C, self.H), -1, dtype=np.int64),
+            rows=np.zeros((C, 2), dtype=np.int64), ns=np.zeros((C, S), dtype=np.int64),
+            ss=np.zeros((C, S), dtype=np.float64))
+        self._frame: FrameArrays | None = None
 
     # ------------------------------------------------------------------ frame
     def set_frame(self, cues: FrameCuesLike) -> None:
@@ -138,27 +161,30 @@ class FitnessEngine:
         counts = np.ascontiguousarray(np.bitwise_count(bits).sum(axis=(2, 3)), dtype=np.int64)
         edist = np.ascontiguousarray(np.asarray(cues.edge_dist)[:, : self.H, : self.W],
                                      dtype=np.uint8).reshape(C, self.H * self.W)
-        self._frame = (bits, counts, edist, np.ascontiguousarray(valid))
+        self._frame = FrameArrays(valid=np.ascontiguousarray(valid), bits=bits, counts=counts,
+                                  edge_dist=edist)
 
     # ------------------------------------------------------------------ scoring
-    def _get_scratch(self, n: int) -> tuple[np.ndarray, ...]:
+    def _get_scratch(self, n: int) -> Scratch:
         """Per-chunk scratch (views of the first ``n`` slots; grown, never shrunk)."""
-        if self._scratch is None or self._scratch[0].shape[0] < n:
+        if self._scratch is None or self._scratch.bits.shape[0] < n:
             H = self.H
-            self._scratch = (
-                np.zeros((n, N_GROUPS, H, self.n_words), dtype=np.uint64),
-                np.full((n, H), 1 << 40, dtype=np.int64),
-                np.full((n, H), -1, dtype=np.int64),
+            self._scratch = Scratch(
+                bits=np.zeros((n, N_GROUPS, H, self.n_words), dtype=np.uint64),
+                wlo=np.full((n, H), EMPTY_LO, dtype=np.int64),
+                whi=np.full((n, H), -1, dtype=np.int64),
             )
-        return tuple(a[:n] for a in self._scratch)
+        s = self._scratch
+        return Scratch(s.bits[:n], s.wlo[:n], s.whi[:n])
 
     def _run(self, poses: FloatArray, mode: str, write_counts: bool
              ) -> tuple[FloatArray, NDArray[np.int64], FloatArray]:
         if self._frame is None:
             raise RuntimeError("FitnessEngine.set_frame(cues) must be called before evaluate")
         q = np.ascontiguousarray(check_poses(poses), dtype=np.float64)
-        t1, t2, t3 = self.config.terms(mode)
-        flags = np.array([t1, t2, t3, write_counts], dtype=np.int64)
+        params = self._params.get(mode)
+        if params is None:
+            params = fitness_params(self.config, mode)  # raises ValueError: unknown mode
         P, C = q.shape[0], len(self.rig)
         out = np.empty(P)
         if write_counts:
@@ -175,18 +201,15 @@ class FitnessEngine:
         # work on the machine (image decoding, the cue threads) then holds up one small
         # chunk, not half the swarm; results do not depend on the chunking
         n_chunks = 1 if n_threads == 1 else min(P, CHUNKS_PER_THREAD * n_threads)
-        bits, wlo, whi = self._get_scratch(n_chunks)
-        cue_bits, cue_counts, edist, valid = self._frame
-        K, dist, R, t = self._cams
+        scratch = self._get_scratch(n_chunks)
+        result = Outputs(out, counts, esum, bool(write_counts))
         old = numba.get_num_threads()
         old_chunk = numba.get_parallel_chunksize()
         try:
             numba.set_num_threads(n_threads)
             numba.set_parallel_chunksize(1)
-            evaluate_swarm(q, self._lower, self._upper, *self._kin, self._corners, self._groups,
-                           K, dist, R, t, self._sizes, valid, cue_bits, cue_counts, edist,
-                           self._lut, self._fparams, flags, bits, wlo, whi, out, counts, esum,
-                           self._prior_idx, self._base)
+            evaluate_swarm(q, self._body, self._cams, self._frame, params, scratch,
+                           self._shared, result)
         finally:
             numba.set_parallel_chunksize(old_chunk)
             numba.set_num_threads(old)
@@ -214,4 +237,4 @@ class FitnessEngine:
         _, counts, esum = self._run(poses, mode, True)
         assert self._frame is not None
         return RawCounts(pixels=counts[:, :, :6].copy(), samples=counts[:, :, 6].copy(),
-                         edge_score=esum, cue_pixels=self._frame[1].copy())
+                         edge_score=esum, cue_pixels=self._frame.counts.copy())

@@ -16,19 +16,212 @@ tests hold this kernel to the reference exactly.
 Scratch (bitsets, row bounds) is allocated once by the engine, one slot per particle chunk
 (= thread), and is left all-zero / reset after every camera, so no per-call clearing of whole
 frames is needed.
+
+Interface: :func:`evaluate_swarm` reads named bundles (numba-typed ``NamedTuple`` s) — the body
+(:class:`BodyArrays`), the cameras (:class:`CameraArrays`), one frame's packed cues
+(:class:`FrameArrays`), the fitness definition of one mode (:class:`FitnessParams`), the two
+scratch sets (:class:`Scratch`, :class:`SharedScratch`) and the outputs (:class:`Outputs`);
+the engine builds them (:mod:`swarmcap.fitness.engine`).
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit, prange, types
 from numba.extending import intrinsic
+from numpy.typing import NDArray
 
 from swarmcap.body.kinematics import fk_pose_into
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+WordArray = NDArray[np.uint64]
 
 ALL_ONES = np.uint64(0xFFFFFFFFFFFFFFFF)
 MAX_PX = 1.0e6
 """A cuboid with a projected corner beyond ±MAX_PX px (or NaN) is not visible in that camera."""
+
+EMPTY_LO = 1 << 40
+"""Low end of an empty row or word range (``EMPTY_LO, -1``): above any row or word index, so
+that ``min`` with a real index gives the index; scratch row bounds rest at this value."""
+
+
+class BodyArrays(NamedTuple):
+    """The body model as the kernel reads it (built once per engine).
+
+    Attributes
+    ----------
+    lower, upper : (26,) float64
+        Pose bounds; a pose outside (or non-finite) scores -inf.
+    offsets : (S, 3) float64
+        Segment offsets [m] (:attr:`BodyShape.offsets`).
+    parents, seg_dof, seg_axis : (S,), (S, 3), (S, 3) int64
+    seg_sign : (S, 3) float64
+        Kinematic tables (:func:`swarmcap.body.kinematics.kinematic_tables`).
+    corners : (S, 8, 3) float64
+        Cuboid corners in segment frames [m].
+    groups : (S,) int64
+        Group bit mask per segment (bit 0 all, 1 legs, 2 skin).
+    """
+
+    lower: FloatArray
+    upper: FloatArray
+    offsets: FloatArray
+    parents: IntArray
+    seg_dof: IntArray
+    seg_axis: IntArray
+    seg_sign: FloatArray
+    corners: FloatArray
+    groups: IntArray
+
+
+class CameraArrays(NamedTuple):
+    """The rig as the kernel reads it (:meth:`swarmcap.camera.Rig.packed`).
+
+    Attributes
+    ----------
+    K : (C, 3, 3) float64
+    dist : (C, 5) float64
+        OpenCV ``(k1, k2, p1, p2, k3)``.
+    R : (C, 3, 3) float64;  t : (C, 3) float64
+        World → camera, ``x_cam = R X + t`` [m].
+    size : (C, 2) int64
+        ``(width, height)`` [px].
+    """
+
+    K: FloatArray
+    dist: FloatArray
+    R: FloatArray
+    t: FloatArray
+    size: IntArray
+
+
+class FrameArrays(NamedTuple):
+    """One frame's cues, packed (:meth:`FitnessEngine.set_frame`).
+
+    Attributes
+    ----------
+    valid : (C,) bool
+        Cameras that count.
+    bits : (C, 3, H, NW) uint64
+        Cue bitsets (fg, legs, skin), bit ``j`` of word ``k`` = pixel ``64 k + j``.
+    counts : (C, 3) int64
+        ``|F|, |L|, |S|``.
+    edge_dist : (C, H * W) uint8
+        Edge-distance maps, rows flattened (row stride W).
+    """
+
+    valid: BoolArray
+    bits: WordArray
+    counts: IntArray
+    edge_dist: NDArray[np.uint8]
+
+
+class FitnessParams(NamedTuple):
+    """The fitness definition for one mode (:class:`~swarmcap.fitness.FitnessConfig`).
+
+    Attributes
+    ----------
+    use_f1, use_f2, use_f3 : bool
+        The terms that count in this mode (:meth:`FitnessConfig.terms`).
+    w1, w2, w3, part_weight : float
+        Term weights.
+    edge_step : float
+        f2 sample spacing along the outlines [px].
+    lut : (256,) float64
+        f2 score per edge distance, ``1 − min(d, d_max) / d_max``.
+    near : float
+        Near-plane depth [m].
+    floor_weight, floor_tolerance, floor_z : float
+        Floor prior (:mod:`swarmcap.fitness.priors`) [1/m, m, m].
+    foot_segments : (2,) int64
+        The shin segments whose corners the floor prior tests.
+    neutral_weight, neutral_inv_var : float
+        Neutral prior: weight and ``1 / neutral_sigma²`` [1/rad²].
+    neutral_dofs : (N,) int64
+        DOF indices of the neutral prior.
+    """
+
+    use_f1: bool
+    use_f2: bool
+    use_f3: bool
+    w1: float
+    w2: float
+    w3: float
+    part_weight: float
+    edge_step: float
+    lut: FloatArray
+    near: float
+    floor_weight: float
+    floor_tolerance: float
+    floor_z: float
+    foot_segments: IntArray
+    neutral_weight: float
+    neutral_inv_var: float
+    neutral_dofs: IntArray
+
+
+class Scratch(NamedTuple):
+    """Per-chunk scratch, one slot per particle chunk; all-zero / empty between calls.
+
+    Attributes
+    ----------
+    bits : (T, 3, H, NW) uint64
+        Bit planes of the particle's own cuboids (other, leg group, skin group), zero.
+    wlo, whi : (T, H) int64
+        Words touched per row, ``EMPTY_LO`` / -1.
+    """
+
+    bits: WordArray
+    wlo: IntArray
+    whi: IntArray
+
+
+class SharedScratch(NamedTuple):
+    """Scratch for the cuboids shared by the whole swarm (:func:`shared_segments`), drawn
+    once before the particles; in its initial state between calls.
+
+    Attributes
+    ----------
+    fixed : (S,) bool
+        False.
+    bits : (C, 3, H, NW) uint64
+        Zero.
+    wlo, whi : (C, H) int64
+        ``EMPTY_LO`` / -1.
+    rows : (C, 2) int64
+        First and last row drawn.
+    ns : (C, S) int64;  ss : (C, S) float64
+        f2 samples of the shared cuboids.
+    """
+
+    fixed: BoolArray
+    bits: WordArray
+    wlo: IntArray
+    whi: IntArray
+    rows: IntArray
+    ns: IntArray
+    ss: FloatArray
+
+
+class Outputs(NamedTuple):
+    """What :func:`evaluate_swarm` writes.
+
+    Attributes
+    ----------
+    fitness : (P,) float64
+    counts : (P, C, 7) int64;  edge_score : (P, C) float64
+        Raw counts, written only when ``write_counts``.
+    write_counts : bool
+    """
+
+    fitness: FloatArray
+    counts: IntArray
+    edge_score: FloatArray
+    write_counts: bool
 
 
 @intrinsic
@@ -244,9 +437,8 @@ def _raster_hull(hx, hy, nh, w, h, B, pa, pb, WL, WH):  # type: ignore[no-untype
     pointer on the right chain (edges with dy > 0, forward from the top vertex) and one on
     the left chain (backward); row ``r`` covers ``[ceil(x_left), floor(x_right)]``.
     ``WL``/``WH`` (H,) widen to the words touched.  Returns the first and last row that got
-    pixels (``big, -1`` when none).
+    pixels (``EMPTY_LO, -1`` when none).
     """
-    big = np.int64(1) << 40
     itop = 0
     ibot = 0
     xmin = hx[0]
@@ -261,14 +453,14 @@ def _raster_hull(hx, hy, nh, w, h, B, pa, pb, WL, WH):  # type: ignore[no-untype
     ymin = hy[itop]
     ymax = hy[ibot]
     if not (ymax > ymin) or xmax < 0.0 or xmin > w - 1.0 or ymax < 0.0 or ymin > h - 1.0:
-        return big, -1
+        return np.int64(EMPTY_LO), np.int64(-1)
     r0 = np.int64(np.ceil(ymin))
     r1 = np.int64(np.floor(ymax))
     if r0 < 0:
         r0 = 0
     if r1 > h - 1:
         r1 = h - 1
-    rr0 = big
+    rr0 = np.int64(EMPTY_LO)
     rr1 = np.int64(-1)
     ra = itop
     rb = itop + 1 if itop + 1 < nh else 0
@@ -328,12 +520,17 @@ def _raster_hull(hx, hy, nh, w, h, B, pa, pb, WL, WH):  # type: ignore[no-untype
 
 
 @njit(cache=True)
-def _project_cuboid(wc, s, K, k1, k2, p1, p2, k3, Rc, tc, near, px, py):  # type: ignore[no-untyped-def]
+def _project_cuboid(wc, s, K, dist, Rc, tc, near, px, py):  # type: ignore[no-untyped-def]
     """Project the 8 world corners ``wc[s]`` into ``px``, ``py`` (lens distortion on).
 
     Returns False when the cuboid is not visible in this camera (a corner at depth
     ``<= near``, or projected beyond ±MAX_PX px / NaN); same operation order as
     :meth:`swarmcap.camera.Camera.project`."""
+    k1 = dist[0]
+    k2 = dist[1]
+    p1 = dist[2]
+    p2 = dist[3]
+    k3 = dist[4]
     for k in range(8):
         X0 = wc[s, k, 0]
         X1 = wc[s, k, 1]
@@ -371,41 +568,38 @@ def _planes(gmask, use3):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _cuboids_into(wc, s_from_fixed, fixed, seg_groups, c, w, h, Ks, dists, Rs, ts, edist,
-                  stride, step, lut, near, use2, use3, B, WL, WH, px, py, order, hx, hy,
-                  seg_ns, seg_ss):  # type: ignore[no-untyped-def]
+def _cuboids_into(wc, drawn_shared, fixed, groups, cams, c, edist, stride, params, B, WL, WH,
+                  px, py, order, hx, hy, seg_ns, seg_ss):  # type: ignore[no-untyped-def]
     """Rasterise the cuboids of one pose in camera ``c`` into planes ``B`` (rows ``WL``/``WH``).
 
-    Only the cuboids with ``fixed[s] == s_from_fixed`` are drawn.  The f2 samples of cuboid
+    Only the cuboids with ``fixed[s] == drawn_shared`` are drawn.  The f2 samples of cuboid
     ``s`` go to ``seg_ns[s]``, ``seg_ss[s]`` (0 when not visible).  Returns the first and
-    last row that got pixels (``2**40, -1`` when none)."""
+    last row that got pixels (``EMPTY_LO, -1`` when none)."""
     S = wc.shape[0]
-    big = np.int64(1) << 40
-    K = Ks[c]
-    k1 = dists[c, 0]
-    k2 = dists[c, 1]
-    p1 = dists[c, 2]
-    p2 = dists[c, 3]
-    k3 = dists[c, 4]
-    Rc = Rs[c]
-    tc = ts[c]
-    ra = big
+    w = cams.size[c, 0]
+    h = cams.size[c, 1]
+    K = cams.K[c]
+    dist = cams.dist[c]
+    Rc = cams.R[c]
+    tc = cams.t[c]
+    ra = np.int64(EMPTY_LO)
     rb = np.int64(-1)
     for s in range(S):
-        if fixed[s] != s_from_fixed:
+        if fixed[s] != drawn_shared:
             continue
         seg_ns[s] = 0
         seg_ss[s] = 0.0
-        if not _project_cuboid(wc, s, K, k1, k2, p1, p2, k3, Rc, tc, near, px, py):
+        if not _project_cuboid(wc, s, K, dist, Rc, tc, params.near, px, py):
             continue
         nh = convex_hull_into(px, py, 8, order, hx, hy)
-        if use2:
-            ns, ss = _sample_edges(hx, hy, nh, w, h, edist, stride, step, lut)
+        if params.use_f2:
+            ns, ss = _sample_edges(hx, hy, nh, w, h, edist, stride, params.edge_step,
+                                   params.lut)
             seg_ns[s] = ns
             seg_ss[s] = ss
         if nh < 3:
             continue
-        pa, pb = _planes(seg_groups[s], use3)
+        pa, pb = _planes(groups[s], params.use_f3)
         rr0, rr1 = _raster_hull(hx, hy, nh, w, h, B, pa, pb, WL, WH)
         if rr1 >= 0:
             if rr0 < ra:
@@ -416,11 +610,12 @@ def _cuboids_into(wc, s_from_fixed, fixed, seg_groups, c, w, h, Ks, dists, Rs, t
 
 
 @njit(cache=True)
-def _corners_into(q, offsets, parents, seg_dof, seg_axis, seg_sign, corners_local, rot, pos,
-                  wc):  # type: ignore[no-untyped-def]
+def _corners_into(q, body, rot, pos, wc):  # type: ignore[no-untyped-def]
     """World corners ``wc`` (S, 8, 3) [m] of pose ``q`` (FK into ``rot``, ``pos``)."""
-    S = offsets.shape[0]
-    fk_pose_into(q, offsets, parents, seg_dof, seg_axis, seg_sign, rot, pos)
+    S = body.offsets.shape[0]
+    corners_local = body.corners
+    fk_pose_into(q, body.offsets, body.parents, body.seg_dof, body.seg_axis, body.seg_sign, rot,
+                 pos)
     for s in range(S):
         for k in range(8):
             for r in range(3):
@@ -480,69 +675,42 @@ def shared_segments(poses, lower, upper, parents, seg_dof, fixed):  # type: igno
 
 
 @njit(cache=True, parallel=True)
-def evaluate_swarm(poses, lower, upper, offsets, parents, seg_dof, seg_axis,  # type: ignore[no-untyped-def]
-                   seg_sign, corners_local, seg_groups, Ks, dists, Rs, ts, sizes, valid_cams,
-                   cue_bits, cue_counts, edge_dist, lut, fparams, flags,
-                   bits, wlo, whi, out, counts, esum, prior_idx, base):
+def evaluate_swarm(poses: FloatArray, body: BodyArrays, cams: CameraArrays, frame: FrameArrays,
+                   params: FitnessParams, scratch: Scratch, shared: SharedScratch,
+                   result: Outputs) -> None:
     """Score a swarm (numba, parallel over particle chunks).
 
     Parameters
     ----------
     poses : (P, 26) float64
-    lower, upper : (26,) float64
-        Bounds; a pose outside (or non-finite) scores -inf.
-    offsets, parents, seg_dof, seg_axis, seg_sign
-        Kinematic tables (:func:`swarmcap.body.kinematics.kinematic_tables`).
-    corners_local : (S, 8, 3) float64
-        Cuboid corners in segment frames [m].
-    seg_groups : (S,) int64
-        Group bit mask per segment (bit 0 all, 1 legs, 2 skin).
-    Ks, dists, Rs, ts, sizes : camera arrays of :meth:`Rig.packed`.
-    valid_cams : (C,) bool
-    cue_bits : (C, 3, H, NW) uint64
-        Cue bitsets (fg, legs, skin), bit ``j`` of word ``k`` = pixel ``64 k + j``.
-    cue_counts : (C, 3) int64
-        ``|F|, |L|, |S|``.
-    edge_dist : (C, H * W) uint8
-        Edge-distance maps, rows flattened (row stride W).
-    lut : (256,) float64
-        Edge score per distance, ``1 − min(d, d_max) / d_max``.
-    fparams : (12,) float64
-        ``w1, w2, w3, part_weight, edge_trunc, edge_step, near``, then the pose prior
-        (:mod:`swarmcap.fitness.priors`): ``floor_weight, floor_tolerance, floor_z,
-        neutral_weight, 1 / neutral_sigma²``.
-    flags : (4,) int64
-        ``use_f1, use_f2, use_f3, write_counts``.
-    bits : (T, 3, H, NW) uint64, zero (bit planes: other cuboids, leg group, skin group);
-    wlo, whi : (T, H) int64 (wlo huge, whi -1)
-        Per-chunk scratch, left in its initial state on return.
-    out : (P,) float64
-        Fitness.
-    counts : (P, C, 7) int64;  esum : (P, C) float64
-        Raw counts, written when ``flags[3]``.
-    prior_idx : (2 + N,) int64
-        The two shin segments (floor prior), then the DOF indices of the neutral prior.
-    base : tuple
-        Scratch for the cuboids shared by the whole swarm (:func:`shared_segments`), drawn
-        once before the particles: ``(fixed (S,) bool, bits (C, 3, H, NW) uint64 zero,
-        wlo, whi (C, H) int64, rows (C, 2) int64, ns (C, S) int64, ss (C, S) float64)``,
-        left in its initial state on return.  The particles then draw only their own
-        cuboids and OR the shared planes in while counting; the shared cuboids' f2 samples
-        are added in the same cuboid order, so the result is bit-identical to drawing all.
+    body : BodyArrays
+    cams : CameraArrays
+    frame : FrameArrays
+    params : FitnessParams
+    scratch : Scratch
+        ``T`` slots: the particles are scored in ``T`` chunks ``chunk, chunk + T, …``.
+    shared : SharedScratch
+        The cuboids shared by every valid pose (:func:`shared_segments`) are drawn once into
+        it before the particles; the particles then draw only their own cuboids and OR the
+        shared planes in while counting; the shared cuboids' f2 samples are added in the same
+        cuboid order, so the result is bit-identical to drawing all.
+    result : Outputs
+        Fitness ``(P,)`` (``-inf`` for invalid poses), and the raw counts when asked.
+
+    Both scratch bundles are left in their initial state on return.
     """
-    T = bits.shape[0]
-    fixed, bbits, bwl, bwh, brows, bns, bss = base
-    C = Ks.shape[0]
-    S = offsets.shape[0]
-    p0 = shared_segments(poses, lower, upper, parents, seg_dof, fixed)
+    T = scratch.bits.shape[0]
+    C = cams.K.shape[0]
+    S = body.offsets.shape[0]
+    fixed = shared.fixed
+    p0 = shared_segments(poses, body.lower, body.upper, body.parents, body.seg_dof, fixed)
     n_fixed = 0
     for s in range(S):
         if fixed[s]:
             n_fixed += 1
-    big = np.int64(1) << 40
     for c in range(C):
-        brows[c, 0] = big
-        brows[c, 1] = -1
+        shared.rows[c, 0] = EMPTY_LO
+        shared.rows[c, 1] = -1
     if n_fixed > 0:
         rot = np.empty((S, 3, 3))
         pos = np.empty((S, 3))
@@ -552,31 +720,31 @@ def evaluate_swarm(poses, lower, upper, offsets, parents, seg_dof, seg_axis,  # 
         order = np.empty(8, dtype=np.int64)
         hx = np.empty(16)
         hy = np.empty(16)
-        stride = edge_dist.shape[1] // bits.shape[2]
-        _corners_into(poses[p0], offsets, parents, seg_dof, seg_axis, seg_sign, corners_local,
-                      rot, pos, wc)
+        stride = frame.edge_dist.shape[1] // scratch.bits.shape[2]
+        _corners_into(poses[p0], body, rot, pos, wc)
         for c in range(C):
-            if not valid_cams[c]:
+            if not frame.valid[c]:
                 continue
-            ra, rb = _cuboids_into(wc, True, fixed, seg_groups, c, sizes[c, 0], sizes[c, 1],
-                                   Ks, dists, Rs, ts, edge_dist[c], stride, fparams[5], lut,
-                                   fparams[6], flags[1] != 0, flags[2] != 0, bbits[c], bwl[c],
-                                   bwh[c], px, py, order, hx, hy, bns[c], bss[c])
-            brows[c, 0] = ra
-            brows[c, 1] = rb
+            ra, rb = _cuboids_into(wc, True, fixed, body.groups, cams, c, frame.edge_dist[c],
+                                   stride, params, shared.bits[c], shared.wlo[c],
+                                   shared.whi[c], px, py, order, hx, hy, shared.ns[c],
+                                   shared.ss[c])
+            shared.rows[c, 0] = ra
+            shared.rows[c, 1] = rb
     for chunk in prange(T):
-        _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof, seg_axis, seg_sign,
-                     corners_local, seg_groups, Ks, dists, Rs, ts, sizes, valid_cams, cue_bits,
-                     cue_counts, edge_dist, lut, fparams, flags, bits, wlo, whi, out, counts,
-                     esum, prior_idx, fixed, n_fixed, bbits, bwl, bwh, brows, bns, bss)
+        _score_chunk(chunk, poses, body, cams, frame, params, scratch, shared, n_fixed > 0,
+                     result)
     if n_fixed > 0:  # leave the shared scratch as found
+        bbits = shared.bits
+        bwl = shared.wlo
+        bwh = shared.whi
         for c in range(C):
-            for r in range(brows[c, 0], brows[c, 1] + 1):
+            for r in range(shared.rows[c, 0], shared.rows[c, 1] + 1):
                 for ww in range(bwl[c, r], bwh[c, r] + 1):
                     bbits[c, 0, r, ww] = np.uint64(0)
                     bbits[c, 1, r, ww] = np.uint64(0)
                     bbits[c, 2, r, ww] = np.uint64(0)
-                bwl[c, r] = big
+                bwl[c, r] = EMPTY_LO
                 bwh[c, r] = -1
         for s in range(S):
             fixed[s] = False
@@ -616,30 +784,84 @@ def _count_row(B, BB, shared, r, lo, hi, CF, CL, CS):  # type: ignore[no-untyped
 
 
 @njit(cache=True)
-def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type: ignore[no-untyped-def]
-                 seg_axis, seg_sign, corners_local, seg_groups, Ks, dists, Rs, ts, sizes,
-                 valid_cams, cue_bits, cue_counts, edge_dist, lut, fparams, flags, bits, wlo,
-                 whi, out, counts, esum, prior_idx, fixed, n_fixed, bbits, bwl, bwh, brows,
-                 bns, bss):
+def _half_overlap(inter, cue, model):  # type: ignore[no-untyped-def]
+    """``½ (|M∩I| / |I| + |M∩I| / |M|)``, a ratio with an empty denominator counting 0
+    (``_ratio`` of :func:`swarmcap.fitness.config.fitness_from_counts`)."""
+    ov = 0.0
+    if cue > 0:
+        ov += inter / cue
+    if model > 0:
+        ov += inter / model
+    return 0.5 * ov
+
+
+@njit(cache=True)
+def _camera_fitness(cnt, cue, n_samp, s_samp, params):  # type: ignore[no-untyped-def]
+    """The fitness of one pose in one camera (:func:`~swarmcap.fitness.config.fitness_from_counts`).
+
+    ``cnt`` (6,) are ``|M|, |M∩F|, |M_L|, |M_L∩L|, |M_S|, |M_S∩S|``, ``cue`` (3,) ``|F|, |L|,
+    |S|``; ``n_samp``, ``s_samp`` the f2 samples and the sum of their scores."""
+    f = 0.0
+    if params.use_f1:
+        ov0 = _half_overlap(cnt[1], cue[0], cnt[0])
+        ov1 = _half_overlap(cnt[3], cue[1], cnt[2])
+        pw = params.part_weight
+        f += params.w1 * ((1.0 - pw) * ov0 + pw * ov1)
+    if params.use_f2 and n_samp > 0:
+        f += params.w2 * (s_samp / n_samp)
+    if params.use_f3:
+        f += params.w3 * _half_overlap(cnt[5], cue[2], cnt[4])
+    return f
+
+
+@njit(cache=True)
+def _pose_penalty(q, wc, params):  # type: ignore[no-untyped-def]
+    """Floor and neutral priors of pose ``q`` with world corners ``wc`` (S, 8, 3)
+    (:func:`swarmcap.fitness.priors.pose_penalty`)."""
+    pen = 0.0
+    if params.floor_weight != 0.0:  # floor: lowest shin corner below the floor
+        zmin = np.inf
+        for s in params.foot_segments:
+            for k in range(8):
+                if wc[s, k, 2] < zmin:
+                    zmin = wc[s, k, 2]
+        gap = params.floor_z - params.floor_tolerance - zmin
+        if gap > 0.0:
+            pen += params.floor_weight * gap
+    if params.neutral_weight != 0.0:  # neutral pull of the flat DOF
+        acc = 0.0
+        for d in params.neutral_dofs:
+            v = q[d]
+            acc += v * v
+        pen += params.neutral_weight * acc * params.neutral_inv_var
+    return pen
+
+
+@njit(cache=True)
+def _clear_counts(result, p, c):  # type: ignore[no-untyped-def]
+    """Zero the raw counts of pose ``p`` in camera ``c``."""
+    for k in range(7):
+        result.counts[p, c, k] = 0
+    result.edge_score[p, c] = 0.0
+
+
+@njit(cache=True)
+def _score_chunk(chunk, poses, body, cams, frame, params, scratch, shared, use_shared,
+                 result):  # type: ignore[no-untyped-def]
     """Score the particles ``chunk, chunk + T, …`` with scratch slot ``chunk`` (serial)."""
     P = poses.shape[0]
-    S = offsets.shape[0]
-    C = Ks.shape[0]
-    T = bits.shape[0]
-    stride = edge_dist.shape[1] // bits.shape[2]  # padded width W = (H * W) / H
-    w1 = fparams[0]
-    w2 = fparams[1]
-    w3 = fparams[2]
-    pw = fparams[3]
-    step = fparams[5]
-    near = fparams[6]
-    use1 = flags[0] != 0
-    use2 = flags[1] != 0
-    use3 = flags[2] != 0
-    write = flags[3] != 0
+    S = body.offsets.shape[0]
+    C = cams.K.shape[0]
+    T = scratch.bits.shape[0]
+    stride = frame.edge_dist.shape[1] // scratch.bits.shape[2]  # padded width W = (H * W) / H
+    write = result.write_counts
+    fixed = shared.fixed
+    brows = shared.rows
+    bwl = shared.wlo
+    bwh = shared.whi
     n_valid = 0
     for c in range(C):
-        if valid_cams[c]:
+        if frame.valid[c]:
             n_valid += 1
     rot = np.empty((S, 3, 3))
     pos = np.empty((S, 3))
@@ -652,32 +874,26 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
     cnt = np.empty(6, dtype=np.int64)
     seg_ns = np.zeros(S, dtype=np.int64)
     seg_ss = np.zeros(S)
-    B = bits[chunk]
-    WL = wlo[chunk]
-    WH = whi[chunk]
+    B = scratch.bits[chunk]
+    WL = scratch.wlo[chunk]
+    WH = scratch.whi[chunk]
     for p in range(chunk, P, T):
         q = poses[p]
-        if not _in_bounds(q, lower, upper):
-            out[p] = -np.inf
+        if not _in_bounds(q, body.lower, body.upper):
+            result.fitness[p] = -np.inf
             if write:
                 for c in range(C):
-                    for k in range(7):
-                        counts[p, c, k] = 0
-                    esum[p, c] = 0.0
+                    _clear_counts(result, p, c)
             continue
-        _corners_into(q, offsets, parents, seg_dof, seg_axis, seg_sign, corners_local, rot,
-                      pos, wc)
+        _corners_into(q, body, rot, pos, wc)
         total = 0.0
         for c in range(C):
-            if not valid_cams[c]:
+            if not frame.valid[c]:
                 if write:
-                    for k in range(7):
-                        counts[p, c, k] = 0
-                    esum[p, c] = 0.0
+                    _clear_counts(result, p, c)
                 continue
-            ra, rb = _cuboids_into(wc, False, fixed, seg_groups, c, sizes[c, 0], sizes[c, 1],
-                                   Ks, dists, Rs, ts, edge_dist[c], stride, step, lut, near,
-                                   use2, use3, B, WL, WH, px, py, order, hx, hy, seg_ns,
+            ra, rb = _cuboids_into(wc, False, fixed, body.groups, cams, c, frame.edge_dist[c],
+                                   stride, params, B, WL, WH, px, py, order, hx, hy, seg_ns,
                                    seg_ss)
             # f2 samples summed in cuboid order, shared cuboids included (bit-identical to
             # drawing every cuboid here)
@@ -685,8 +901,8 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
             s_samp = 0.0
             for s in range(S):
                 if fixed[s]:
-                    n_samp += bns[c, s]
-                    s_samp += bss[c, s]
+                    n_samp += shared.ns[c, s]
+                    s_samp += shared.ss[c, s]
                 else:
                     n_samp += seg_ns[s]
                     s_samp += seg_ss[s]
@@ -697,12 +913,11 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
             i1 = np.int64(0)
             n2 = np.int64(0)
             i2 = np.int64(0)
-            CF = cue_bits[c, 0]
-            CL = cue_bits[c, 1]
-            CS = cue_bits[c, 2]
-            BB = bbits[c]
-            shared = n_fixed > 0
-            if shared:
+            CF = frame.bits[c, 0]
+            CL = frame.bits[c, 1]
+            CS = frame.bits[c, 2]
+            BB = shared.bits[c]
+            if use_shared:
                 if brows[c, 0] < ra:
                     ra = brows[c, 0]
                 if brows[c, 1] > rb:
@@ -710,17 +925,17 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
             for r in range(ra, rb + 1):
                 lo = WL[r]
                 hi = WH[r]
-                if shared:
+                if use_shared:
                     lo = min(lo, bwl[c, r])
                     hi = max(hi, bwh[c, r])
-                a0, a1, a2, a3, a4, a5 = _count_row(B, BB, shared, r, lo, hi, CF, CL, CS)
+                a0, a1, a2, a3, a4, a5 = _count_row(B, BB, use_shared, r, lo, hi, CF, CL, CS)
                 n0 += a0
                 i0 += a1
                 n1 += a2
                 i1 += a3
                 n2 += a4
                 i2 += a5
-                WL[r] = np.int64(1) << 40
+                WL[r] = EMPTY_LO
                 WH[r] = -1
             cnt[0] = n0
             cnt[1] = i0
@@ -728,49 +943,11 @@ def _score_chunk(chunk, poses, lower, upper, offsets, parents, seg_dof,  # type:
             cnt[3] = i1
             cnt[4] = n2
             cnt[5] = i2
-            fc = 0.0
-            if use1:
-                ov0 = 0.0
-                ov1 = 0.0
-                if cue_counts[c, 0] > 0:
-                    ov0 += cnt[1] / cue_counts[c, 0]
-                if cnt[0] > 0:
-                    ov0 += cnt[1] / cnt[0]
-                if cue_counts[c, 1] > 0:
-                    ov1 += cnt[3] / cue_counts[c, 1]
-                if cnt[2] > 0:
-                    ov1 += cnt[3] / cnt[2]
-                fc += w1 * ((1.0 - pw) * (0.5 * ov0) + pw * (0.5 * ov1))
-            if use2 and n_samp > 0:
-                fc += w2 * (s_samp / n_samp)
-            if use3:
-                ov2 = 0.0
-                if cue_counts[c, 2] > 0:
-                    ov2 += cnt[5] / cue_counts[c, 2]
-                if cnt[4] > 0:
-                    ov2 += cnt[5] / cnt[4]
-                fc += w3 * (0.5 * ov2)
-            total += fc
+            total += _camera_fitness(cnt, frame.counts[c], n_samp, s_samp, params)
             if write:
                 for k in range(6):
-                    counts[p, c, k] = cnt[k]
-                counts[p, c, 6] = n_samp
-                esum[p, c] = s_samp
-        pen = 0.0
-        if fparams[7] != 0.0:                 # floor: lowest shin corner below the floor
-            zmin = np.inf
-            for j in range(2):
-                sj = prior_idx[j]
-                for k in range(8):
-                    if wc[sj, k, 2] < zmin:
-                        zmin = wc[sj, k, 2]
-            gap = fparams[9] - fparams[8] - zmin
-            if gap > 0.0:
-                pen += fparams[7] * gap
-        if fparams[10] != 0.0:                # neutral pull of the flat DOF
-            acc = 0.0
-            for j in range(2, prior_idx.shape[0]):
-                v = q[prior_idx[j]]
-                acc += v * v
-            pen += fparams[10] * acc * fparams[11]
-        out[p] = (total / n_valid if n_valid > 0 else 0.0) - pen
+                    result.counts[p, c, k] = cnt[k]
+                result.counts[p, c, 6] = n_samp
+                result.edge_score[p, c] = s_samp
+        pen = _pose_penalty(q, wc, params)
+        result.fitness[p] = (total / n_valid if n_valid > 0 else 0.0) - pen
