@@ -16,6 +16,7 @@ from swarmcap.camera import (
     matrix_to_rodrigues,
     rodrigues_to_matrix,
 )
+from swarmcap.camera.projection import distort_and_project
 from swarmcap.errors import InputError
 
 SETTINGS = settings(max_examples=40, deadline=None, derandomize=True)
@@ -54,6 +55,36 @@ def test_project_matches_cv2_projectPoints(seed: int) -> None:
     ours = cam.project(X)
     ref, _ = cv2.projectPoints(X.reshape(-1, 1, 3), cam.rvec, cam.t, cam.K, cam.dist)
     np.testing.assert_allclose(ours, ref.reshape(-1, 2), atol=1e-6, rtol=0)
+
+
+def distort_and_project_reference(xc: np.ndarray, K: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """The lens polynomial in plain NumPy, in the operation order of the numba projection."""
+    z = xc[..., 2]
+    k1, k2, p1, p2, k3 = dist
+    with np.errstate(all="ignore"):
+        x = xc[..., 0] / z
+        y = xc[..., 1] / z
+        r2 = x * x + y * y
+        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+        out = np.stack([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]], axis=-1)
+    out[z <= 0] = np.nan
+    return out
+
+
+def test_projection_is_bit_identical_to_the_numpy_polynomial() -> None:
+    rng = np.random.default_rng(7)
+    cam = random_camera(rng, skew=True)
+    xc = rng.normal(size=(4, 50, 3)) * [1.0, 1.0, 3.0]      # some behind the camera
+    xc[0, :5, 2] = 0.0
+    xc[1, :3] = np.nan
+    got = distort_and_project(xc, cam.K, cam.dist)
+    want = distort_and_project_reference(xc, cam.K, cam.dist)
+    assert got.shape == (4, 50, 2)
+    np.testing.assert_array_equal(got, want)
+    assert np.isnan(got[0, :5]).all() and np.isnan(got[1, :3]).all()
+    assert distort_and_project(np.zeros((0, 3)), cam.K, cam.dist).shape == (0, 2)
 
 
 @SETTINGS

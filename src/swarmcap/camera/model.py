@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmcap.camera.projection import distort_and_project
 from swarmcap.errors import InputError
 
 FloatArray = NDArray[np.float64]
@@ -225,37 +226,6 @@ class Camera:
         K[0, 2] = (K[0, 2] + 0.5) * sx - 0.5
         K[1, 2] = (K[1, 2] + 0.5) * sy - 0.5
         return Camera(self.name, size, K, self.dist, self.R, self.t)
-
-
-def distort_and_project(xc: FloatArray, K: FloatArray, dist: FloatArray) -> FloatArray:
-    """OpenCV pinhole projection with ``(k1, k2, p1, p2, k3)`` distortion.
-
-    Parameters
-    ----------
-    xc : ndarray, shape (..., 3)
-        Points in the camera frame [m].
-    K : ndarray, shape (3, 3)
-    dist : ndarray, shape (5,)
-
-    Returns
-    -------
-    ndarray, shape (..., 2)
-        Pixels; NaN for points with depth <= 0.
-    """
-    z = xc[..., 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x = xc[..., 0] / z
-        y = xc[..., 1] / z
-    k1, k2, p1, p2, k3 = dist
-    r2 = x * x + y * y
-    radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
-    yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
-    u = K[0, 0] * xd + K[0, 1] * yd + K[0, 2]
-    v = K[1, 1] * yd + K[1, 2]
-    out = np.stack([u, v], axis=-1)
-    out[z <= 0] = np.nan
-    return out
 
 
 @dataclass(frozen=True, eq=False)

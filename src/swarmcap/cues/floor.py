@@ -43,6 +43,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from swarmcap.camera.projection import distorted_pixel
+
 
 class FloorMaps:
     """Floor point of every pixel of every camera of a rig (computed lazily, cached).
@@ -257,16 +259,9 @@ def _floor_flips(sc, fmap, floor_z, c, usable, K, dist, R, t, box, F, S,
                     zc = R[e, 2, 0] * X + R[e, 2, 1] * Y + R[e, 2, 2] * floor_z + t[e, 2]
                     if zc <= 1e-6:
                         continue
-                    x = xc / zc
-                    y = yc / zc
-                    k1, k2, p1, p2, k3 = (dist[e, 0], dist[e, 1], dist[e, 2], dist[e, 3],
-                                          dist[e, 4])
-                    r2 = x * x + y * y
-                    radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-                    xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
-                    yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
-                    u = np.floor(K[e, 0, 0] * xd + K[e, 0, 1] * yd + K[e, 0, 2] + 0.5)
-                    v = np.floor(K[e, 1, 1] * yd + K[e, 1, 2] + 0.5)
+                    ue, ve = distorted_pixel(xc, yc, zc, K[e], dist[e])
+                    u = np.floor(ue + 0.5)
+                    v = np.floor(ve + 0.5)
                     if not (u >= box[e, 0] and v >= box[e, 1] and u < box[e, 2]
                             and v < box[e, 3]):
                         continue

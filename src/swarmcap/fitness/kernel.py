@@ -34,6 +34,7 @@ from numba.extending import intrinsic
 from numpy.typing import NDArray
 
 from swarmcap.body.kinematics import fk_pose_into
+from swarmcap.camera.projection import distorted_pixel
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -525,12 +526,7 @@ def _project_cuboid(wc, s, K, dist, Rc, tc, near, px, py):  # type: ignore[no-un
 
     Returns False when the cuboid is not visible in this camera (a corner at depth
     ``<= near``, or projected beyond ±MAX_PX px / NaN); same operation order as
-    :meth:`swarmcap.camera.Camera.project`."""
-    k1 = dist[0]
-    k2 = dist[1]
-    p1 = dist[2]
-    p2 = dist[3]
-    k3 = dist[4]
+    :meth:`swarmcap.camera.Camera.project` (:func:`~swarmcap.camera.projection.distorted_pixel`)."""
     for k in range(8):
         X0 = wc[s, k, 0]
         X1 = wc[s, k, 1]
@@ -541,15 +537,10 @@ def _project_cuboid(wc, s, K, dist, Rc, tc, near, px, py):  # type: ignore[no-un
         z = X0 * Rc[2, 0] + X1 * Rc[2, 1] + X2 * Rc[2, 2] + tc[2]
         if not (z > near):
             return False
-        x = xc0 / z
-        y = xc1 / z
-        r2 = x * x + y * y
-        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
-        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
-        px[k] = K[0, 0] * xd + K[0, 1] * yd + K[0, 2]
-        py[k] = K[1, 1] * yd + K[1, 2]
-        if not (abs(px[k]) <= MAX_PX and abs(py[k]) <= MAX_PX):
+        u, v = distorted_pixel(xc0, xc1, z, K, dist)
+        px[k] = u
+        py[k] = v
+        if not (abs(u) <= MAX_PX and abs(v) <= MAX_PX):
             return False
     return True
 
