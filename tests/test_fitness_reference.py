@@ -128,6 +128,23 @@ def test_threads_and_batch_size_do_not_change_results() -> None:
     assert two.evaluate(np.zeros((0, 26))).shape == (0,)
 
 
+def test_evaluate_leaves_numba_thread_settings_as_found() -> None:
+    import numba
+
+    from swarmcap.fitness.engine import numba_threads
+
+    rig = demo_rig((480, 270))
+    eng = FitnessEngine(rig, SHAPE, threads=1)
+    eng.set_frame(model_cues(true_pose(), rig, SHAPE, np.random.default_rng(2)))
+    before = (numba.get_num_threads(), numba.get_parallel_chunksize())
+    eng.evaluate(random_poses(np.random.default_rng(3), 5))
+    assert (numba.get_num_threads(), numba.get_parallel_chunksize()) == before
+    with pytest.raises(ZeroDivisionError), numba_threads(1, chunksize=3):
+        assert (numba.get_num_threads(), numba.get_parallel_chunksize()) == (1, 3)
+        _ = 1 / 0
+    assert (numba.get_num_threads(), numba.get_parallel_chunksize()) == before
+
+
 @pytest.mark.parametrize("mode,group", [("legs", "legs"), ("arms", "arms"), ("full", "torso")])
 def test_swarm_sharing_cuboids_is_bit_identical(mode: str, group: str) -> None:
     """A local-stage swarm (only one DOF group moves) draws the shared cuboids once per

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import TracebackType
+
 import numba
 import numpy as np
 from numpy.typing import NDArray
@@ -37,6 +39,55 @@ from swarmcap.fitness.reference import cue_masks
 FloatArray = NDArray[np.float64]
 CHUNKS_PER_THREAD = 4
 """Particle chunks per numba thread in one :meth:`FitnessEngine.evaluate` call."""
+
+
+class numba_threads:  # lower case: used like a function, ``with numba_threads(2):``
+    """Context manager: numba's thread count (and parallel chunk size) for one block.
+
+    ``with numba_threads(n, chunksize=1): kernel(...)`` runs ``kernel`` with ``n`` threads
+    handing out ``chunksize`` iterations of a ``prange`` at a time, and puts back the values it
+    found on exit (also on an exception).  Both settings are numba's per-thread state: they
+    apply to the calling Python thread only.
+
+    Parameters
+    ----------
+    threads : int
+        1 … ``NUMBA_NUM_THREADS``.
+    chunksize : int, optional
+        ``numba.set_parallel_chunksize`` for the block (0: numba's default scheduling); left
+        as found when None.
+    """
+
+    __slots__ = ("threads", "chunksize", "_saved")
+
+    def __init__(self, threads: int, chunksize: int | None = None) -> None:
+        self.threads = threads
+        self.chunksize = chunksize
+        self._saved: tuple[int, int] | None = None
+
+    def __enter__(self) -> numba_threads:
+        if self._saved is not None:
+            raise RuntimeError("numba_threads is not reentrant: make one per with-block")
+        # a setting already at the value asked for is neither set nor restored (each numba
+        # call costs about a microsecond, and the engine enters this on every evaluate)
+        threads = numba.get_num_threads()
+        chunksize = numba.get_parallel_chunksize()
+        self._saved = (threads, chunksize)
+        if self.threads != threads:
+            numba.set_num_threads(self.threads)
+        if self.chunksize is not None and self.chunksize != chunksize:
+            numba.set_parallel_chunksize(self.chunksize)
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        assert self._saved is not None
+        threads, chunksize = self._saved
+        self._saved = None
+        if self.chunksize is not None and self.chunksize != chunksize:
+            numba.set_parallel_chunksize(chunksize)
+        if self.threads != threads:
+            numba.set_num_threads(threads)
 
 
 def pack_rows(masks: NDArray[np.bool_], n_words: int) -> NDArray[np.uint64]:
@@ -96,7 +147,9 @@ class FitnessEngine:
     config : FitnessConfig, optional
     threads : int, optional
         numba threads used by :meth:`evaluate` (clamped to 1 … ``NUMBA_NUM_THREADS``);
-        default: ``numba.get_num_threads()`` at the time of each call.
+        default: ``numba.get_num_threads()`` at the time of each call.  Each call runs under
+        :class:`numba_threads` (that count, parallel chunk size 1) and leaves the caller's
+        numba settings as it found them.
     """
 
     def __init__(self, rig: Rig, shape: BodyShape, config: FitnessConfig | None = None,
@@ -203,16 +256,10 @@ class FitnessEngine:
         n_chunks = 1 if n_threads == 1 else min(P, CHUNKS_PER_THREAD * n_threads)
         scratch = self._get_scratch(n_chunks)
         result = Outputs(out, counts, esum, bool(write_counts))
-        old = numba.get_num_threads()
-        old_chunk = numba.get_parallel_chunksize()
-        try:
-            numba.set_num_threads(n_threads)
-            numba.set_parallel_chunksize(1)
+        # chunks handed out one at a time; the caller's thread settings are restored after
+        with numba_threads(n_threads, chunksize=1):
             evaluate_swarm(q, self._body, self._cams, self._frame, params, scratch,
                            self._shared, result)
-        finally:
-            numba.set_parallel_chunksize(old_chunk)
-            numba.set_num_threads(old)
         return out, counts, esum
 
     def evaluate(self, poses: FloatArray, mode: str = "full") -> FloatArray:
