@@ -38,7 +38,9 @@ import numpy as np
 
 from swarmcap.body import DOF, LOWER, UPPER, shape_from_height, zero_pose
 from swarmcap.fitness import FitnessConfig, FitnessEngine
-from swarmcap.fitness.synthetic import demo_rig, model_cues
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from synthetic_cues import demo_rig, model_cues  # noqa: E402  (a test fixture, in tests/)
 
 
 def walking_pose(shape_height: float) -> np.ndarray:
@@ -141,9 +143,7 @@ def sweep_weights() -> dict[str, object]:
     0.5 and 1, worst case over poses and scales.
     """
     import itertools
-    import sys
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
     from test_fitness_landscape import perturb, pose, rendered_cues  # type: ignore[import-not-found]
 
     shape = shape_from_height(1.75)

@@ -15,7 +15,7 @@ import pytest
 
 from swarmcap.body import DOF, LOWER, UPPER, shape_from_height, zero_pose
 from swarmcap.fitness import FitnessConfig, FitnessEngine
-from swarmcap.fitness.synthetic import demo_rig, model_cues
+from synthetic_cues import demo_rig, model_cues
 
 SHAPE = shape_from_height(1.75)
 STEP = np.where(np.arange(26) < 3, 0.05, np.deg2rad(10.0))

@@ -19,7 +19,7 @@ from swarmcap.fitness import (
     raw_counts_reference,
 )
 from swarmcap.fitness.reference import project_hulls, rasterise_hull
-from swarmcap.fitness.synthetic import demo_rig, look_at_camera, model_cues
+from synthetic_cues import demo_rig, look_at_camera, model_cues
 
 SHAPE = shape_from_height(1.75)
 

@@ -8,7 +8,7 @@ from swarmcap.body import DOF, LOWER, SEG, UPPER, shape_from_height, zero_pose
 from swarmcap.body.kinematics import cuboid_corners
 from swarmcap.fitness import FitnessConfig, FitnessEngine, fitness_reference
 from swarmcap.fitness.priors import floor_penalty, lowest_foot_z, neutral_penalty, pose_penalty
-from swarmcap.fitness.synthetic import demo_rig, model_cues
+from synthetic_cues import demo_rig, model_cues
 
 SHAPE = shape_from_height(1.75)
 

@@ -1,6 +1,8 @@
 """Synthetic cues rasterised from the cuboid model, and a paper-like demo rig.
 
-For tests and the benchmark only, until ``swarmcap.cues`` and the synthetic renderer exist.
+Test fixtures (here, outside the package): the fitness tests and ``benchmarks/bench_fitness.py``
+use them where cues must come from the tracker's own model (the rendered captures of
+``swarmcap.synth`` and the cues of ``swarmcap.cues`` are the realistic path).
 Scoring the cuboid model against cues rasterised from the same model is an *inverse crime*:
 the landscape it gives is cleaner than the one of real (or rendered) images; the noise options
 (boundary jitter, shifts, pixel flips) soften that but do not remove it.
