@@ -4,18 +4,19 @@ from swarmcap.camera.model import (
     CalibrationError,
     Camera,
     Rig,
-    distort_and_project,
     is_rotation,
     look_at,
     matrix_to_rodrigues,
     rodrigues_to_matrix,
 )
+from swarmcap.camera.projection import distort_and_project, distorted_pixel
 
 __all__ = [
     "CalibrationError",
     "Camera",
     "Rig",
     "distort_and_project",
+    "distorted_pixel",
     "is_rotation",
     "look_at",
     "matrix_to_rodrigues",

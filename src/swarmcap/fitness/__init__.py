@@ -6,8 +6,8 @@ scanline-bitset kernel.
 """
 
 from swarmcap.fitness.config import MODES, FitnessConfig, FrameCuesLike, RawCounts
-from swarmcap.fitness.engine import FitnessEngine
+from swarmcap.fitness.engine import FitnessEngine, numba_threads
 from swarmcap.fitness.reference import fitness_reference, raw_counts_reference
 
 __all__ = ["MODES", "FitnessConfig", "FitnessEngine", "FrameCuesLike", "RawCounts",
-           "fitness_reference", "raw_counts_reference"]
+           "fitness_reference", "numba_threads", "raw_counts_reference"]

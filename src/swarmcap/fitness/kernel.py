@@ -26,10 +26,15 @@ the engine builds them (:mod:`swarmcap.fitness.engine`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
+from llvmlite.ir import IRBuilder, Value
 from numba import njit, prange, types
+from numba.core.base import BaseContext
+from numba.core.typing.context import BaseContext as TypingContext
+from numba.core.typing.templates import Signature
 from numba.extending import intrinsic
 from numpy.typing import NDArray
 
@@ -226,26 +231,28 @@ class Outputs(NamedTuple):
 
 
 @intrinsic
-def _ctpop(typingctx, x):  # type: ignore[no-untyped-def]
+def _ctpop(typingctx: TypingContext,
+           x: types.Type) -> tuple[Signature, Callable[..., Value]] | None:
     """LLVM ``ctpop`` on a uint64 (one POPCNT instruction on x86-64 with popcnt)."""
     if not isinstance(x, types.Integer):
         return None
     sig = types.uint64(types.uint64)
 
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+    def codegen(context: BaseContext, builder: IRBuilder, signature: Signature,
+                args: tuple[Value, ...]) -> Value:
         return builder.ctpop(args[0])
 
     return sig, codegen
 
 
 @njit(cache=True)
-def popcount(x):  # type: ignore[no-untyped-def]
+def popcount(x: int) -> int:
     """Number of set bits of a uint64 (hardware popcount via LLVM ``ctpop``)."""
     return np.int64(_ctpop(np.uint64(x)))
 
 
 @njit(cache=True)
-def popcount_swar(x):  # type: ignore[no-untyped-def]
+def popcount_swar(x: int) -> int:
     """Number of set bits of a uint64, SWAR bit tricks (portable fallback; tests compare)."""
     x = np.uint64(x)
     x = x - ((x >> np.uint64(1)) & np.uint64(0x5555555555555555))
@@ -255,7 +262,7 @@ def popcount_swar(x):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def popcount_array(a):  # type: ignore[no-untyped-def]
+def popcount_array(a: WordArray) -> int:
     """Total set bits of a uint64 array (any shape)."""
     n = np.int64(0)
     for v in a.ravel():
@@ -264,7 +271,8 @@ def popcount_array(a):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def convex_hull_into(px, py, n, order, hx, hy):  # type: ignore[no-untyped-def]
+def convex_hull_into(px: FloatArray, py: FloatArray, n: int, order: IntArray, hx: FloatArray,
+                     hy: FloatArray) -> int:
     """Andrew's monotone chain on ``n`` points; hull (collinear points dropped) into hx, hy.
 
     The hull is counter-clockwise in the algebraic sense: ``cross(b − a, p − a) >= 0`` for
@@ -310,7 +318,9 @@ def convex_hull_into(px, py, n, order, hx, hy):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _sample_edges(hx, hy, nh, w, h, edist, stride, step, lut):  # type: ignore[no-untyped-def]
+def _sample_edges(hx: FloatArray, hy: FloatArray, nh: int, w: int, h: int,
+                  edist: NDArray[np.uint8], stride: int, step: float,
+                  lut: FloatArray) -> tuple[int, float]:
     """f2 samples along the hull outline: (number of samples, sum of scores).
 
     ``edist`` is one camera's edge-distance map flattened, rows ``stride`` pixels apart.
@@ -412,7 +422,7 @@ def _sample_edges(hx, hy, nh, w, h, edist, stride, step, lut):  # type: ignore[n
 
 
 @njit(cache=True)
-def _or_span(bits, g, r, x0, x1):  # type: ignore[no-untyped-def]
+def _or_span(bits: WordArray, g: int, r: int, x0: int, x1: int) -> None:
     """OR pixels ``x0 … x1`` (inclusive) of row ``r`` into ``bits[g]`` (branch-light)."""
     w0 = x0 >> 6
     w1 = x1 >> 6
@@ -431,7 +441,8 @@ def _or_span(bits, g, r, x0, x1):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _raster_hull(hx, hy, nh, w, h, B, pa, pb, WL, WH):  # type: ignore[no-untyped-def]
+def _raster_hull(hx: FloatArray, hy: FloatArray, nh: int, w: int, h: int, B: WordArray,
+                 pa: int, pb: int, WL: IntArray, WH: IntArray) -> tuple[int, int]:
     """OR the pixel spans of one convex hull into bit planes ``B[pa]`` (and ``B[pb]``, pb >= 0).
 
     Rows ``ceil(ymin) … floor(ymax)`` (clipped to the image) are walked top to bottom with one
@@ -521,7 +532,8 @@ def _raster_hull(hx, hy, nh, w, h, B, pa, pb, WL, WH):  # type: ignore[no-untype
 
 
 @njit(cache=True)
-def _project_cuboid(wc, s, K, dist, Rc, tc, near, px, py):  # type: ignore[no-untyped-def]
+def _project_cuboid(wc: FloatArray, s: int, K: FloatArray, dist: FloatArray, Rc: FloatArray,
+                    tc: FloatArray, near: float, px: FloatArray, py: FloatArray) -> bool:
     """Project the 8 world corners ``wc[s]`` into ``px``, ``py`` (lens distortion on).
 
     Returns False when the cuboid is not visible in this camera (a corner at depth
@@ -546,7 +558,7 @@ def _project_cuboid(wc, s, K, dist, Rc, tc, near, px, py):  # type: ignore[no-un
 
 
 @njit(cache=True)
-def _planes(gmask, use3):  # type: ignore[no-untyped-def]
+def _planes(gmask: int, use3: bool) -> tuple[int, int]:
     """Bit planes of a cuboid with group mask ``gmask``: (first, second or -1).
 
     Planes: 0 = neither legs nor skin, 1 = legs, 2 = skin; the model of all cuboids is
@@ -559,8 +571,11 @@ def _planes(gmask, use3):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _cuboids_into(wc, drawn_shared, fixed, groups, cams, c, edist, stride, params, B, WL, WH,
-                  px, py, order, hx, hy, seg_ns, seg_ss):  # type: ignore[no-untyped-def]
+def _cuboids_into(wc: FloatArray, drawn_shared: bool, fixed: BoolArray, groups: IntArray,
+                  cams: CameraArrays, c: int, edist: NDArray[np.uint8], stride: int,
+                  params: FitnessParams, B: WordArray, WL: IntArray, WH: IntArray,
+                  px: FloatArray, py: FloatArray, order: IntArray, hx: FloatArray,
+                  hy: FloatArray, seg_ns: IntArray, seg_ss: FloatArray) -> tuple[int, int]:
     """Rasterise the cuboids of one pose in camera ``c`` into planes ``B`` (rows ``WL``/``WH``).
 
     Only the cuboids with ``fixed[s] == drawn_shared`` are drawn.  The f2 samples of cuboid
@@ -601,7 +616,8 @@ def _cuboids_into(wc, drawn_shared, fixed, groups, cams, c, edist, stride, param
 
 
 @njit(cache=True)
-def _corners_into(q, body, rot, pos, wc):  # type: ignore[no-untyped-def]
+def _corners_into(q: FloatArray, body: BodyArrays, rot: FloatArray, pos: FloatArray,
+                  wc: FloatArray) -> None:
     """World corners ``wc`` (S, 8, 3) [m] of pose ``q`` (FK into ``rot``, ``pos``)."""
     S = body.offsets.shape[0]
     corners_local = body.corners
@@ -617,7 +633,7 @@ def _corners_into(q, body, rot, pos, wc):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _in_bounds(q, lower, upper):  # type: ignore[no-untyped-def]
+def _in_bounds(q: FloatArray, lower: FloatArray, upper: FloatArray) -> bool:
     """Every DOF within its bounds (False for NaN too)."""
     for d in range(q.shape[0]):
         v = q[d]
@@ -627,7 +643,8 @@ def _in_bounds(q, lower, upper):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def shared_segments(poses, lower, upper, parents, seg_dof, fixed):  # type: ignore[no-untyped-def]
+def shared_segments(poses: FloatArray, lower: FloatArray, upper: FloatArray, parents: IntArray,
+                    seg_dof: IntArray, fixed: BoolArray) -> int:
     """Mark in ``fixed`` (S,) the cuboids that are the same for every valid pose of a swarm.
 
     A cuboid's corners depend on the root translation ``q[0:3]`` and the rotational DOF of
@@ -742,7 +759,9 @@ def evaluate_swarm(poses: FloatArray, body: BodyArrays, cams: CameraArrays, fram
 
 
 @njit(cache=True, inline="always")
-def _count_row(B, BB, shared, r, lo, hi, CF, CL, CS):  # type: ignore[no-untyped-def]
+def _count_row(B: WordArray, BB: WordArray, shared: bool, r: int, lo: int, hi: int,
+               CF: WordArray, CL: WordArray, CS: WordArray
+               ) -> tuple[int, int, int, int, int, int]:
     """Popcounts of row ``r``, words ``lo … hi``, of the particle's planes ``B`` (OR the
     shared planes ``BB`` when ``shared``) against the cue rows: ``|M|, |M∩F|, |M_L|,
     |M_L∩L|, |M_S|, |M_S∩S|``; clears those words of ``B``."""
@@ -775,7 +794,7 @@ def _count_row(B, BB, shared, r, lo, hi, CF, CL, CS):  # type: ignore[no-untyped
 
 
 @njit(cache=True)
-def _half_overlap(inter, cue, model):  # type: ignore[no-untyped-def]
+def _half_overlap(inter: int, cue: int, model: int) -> float:
     """``½ (|M∩I| / |I| + |M∩I| / |M|)``, a ratio with an empty denominator counting 0
     (``_ratio`` of :func:`swarmcap.fitness.config.fitness_from_counts`)."""
     ov = 0.0
@@ -787,7 +806,8 @@ def _half_overlap(inter, cue, model):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _camera_fitness(cnt, cue, n_samp, s_samp, params):  # type: ignore[no-untyped-def]
+def _camera_fitness(cnt: IntArray, cue: IntArray, n_samp: int, s_samp: float,
+                    params: FitnessParams) -> float:
     """The fitness of one pose in one camera (:func:`~swarmcap.fitness.config.fitness_from_counts`).
 
     ``cnt`` (6,) are ``|M|, |M∩F|, |M_L|, |M_L∩L|, |M_S|, |M_S∩S|``, ``cue`` (3,) ``|F|, |L|,
@@ -806,7 +826,7 @@ def _camera_fitness(cnt, cue, n_samp, s_samp, params):  # type: ignore[no-untype
 
 
 @njit(cache=True)
-def _pose_penalty(q, wc, params):  # type: ignore[no-untyped-def]
+def _pose_penalty(q: FloatArray, wc: FloatArray, params: FitnessParams) -> float:
     """Floor and neutral priors of pose ``q`` with world corners ``wc`` (S, 8, 3)
     (:func:`swarmcap.fitness.priors.pose_penalty`)."""
     pen = 0.0
@@ -829,7 +849,7 @@ def _pose_penalty(q, wc, params):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _clear_counts(result, p, c):  # type: ignore[no-untyped-def]
+def _clear_counts(result: Outputs, p: int, c: int) -> None:
     """Zero the raw counts of pose ``p`` in camera ``c``."""
     for k in range(7):
         result.counts[p, c, k] = 0
@@ -837,8 +857,9 @@ def _clear_counts(result, p, c):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _score_chunk(chunk, poses, body, cams, frame, params, scratch, shared, use_shared,
-                 result):  # type: ignore[no-untyped-def]
+def _score_chunk(chunk: int, poses: FloatArray, body: BodyArrays, cams: CameraArrays,
+                 frame: FrameArrays, params: FitnessParams, scratch: Scratch,
+                 shared: SharedScratch, use_shared: bool, result: Outputs) -> None:
     """Score the particles ``chunk, chunk + T, …`` with scratch slot ``chunk`` (serial)."""
     P = poses.shape[0]
     S = body.offsets.shape[0]

@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 from swarmcap.body.kinematics import forward_kinematics
 from swarmcap.body.shape import BodyShape, local_corners
 from swarmcap.body.skeleton import SEG
+from swarmcap.fitness.config import FitnessConfig
 
 FloatArray = NDArray[np.float64]
 
@@ -62,14 +63,11 @@ def neutral_penalty(poses: FloatArray, dofs: tuple[str, ...], sigma: float,
     return np.where(np.isfinite(v), v, 0.0)
 
 
-def pose_penalty(poses: FloatArray, shape: BodyShape, cfg: object) -> FloatArray:
-    """Sum of the floor and neutral penalties for a :class:`~swarmcap.fitness.FitnessConfig`."""
-    c: object = cfg
-    out = floor_penalty(poses, shape, c.floor_weight, c.floor_tolerance,  # type: ignore[attr-defined]
-                        c.floor_z)  # type: ignore[attr-defined]
-    out += neutral_penalty(poses, c.neutral_dofs,  # type: ignore[attr-defined]
-                           np.deg2rad(c.neutral_sigma_deg),  # type: ignore[attr-defined]
-                           c.neutral_weight)  # type: ignore[attr-defined]
+def pose_penalty(poses: FloatArray, shape: BodyShape, cfg: FitnessConfig) -> FloatArray:
+    """Sum of the floor and neutral penalties of ``cfg``, per pose ``(P,)``."""
+    out = floor_penalty(poses, shape, cfg.floor_weight, cfg.floor_tolerance, cfg.floor_z)
+    out += neutral_penalty(poses, cfg.neutral_dofs, float(np.deg2rad(cfg.neutral_sigma_deg)),
+                           cfg.neutral_weight)
     return out
 
 
