@@ -682,6 +682,16 @@ def shared_segments(poses: FloatArray, lower: FloatArray, upper: FloatArray, par
     return p0
 
 
+@njit(cache=True)
+def _pose_work(S: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+                                IntArray, FloatArray, FloatArray]:
+    """Work arrays for drawing one pose of ``S`` cuboids: FK ``rot`` (S, 3, 3), ``pos``
+    (S, 3), world corners ``wc`` (S, 8, 3), projected corners ``px``, ``py`` (8,), hull
+    ``order`` (8,) int64 and hull ``hx``, ``hy`` (16,)."""
+    return (np.empty((S, 3, 3)), np.empty((S, 3)), np.empty((S, 8, 3)), np.empty(8),
+            np.empty(8), np.empty(8, dtype=np.int64), np.empty(16), np.empty(16))
+
+
 @njit(cache=True, parallel=True)
 def evaluate_swarm(poses: FloatArray, body: BodyArrays, cams: CameraArrays, frame: FrameArrays,
                    params: FitnessParams, scratch: Scratch, shared: SharedScratch,
@@ -720,14 +730,7 @@ def evaluate_swarm(poses: FloatArray, body: BodyArrays, cams: CameraArrays, fram
         shared.rows[c, 0] = EMPTY_LO
         shared.rows[c, 1] = -1
     if n_fixed > 0:
-        rot = np.empty((S, 3, 3))
-        pos = np.empty((S, 3))
-        wc = np.empty((S, 8, 3))
-        px = np.empty(8)
-        py = np.empty(8)
-        order = np.empty(8, dtype=np.int64)
-        hx = np.empty(16)
-        hy = np.empty(16)
+        rot, pos, wc, px, py, order, hx, hy = _pose_work(S)
         stride = frame.edge_dist.shape[1] // scratch.bits.shape[2]
         _corners_into(poses[p0], body, rot, pos, wc)
         for c in range(C):
@@ -791,6 +794,54 @@ def _count_row(B: WordArray, BB: WordArray, shared: bool, r: int, lo: int, hi: i
             B[1, r, ww] = np.uint64(0)
             B[2, r, ww] = np.uint64(0)
     return n0, i0, n1, i1, n2, i2
+
+
+@njit(cache=True)
+def _count_camera(B: WordArray, WL: IntArray, WH: IntArray, ra: int, rb: int,
+                  shared: SharedScratch, use_shared: bool, c: int, frame: FrameArrays,
+                  cnt: IntArray) -> None:
+    """Pixel counts of one pose in camera ``c`` into ``cnt`` (6,): ``|M|, |M∩F|, |M_L|,
+    |M_L∩L|, |M_S|, |M_S∩S|`` over rows ``ra … rb`` of the particle's planes ``B`` (words
+    ``WL``/``WH``), the shared planes OR-ed in when ``use_shared``; leaves ``B``, ``WL``,
+    ``WH`` cleared."""
+    n0 = np.int64(0)
+    i0 = np.int64(0)
+    n1 = np.int64(0)
+    i1 = np.int64(0)
+    n2 = np.int64(0)
+    i2 = np.int64(0)
+    CF = frame.bits[c, 0]
+    CL = frame.bits[c, 1]
+    CS = frame.bits[c, 2]
+    BB = shared.bits[c]
+    bwl = shared.wlo
+    bwh = shared.whi
+    if use_shared:
+        if shared.rows[c, 0] < ra:
+            ra = shared.rows[c, 0]
+        if shared.rows[c, 1] > rb:
+            rb = shared.rows[c, 1]
+    for r in range(ra, rb + 1):
+        lo = WL[r]
+        hi = WH[r]
+        if use_shared:
+            lo = min(lo, bwl[c, r])
+            hi = max(hi, bwh[c, r])
+        a0, a1, a2, a3, a4, a5 = _count_row(B, BB, use_shared, r, lo, hi, CF, CL, CS)
+        n0 += a0
+        i0 += a1
+        n1 += a2
+        i1 += a3
+        n2 += a4
+        i2 += a5
+        WL[r] = EMPTY_LO
+        WH[r] = -1
+    cnt[0] = n0
+    cnt[1] = i0
+    cnt[2] = n1
+    cnt[3] = i1
+    cnt[4] = n2
+    cnt[5] = i2
 
 
 @njit(cache=True)
@@ -868,21 +919,11 @@ def _score_chunk(chunk: int, poses: FloatArray, body: BodyArrays, cams: CameraAr
     stride = frame.edge_dist.shape[1] // scratch.bits.shape[2]  # padded width W = (H * W) / H
     write = result.write_counts
     fixed = shared.fixed
-    brows = shared.rows
-    bwl = shared.wlo
-    bwh = shared.whi
     n_valid = 0
     for c in range(C):
         if frame.valid[c]:
             n_valid += 1
-    rot = np.empty((S, 3, 3))
-    pos = np.empty((S, 3))
-    wc = np.empty((S, 8, 3))
-    px = np.empty(8)
-    py = np.empty(8)
-    order = np.empty(8, dtype=np.int64)
-    hx = np.empty(16)
-    hy = np.empty(16)
+    rot, pos, wc, px, py, order, hx, hy = _pose_work(S)
     cnt = np.empty(6, dtype=np.int64)
     seg_ns = np.zeros(S, dtype=np.int64)
     seg_ss = np.zeros(S)
@@ -918,43 +959,7 @@ def _score_chunk(chunk: int, poses: FloatArray, body: BodyArrays, cams: CameraAr
                 else:
                     n_samp += seg_ns[s]
                     s_samp += seg_ss[s]
-            # popcounts (and clearing of the scratch); the shared planes OR-ed in
-            n0 = np.int64(0)
-            i0 = np.int64(0)
-            n1 = np.int64(0)
-            i1 = np.int64(0)
-            n2 = np.int64(0)
-            i2 = np.int64(0)
-            CF = frame.bits[c, 0]
-            CL = frame.bits[c, 1]
-            CS = frame.bits[c, 2]
-            BB = shared.bits[c]
-            if use_shared:
-                if brows[c, 0] < ra:
-                    ra = brows[c, 0]
-                if brows[c, 1] > rb:
-                    rb = brows[c, 1]
-            for r in range(ra, rb + 1):
-                lo = WL[r]
-                hi = WH[r]
-                if use_shared:
-                    lo = min(lo, bwl[c, r])
-                    hi = max(hi, bwh[c, r])
-                a0, a1, a2, a3, a4, a5 = _count_row(B, BB, use_shared, r, lo, hi, CF, CL, CS)
-                n0 += a0
-                i0 += a1
-                n1 += a2
-                i1 += a3
-                n2 += a4
-                i2 += a5
-                WL[r] = EMPTY_LO
-                WH[r] = -1
-            cnt[0] = n0
-            cnt[1] = i0
-            cnt[2] = n1
-            cnt[3] = i1
-            cnt[4] = n2
-            cnt[5] = i2
+            _count_camera(B, WL, WH, ra, rb, shared, use_shared, c, frame, cnt)
             total += _camera_fitness(cnt, frame.counts[c], n_samp, s_samp, params)
             if write:
                 for k in range(6):
