@@ -19,7 +19,7 @@ from swarmcap.fitness import (
     raw_counts_reference,
 )
 from swarmcap.fitness.reference import project_hulls, rasterise_hull
-from swarmcap.fitness.synthetic import demo_rig, look_at_camera, model_cues
+from synthetic_cues import demo_rig, look_at_camera, model_cues
 
 SHAPE = shape_from_height(1.75)
 
@@ -126,6 +126,23 @@ def test_threads_and_batch_size_do_not_change_results() -> None:
     np.testing.assert_array_equal(f1[5:6], two.evaluate(poses[5]))
     np.testing.assert_array_equal(f1, two.evaluate(poses))  # scratch left clean
     assert two.evaluate(np.zeros((0, 26))).shape == (0,)
+
+
+def test_evaluate_leaves_numba_thread_settings_as_found() -> None:
+    import numba
+
+    from swarmcap.threads import numba_threads
+
+    rig = demo_rig((480, 270))
+    eng = FitnessEngine(rig, SHAPE, threads=1)
+    eng.set_frame(model_cues(true_pose(), rig, SHAPE, np.random.default_rng(2)))
+    before = (numba.get_num_threads(), numba.get_parallel_chunksize())
+    eng.evaluate(random_poses(np.random.default_rng(3), 5))
+    assert (numba.get_num_threads(), numba.get_parallel_chunksize()) == before
+    with pytest.raises(ZeroDivisionError), numba_threads(1, chunksize=3):
+        assert (numba.get_num_threads(), numba.get_parallel_chunksize()) == (1, 3)
+        _ = 1 / 0
+    assert (numba.get_num_threads(), numba.get_parallel_chunksize()) == before
 
 
 @pytest.mark.parametrize("mode,group", [("legs", "legs"), ("arms", "arms"), ("full", "torso")])

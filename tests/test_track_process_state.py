@@ -10,7 +10,7 @@ import sys
 import numba
 import pytest
 
-from swarmcap.track.threads import numba_threads
+from swarmcap.threads import numba_threads
 
 _PROBE = """
 import json, os, sys

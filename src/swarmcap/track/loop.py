@@ -18,11 +18,11 @@ from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
 from swarmcap.io.runfiles import TomlTable
+from swarmcap.threads import numba_threads
 from swarmcap.track.config import RunConfig, TrackerConfig
 from swarmcap.track.outputs import write_run_toml
 from swarmcap.track.protocols import TrackCapture
 from swarmcap.track.state import CHECKPOINT, RUN_FOLDER_MARKERS, fingerprint_differences
-from swarmcap.track.threads import numba_threads
 from swarmcap.track.tracking_pass import OnFrame, PassSetup, TrackResult, open_pass, run_pass
 
 if TYPE_CHECKING:
