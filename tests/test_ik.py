@@ -11,8 +11,8 @@ import pytest
 from swarmcap.body import DOF, DOF_NAMES, LOWER, UPPER, shape_from_height, virtual_markers
 from swarmcap.body.markers import MARKER_NAMES
 from swarmcap.errors import InputError
+from swarmcap.ik import N_Q, fit_markers, model_from_layout, solve_frame
 from swarmcap.io.markers import MarkerData, read_markers, write_trc
-from swarmcap.synth.ik import N_Q, fit_markers, model_from_layout, solve_frame
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
 

@@ -24,8 +24,7 @@ from numpy.typing import NDArray
 
 from swarmcap.body.skeleton import N_SEGMENTS, SEG, SEGMENTS
 
-# de Leva (1996) Table 1: lengths in mm and stature in mm.
-_DE_LEVA = {
+DE_LEVA: Mapping[str, Mapping[str, float]] = {
     "male": dict(stature=1741.0, head=242.9, upper_trunk=242.1, mid_trunk=215.5,
                  lower_trunk=145.7, upper_arm=281.7, forearm=268.9, hand=86.2,
                  thigh=422.2, shank=434.0, foot=258.1),
@@ -33,6 +32,7 @@ _DE_LEVA = {
                    lower_trunk=181.5, upper_arm=275.1, forearm=264.3, hand=78.0,
                    thigh=368.5, shank=432.3, foot=228.3),
 }
+"""de Leva (1996) Table 1: segment lengths and stature [mm], ``"male"`` and ``"female"``."""
 
 # Breadths (y extent) and depths (x extent) as fractions of stature.
 _BREADTH = dict(pelvis=0.191, torso=0.180, head=0.090, upper_arm=0.055, forearm=0.045,
@@ -116,10 +116,10 @@ def shape_from_height(
     """
     if not (0.5 <= float(height) <= 2.5):
         raise ValueError(f"subject height must be in metres between 0.5 and 2.5, got {height}")
-    if sex not in _DE_LEVA:
+    if sex not in DE_LEVA:
         raise ValueError(f"sex must be 'male' or 'female', got {sex!r}")
     H = float(height)
-    dl = _DE_LEVA[sex]
+    dl = DE_LEVA[sex]
     r = {k: v / dl["stature"] for k, v in dl.items() if k != "stature"}
     L: dict[str, float] = {
         "pelvis": r["lower_trunk"] * H,

@@ -28,10 +28,10 @@ def register(app: typer.Typer) -> None:
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
         from swarmcap.errors import InputError
+        from swarmcap.ik import fit_markers, write_ik_outputs
         from swarmcap.io.frames import check_range
         from swarmcap.io.markers import read_markers
         from swarmcap.io.outdir import check_writable, staged_folder
-        from swarmcap.synth.ik import fit_markers, write_ik_outputs
 
         if up_axis is not None and up_axis.lower() not in ("x", "y", "z"):
             raise InputError(f"--up-axis must be x, y or z, got {up_axis!r}")

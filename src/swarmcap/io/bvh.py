@@ -13,7 +13,7 @@ Conventions
   (end sites included) is read in each unit and the one closest to a 1.65 m person wins
   (the shared PyMO file, about 62 units tall, is inches).
 
-Retargeting (:func:`retarget_bvh`) fits the IK body of :mod:`swarmcap.synth.ik` to the BVH joint
+Retargeting (:func:`retarget_bvh`) fits the IK body of :mod:`swarmcap.ik` to the BVH joint
 centres (treated as markers, joint centres with a strong prior on a zero offset in their
 segment), rather than converting Euler angles between different rest poses.
 """
@@ -331,11 +331,11 @@ def retarget_bvh(path_or_bvh: str | os.PathLike[str] | BvhData, units: str = "au
     height : float, optional
         Subject stature [m] for the nominal shape (default: estimated from the joints).
     **ik_kw
-        Passed to :func:`swarmcap.synth.ik.fit_markers`.
+        Passed to :func:`swarmcap.ik.fit_markers`.
 
     Returns
     -------
-    swarmcap.synth.ik.IKResult
+    swarmcap.ik.IKResult
         ``result.markers`` holds the BVH joint positions (names as in the file).
 
     Raises
@@ -344,9 +344,9 @@ def retarget_bvh(path_or_bvh: str | os.PathLike[str] | BvhData, units: str = "au
         When joints needed for a segment are missing or unknown (the message lists them).
     """
     from swarmcap.body.shape import shape_from_height
+    from swarmcap.ik import fit_markers
+    from swarmcap.ik.markersets import map_bvh_joint
     from swarmcap.io.markers import MarkerData
-    from swarmcap.synth.ik import fit_markers
-    from swarmcap.synth.markersets import map_bvh_joint
 
     bvh = path_or_bvh if isinstance(path_or_bvh, BvhData) else read_bvh(path_or_bvh)
     X = bvh_positions(bvh, units)

@@ -2,7 +2,7 @@
 
 :func:`load_motion_file` returns a :class:`swarmcap.synth.motion.Motion` at the file's own
 frame rate (``swarmcap.synth.motion.motion_from_file`` resamples it), with finite poses on
-every frame.  Frames the IK cannot solve (too few markers, see :mod:`swarmcap.synth.ik`) are
+every frame.  Frames the IK cannot solve (too few markers, see :mod:`swarmcap.ik`) are
 handled by :func:`fill_ik_gaps`: cut at the start and end of the trial, interpolated in joint
 space across gaps of at most :data:`MAX_GAP_S` inside it (one warning each), and refused
 (:class:`~swarmcap.errors.InputError`) across longer gaps.
@@ -38,7 +38,7 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
     up_axis : {"x", "y", "z"}, optional
         C3D lab up axis (default: from the file, else Z).
     **ik_kw
-        Passed to :func:`swarmcap.synth.ik.fit_markers`.
+        Passed to :func:`swarmcap.ik.fit_markers`.
 
     Returns
     -------
@@ -67,8 +67,8 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
         return Motion(poses=poses, extra=extra, fps=res.markers.fps, shape=res.shape,
                       markers=None, source=str(p))
     if ext in (".c3d", ".trc"):
+        from swarmcap.ik import fit_markers
         from swarmcap.io.markers import MarkerData, read_markers
-        from swarmcap.synth.ik import fit_markers
 
         kw: dict[str, Any] = {"up_axis": up_axis} if ext == ".c3d" else {}
         data = read_markers(p, **kw)

@@ -2,7 +2,7 @@
 
 A marker label is mapped to an anatomical *landmark* (e.g. ``ASIS`` left) with a segment of the
 IK body and a nominal offset in that segment's frame, computed from a :class:`BodyShape`.
-Nominal offsets are only the initial guess and a weak prior: :mod:`swarmcap.synth.ik` estimates
+Nominal offsets are only the initial guess and a weak prior: :mod:`swarmcap.ik` estimates
 every marker's offset from the data.
 
 IK segments are the 11 tracker segments plus ``foot_l``, ``foot_r`` (origin at the ankle centre,
@@ -16,7 +16,7 @@ separators.  Known words of Plug-in Gait (LASI, LKNE ...), the Qualisys/ISB land
 (L_IAS, R_FLE, HM2 ...), OpenSim gait2354 (R.ASIS, L.Thigh.Front, Top.Head ...), Davis/BTS
 ("r asis", "l should") and common spellings (heel, toe, knee, elbow, wrist, temple ...) are
 recognised; with trailing digits stripped as a fallback ("pattern").  Unknown labels are left
-to :mod:`swarmcap.synth.ik`, which attaches them to the segment they move most rigidly with.
+to :mod:`swarmcap.ik`, which attaches them to the segment they move most rigidly with.
 """
 
 from __future__ import annotations
