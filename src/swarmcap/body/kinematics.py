@@ -25,17 +25,14 @@ from swarmcap.body.skeleton import (
     SEG_SIGN,
     check_poses,
 )
+from swarmcap.rotations import axis_rotation, homogeneous, rotate_axis_inplace
 
 FloatArray = NDArray[np.float64]
 
 
 def _axis_rotation(axis: int, angle: float) -> FloatArray:
     """4×4 homogeneous rotation by ``angle`` [rad] about coordinate axis 0/1/2 (x/y/z)."""
-    c, s = np.cos(angle), np.sin(angle)
-    M = np.eye(4)
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    M[i, i], M[i, j], M[j, i], M[j, j] = c, -s, s, c
-    return M
+    return homogeneous(axis_rotation(axis, angle))
 
 
 def forward_kinematics_reference(poses: FloatArray, shape: BodyShape) -> FloatArray:
@@ -70,24 +67,6 @@ def forward_kinematics_reference(poses: FloatArray, shape: BodyShape) -> FloatAr
     return out
 
 
-@njit(cache=True, inline="always")
-def _rotate_axis_inplace(R: FloatArray, axis: int, angle: float) -> None:
-    """R ← R @ Rot(axis, angle) for a 3×3 block R (in place)."""
-    c = np.cos(angle)
-    s = np.sin(angle)
-    if axis == 0:
-        i, j = 1, 2
-    elif axis == 1:
-        i, j = 2, 0
-    else:
-        i, j = 0, 1
-    for r in range(3):
-        a = R[r, i]
-        b = R[r, j]
-        R[r, i] = a * c + b * s
-        R[r, j] = -a * s + b * c
-
-
 @njit(cache=True)
 def fk_pose_into(q: FloatArray, offsets: FloatArray, parents: NDArray[np.int64],
                  seg_dof: NDArray[np.int64], seg_axis: NDArray[np.int64],
@@ -105,7 +84,7 @@ def fk_pose_into(q: FloatArray, offsets: FloatArray, parents: NDArray[np.int64],
         for k in range(3):
             d = seg_dof[s, k]
             if d >= 0:
-                _rotate_axis_inplace(local, seg_axis[s, k], seg_sign[s, k] * q[d])
+                rotate_axis_inplace(local, seg_axis[s, k], seg_sign[s, k] * q[d])
         par = parents[s]
         if par < 0:
             for r in range(3):

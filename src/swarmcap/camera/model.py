@@ -16,6 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
+from swarmcap.rotations import axis_rotation, matrix_to_rodrigues
+from swarmcap.rotations import rodrigues_to_matrix as rodrigues_to_matrix  # re-exported
 
 FloatArray = NDArray[np.float64]
 
@@ -52,25 +54,6 @@ def is_rotation(R: FloatArray, tol: float = 1e-6) -> bool:
         and np.allclose(R @ R.T, np.eye(3), atol=tol)
         and abs(np.linalg.det(R) - 1.0) < tol
     )
-
-
-def rodrigues_to_matrix(rvec: FloatArray) -> FloatArray:
-    """Rotation matrix (3, 3) from a Rodrigues vector (3,) in radians (same as cv2.Rodrigues)."""
-    rvec = np.asarray(rvec, dtype=np.float64).reshape(3)
-    theta = float(np.linalg.norm(rvec))
-    if theta < 1e-15:
-        return np.eye(3)
-    k = rvec / theta
-    Kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(theta) * Kx + (1.0 - np.cos(theta)) * (Kx @ Kx)
-
-
-def matrix_to_rodrigues(R: FloatArray) -> FloatArray:
-    """Rodrigues vector (3,) in radians of a rotation matrix (3, 3) (same as cv2.Rodrigues)."""
-    import cv2
-
-    rvec, _ = cv2.Rodrigues(np.asarray(R, dtype=np.float64))
-    return np.asarray(rvec, dtype=np.float64).reshape(3)
 
 
 @dataclass(frozen=True, eq=False)
@@ -363,8 +346,7 @@ def look_at(name: str, center: FloatArray, target: FloatArray, size: tuple[int, 
     y = np.cross(z, x)
     R = np.stack([x, y, z])
     if roll:
-        c, s = np.cos(roll), np.sin(roll)
-        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ R
+        R = axis_rotation(2, roll) @ R
     w, h = int(size[0]), int(size[1])
     K = np.array([[f_px, 0.0, (w - 1) / 2.0], [0.0, f_px, (h - 1) / 2.0], [0.0, 0.0, 1.0]])
     return Camera(name, (w, h), K, np.zeros(5) if dist is None else np.asarray(dist), R, -R @ C)

@@ -24,9 +24,9 @@ from swarmcap.ik.model import (
     OFFSET_MAP,
     S_IK,
     IKModel,
-    _rot,
     ik_fk,
 )
+from swarmcap.rotations import axis_rotation
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -188,7 +188,7 @@ def _regauge(model: IKModel, qs: FloatArray) -> IKModel:
             if d < 0:
                 continue
             ang = float(np.median(qs[:, d])) * float(IK_SEG_SIGN[s, k])
-            C = C @ _rot(int(IK_SEG_AXIS[s, k]), np.array([ang]))[0]
+            C = C @ axis_rotation(int(IK_SEG_AXIS[s, k]), np.array([ang]))[0]
         off[on] = off[on] @ C.T
     return replace(model, offset=off)
 

@@ -33,6 +33,7 @@ from swarmcap.body.skeleton import (
     UPPER,
 )
 from swarmcap.ik.markersets import IK_SEG, IK_SEGMENTS
+from swarmcap.rotations import axis_rotation
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -93,19 +94,6 @@ def lengths_of(shape: BodyShape) -> FloatArray:
 
 
 # ------------------------------------------------------------------------------ kinematics
-def _rot(axis: int, ang: FloatArray) -> FloatArray:
-    """Rotations ``(P, 3, 3)`` by ``ang`` (P,) [rad] about coordinate axis 0/1/2."""
-    c, s = np.cos(ang), np.sin(ang)
-    R = np.zeros((ang.shape[0], 3, 3))
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    R[:, axis, axis] = 1.0
-    R[:, i, i] = c
-    R[:, i, j] = -s
-    R[:, j, i] = s
-    R[:, j, j] = c
-    return R
-
-
 @dataclass
 class _FK:
     R: FloatArray      # (P, S, 3, 3) segment rotations (world)
@@ -154,7 +142,7 @@ def ik_fk(q: FloatArray, lengths: FloatArray) -> _FK:
             ax = int(IK_SEG_AXIS[s, k])
             sg = float(IK_SEG_SIGN[s, k])
             axes[:, d] = sg * cur[:, :, ax]
-            cur = cur @ _rot(ax, sg * q[:, d])
+            cur = cur @ axis_rotation(ax, sg * q[:, d])
         R[:, s] = cur
     return _FK(R, pos, axes, G)
 

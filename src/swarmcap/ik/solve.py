@@ -7,7 +7,6 @@ from numba import njit
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from swarmcap.body.kinematics import _rotate_axis_inplace
 from swarmcap.body.skeleton import N_DOF
 from swarmcap.ik.markersets import IK_SEG
 from swarmcap.ik.model import (
@@ -23,6 +22,7 @@ from swarmcap.ik.model import (
     OFFSET_MAP,
     IKModel,
 )
+from swarmcap.rotations import rotate_axis_inplace, ypr_from_matrix
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -61,7 +61,7 @@ def _markers_jac_nb(q: FloatArray, off: FloatArray, parents: IntArray, seg_dof: 
             sg = seg_sign[s, k]
             for r in range(3):
                 axes[d, r] = sg * cur[r, ax]
-            _rotate_axis_inplace(cur, ax, sg * q[d])
+            rotate_axis_inplace(cur, ax, sg * q[d])
         for r in range(3):
             for c in range(3):
                 R[s, r, c] = cur[r, c]
@@ -169,14 +169,6 @@ def solve_frame(obs: FloatArray, model: IKModel, q0: FloatArray, q_ref: FloatArr
     return qs, rms
 
 
-def _rot_to_ypr(R: FloatArray) -> tuple[float, float, float]:
-    """Yaw, pitch, roll of ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
-    pitch = float(np.arcsin(np.clip(-R[2, 0], -1.0, 1.0)))
-    yaw = float(np.arctan2(R[1, 0], R[0, 0]))
-    roll = float(np.arctan2(R[2, 1], R[2, 2]))
-    return yaw, pitch, roll
-
-
 def _kabsch(local: FloatArray, world: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Rotation R and translation t with ``world ≈ R @ local + t`` (≥ 3 points)."""
     cl, cw = local.mean(0), world.mean(0)
@@ -222,7 +214,7 @@ def initial_pose(obs: FloatArray, model: IKModel, yaw_hint: float | None = None)
         q[2] = float(np.clip(q[2], IK_LOWER[2] + 0.01, IK_UPPER[2] - 0.01))
         return q
     R, t = _kabsch(loc[ok], obs[idx][ok])
-    yaw, pitch, roll = _rot_to_ypr(R)
+    yaw, pitch, roll = ypr_from_matrix(R)
     if yaw_hint is not None:
         yaw += 2 * np.pi * round((yaw_hint - yaw) / (2 * np.pi))
     q[0:3] = t

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
+from swarmcap.rotations import axis_rotation
 
 FloatArray = NDArray[np.float64]
 
@@ -238,17 +239,8 @@ def read_bvh(path: str | os.PathLike[str]) -> BvhData:
 
 
 def _axis_rot(axis: str, deg: FloatArray) -> FloatArray:
-    a = np.deg2rad(deg)
-    c, s = np.cos(a), np.sin(a)
-    R = np.zeros(a.shape + (3, 3))
-    k = "xyz".index(axis)
-    i, j = [(1, 2), (2, 0), (0, 1)][k]
-    R[..., k, k] = 1.0
-    R[..., i, i] = c
-    R[..., i, j] = -s
-    R[..., j, i] = s
-    R[..., j, j] = c
-    return R
+    """Rotations ``(..., 3, 3)`` about axis ``"x"``/``"y"``/``"z"`` by ``deg`` [degrees]."""
+    return axis_rotation("xyz".index(axis), np.deg2rad(deg))
 
 
 def detect_units(bvh: BvhData) -> str:

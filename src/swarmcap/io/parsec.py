@@ -25,7 +25,6 @@ shoulder, 25 right elbow, 26–27 thorax, 28–30 head.  Joint rotations enter i
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
+from swarmcap.rotations import axis_rotation, homogeneous
 
 FloatArray = NDArray[np.float64]
 
@@ -136,33 +136,10 @@ def _read_numbers(path: str | os.PathLike[str], n: int | None, what: str) -> Flo
 
 
 # ---------------------------------------------------------------------------- kinematics
-def _rx(a: float) -> FloatArray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _ry(a: float) -> FloatArray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
-
-
-def _rz(a: float) -> FloatArray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-
-
 def euler_zxy(a: float, b: float, c: float) -> FloatArray:
     """PARSEC's ``E(a, b, c) = Rz(c)·Rx(a)·Ry(b)`` (angles about X, Y, Z [rad]) → (3, 3)."""
-    return _rz(c) @ _rx(a) @ _ry(b)
+    return axis_rotation(2, c) @ axis_rotation(0, a) @ axis_rotation(1, b)
 
-
-def _h(R: FloatArray | None = None, t: Sequence[float] | None = None) -> FloatArray:
-    M = np.eye(4)
-    if R is not None:
-        M[:3, :3] = R
-    if t is not None:
-        M[:3, 3] = t
-    return M
 
 
 def parsec_fk(pose: np.ndarray, body: ParsecBody, scaled: bool = False) -> FloatArray:
@@ -183,6 +160,12 @@ def parsec_fk(pose: np.ndarray, body: ParsecBody, scaled: bool = False) -> Float
         Part local → world transforms (world z up, **m**); the cone of part ``k`` runs along
         local z from 0 to :meth:`ParsecBody.part_length`.
     """
+    # Not swarmcap.body.kinematics.fk_pose_into: that chain is "offset in the parent frame, then
+    # up to three axis rotations" per segment, while PARSEC's (FORMAT.md §5) puts constant
+    # rotations between joints (_Y180, _X90, _X270, _Q), translates *after* some rotations
+    # (thorax → neck), gives the clavicle and shoulder two Euler triples on one part and
+    # enters every triple inverted; mapping it onto our tables would need fixed per-segment
+    # rotations and virtual segments that our FK (and the fitness kernel using it) lack.
     q = np.asarray(pose, np.float64)
     if q.shape[-1] != N_DOF:
         raise ValueError(f"parsec_fk: pose must have {N_DOF} values, got shape {q.shape}")
@@ -193,24 +176,24 @@ def parsec_fk(pose: np.ndarray, body: ParsecBody, scaled: bool = False) -> Float
     L = body.lengths
 
     def inv(x: float, y: float, z: float) -> FloatArray:
-        return _h(euler_zxy(x, y, z).T)
+        return homogeneous(euler_zxy(x, y, z).T)
 
     def tr(x: float, y: float, z: float) -> FloatArray:
-        return _h(None, (x, y, z))
+        return homogeneous(None, (x, y, z))
 
-    P = tr(a[3], a[4], a[5]) @ _h(euler_zxy(a[0], a[1], a[2]))
-    lthigh = P @ _h(_Y180) @ tr(0, L[1], 0) @ inv(a[6], a[7], a[8])
+    P = tr(a[3], a[4], a[5]) @ homogeneous(euler_zxy(a[0], a[1], a[2]))
+    lthigh = P @ homogeneous(_Y180) @ tr(0, L[1], 0) @ inv(a[6], a[7], a[8])
     lshin = lthigh @ tr(0, 0, L[2]) @ inv(0, a[9], 0)
-    rthigh = P @ _h(_Y180) @ tr(0, -L[5], 0) @ inv(a[10], a[11], a[12])
+    rthigh = P @ homogeneous(_Y180) @ tr(0, -L[5], 0) @ inv(a[10], a[11], a[12])
     rshin = rthigh @ tr(0, 0, L[6]) @ inv(0, a[13], 0)
-    th = P @ _h(_X180) @ inv(0, a[26], a[27]) @ tr(0, 0, -L[0])
-    lup = (th @ _h(_X90) @ inv(a[14], a[15], 0) @ tr(0, 0, -L[9]) @ _h(_Q)
+    th = P @ homogeneous(_X180) @ inv(0, a[26], a[27]) @ tr(0, 0, -L[0])
+    lup = (th @ homogeneous(_X90) @ inv(a[14], a[15], 0) @ tr(0, 0, -L[9]) @ homogeneous(_Q)
            @ inv(a[16], a[17], a[18]))
     llo = lup @ tr(0, 0, -L[10]) @ inv(0, a[19], 0)
-    rup = (th @ _h(_X270) @ inv(a[20], a[21], 0) @ tr(0, 0, -L[13]) @ _h(_Q)
+    rup = (th @ homogeneous(_X270) @ inv(a[20], a[21], 0) @ tr(0, 0, -L[13]) @ homogeneous(_Q)
            @ inv(a[22], a[23], a[24]))
     rlo = rup @ tr(0, 0, -L[14]) @ inv(0, a[25], 0)
-    head = th @ _h(_X180) @ inv(a[28], a[29], a[30])
+    head = th @ homogeneous(_X180) @ inv(a[28], a[29], a[30])
     out = np.stack([P, lthigh, lshin, rthigh, rshin, lup, llo, rup, rlo, head])
     if scaled:
         S = np.ones((10, 4))

@@ -57,6 +57,7 @@ from swarmcap.body import (
     forward_kinematics,
     shape_from_height,
 )
+from swarmcap.rotations import axis_rotation, homogeneous
 
 FloatArray = NDArray[np.float64]
 
@@ -274,10 +275,7 @@ class Surface:
 # --------------------------------------------------------------------------- geometry
 def _ry(angle: float) -> FloatArray:
     """4×4 rotation about +y (positive turns +z toward +x)."""
-    c, s = np.cos(angle), np.sin(angle)
-    M = np.eye(4)
-    M[0, 0], M[0, 2], M[2, 0], M[2, 2] = c, s, -s, c
-    return M
+    return homogeneous(axis_rotation(1, angle))
 
 
 def _tr(x: float, y: float, z: float) -> FloatArray:
