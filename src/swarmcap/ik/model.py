@@ -20,8 +20,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
+from swarmcap.body.kinematics import fk_pose_into
 from swarmcap.body.shape import BodyShape
 from swarmcap.body.skeleton import (
     DOF_NAMES,
@@ -33,7 +35,7 @@ from swarmcap.body.skeleton import (
     UPPER,
 )
 from swarmcap.ik.markersets import IK_SEG, IK_SEGMENTS
-from swarmcap.rotations import axis_rotation
+from swarmcap.rotations import rotate_axis_inplace
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -118,33 +120,55 @@ def ik_fk(q: FloatArray, lengths: FloatArray) -> _FK:
         Rotations ``R (P, 15, 3, 3)``, origins ``pos (P, 15, 3)`` [m], signed world DOF axes
         ``axes (P, 30, 3)`` and ``G (P, 15, 3, 9)`` = d pos / d lengths.
     """
-    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=np.float64)))
     P = q.shape[0]
-    off = OFFSET_MAP @ lengths  # (S, 3)
+    off = np.ascontiguousarray(OFFSET_MAP @ lengths)  # (S, 3)
     R = np.zeros((P, S_IK, 3, 3))
     pos = np.zeros((P, S_IK, 3))
     axes = np.zeros((P, N_Q, 3))
     G = np.zeros((P, S_IK, 3, N_LEN))
-    eye = np.broadcast_to(np.eye(3), (P, 3, 3))
+    _ik_fk_batch(q, off, IK_PARENTS, IK_SEG_DOF, IK_SEG_AXIS, IK_SEG_SIGN, R, pos, axes)
     for s in range(S_IK):
         par = int(IK_PARENTS[s])
-        if par < 0:
-            cur = eye.copy()
-            pos[:, s] = q[:, 0:3]
-        else:
-            cur = R[:, par].copy()
-            pos[:, s] = pos[:, par] + cur @ off[s]
-            G[:, s] = G[:, par] + cur @ OFFSET_MAP[s]
+        if par >= 0:
+            G[:, s] = G[:, par] + R[:, par] @ OFFSET_MAP[s]
+    return _FK(R, pos, axes, G)
+
+
+@njit(cache=True)
+def dof_axes_into(q: FloatArray, rot: FloatArray, parents: IntArray, seg_dof: IntArray,
+                  seg_axis: IntArray, seg_sign: FloatArray, axes: FloatArray) -> None:
+    """World axis ``axes[d]`` (signed, unit) of every rotational DOF of one pose (numba).
+
+    ``rot (S, 3, 3)`` are the segment rotations of :func:`fk_pose_into`; DOF ``k`` of segment
+    ``s`` turns about ``R_parent @ Rot_1 ... Rot_{k-1} @ e_axis`` (the rotations before it).
+    Translations keep their entries.
+    """
+    cur = np.empty((3, 3))
+    for s in range(rot.shape[0]):
+        par = parents[s]
+        for r in range(3):
+            for c in range(3):
+                cur[r, c] = rot[par, r, c] if par >= 0 else (1.0 if r == c else 0.0)
         for k in range(3):
-            d = int(IK_SEG_DOF[s, k])
+            d = seg_dof[s, k]
             if d < 0:
                 continue
-            ax = int(IK_SEG_AXIS[s, k])
-            sg = float(IK_SEG_SIGN[s, k])
-            axes[:, d] = sg * cur[:, :, ax]
-            cur = cur @ axis_rotation(ax, sg * q[:, d])
-        R[:, s] = cur
-    return _FK(R, pos, axes, G)
+            ax = seg_axis[s, k]
+            sg = seg_sign[s, k]
+            for r in range(3):
+                axes[d, r] = sg * cur[r, ax]
+            rotate_axis_inplace(cur, ax, sg * q[d])
+
+
+@njit(cache=True)
+def _ik_fk_batch(q: FloatArray, off: FloatArray, parents: IntArray, seg_dof: IntArray,
+                 seg_axis: IntArray, seg_sign: FloatArray, R: FloatArray, pos: FloatArray,
+                 axes: FloatArray) -> None:
+    """:func:`fk_pose_into` and :func:`dof_axes_into` of every pose ``q[p]`` (numba)."""
+    for p in range(q.shape[0]):
+        fk_pose_into(q[p], off, parents, seg_dof, seg_axis, seg_sign, R[p], pos[p])
+        dof_axes_into(q[p], R[p], parents, seg_dof, seg_axis, seg_sign, axes[p])
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ from numba import njit
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
+from swarmcap.body.kinematics import fk_pose_into
 from swarmcap.body.skeleton import N_DOF
 from swarmcap.ik.markersets import IK_SEG
 from swarmcap.ik.model import (
@@ -21,8 +22,9 @@ from swarmcap.ik.model import (
     N_Q,
     OFFSET_MAP,
     IKModel,
+    dof_axes_into,
 )
-from swarmcap.rotations import rotate_axis_inplace, ypr_from_matrix
+from swarmcap.rotations import ypr_from_matrix
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -38,33 +40,9 @@ def _markers_jac_nb(q: FloatArray, off: FloatArray, parents: IntArray, seg_dof: 
     R = np.zeros((S, 3, 3))
     pos = np.zeros((S, 3))
     axes = np.zeros((q.shape[0], 3))
-    cur = np.empty((3, 3))
-    for s in range(S):
-        par = parents[s]
-        if par < 0:
-            for r in range(3):
-                pos[s, r] = q[r]
-                for c in range(3):
-                    cur[r, c] = 1.0 if r == c else 0.0
-        else:
-            for r in range(3):
-                acc = pos[par, r]
-                for c in range(3):
-                    acc += R[par, r, c] * off[s, c]
-                    cur[r, c] = R[par, r, c]
-                pos[s, r] = acc
-        for k in range(3):
-            d = seg_dof[s, k]
-            if d < 0:
-                continue
-            ax = seg_axis[s, k]
-            sg = seg_sign[s, k]
-            for r in range(3):
-                axes[d, r] = sg * cur[r, ax]
-            rotate_axis_inplace(cur, ax, sg * q[d])
-        for r in range(3):
-            for c in range(3):
-                R[s, r, c] = cur[r, c]
+    fk_pose_into(q, off, parents, seg_dof, seg_axis, seg_sign, R, pos)
+    if want_jac:
+        dof_axes_into(q, R, parents, seg_dof, seg_axis, seg_sign, axes)
     M = mseg.shape[0]
     for m in range(M):
         s = mseg[m]
