@@ -23,6 +23,10 @@ from swarmcap.body.skeleton import (
     LOWER,
     N_DOF,
     N_SEGMENTS,
+    PELVIS_DOFS,
+    PELVIS_ROTATION,
+    PELVIS_TRANSLATION,
+    PELVIS_XY,
     SEG,
     SEGMENTS,
     UPPER,
@@ -34,8 +38,9 @@ from swarmcap.body.skeleton import (
 
 __all__ = [
     "DOF", "DOF_NAMES", "DOFS", "GROUPS", "JOINT_NAMES", "LOWER", "MARKER_NAMES", "N_DOF",
-    "N_SEGMENTS", "SEG", "SEGMENTS", "UPPER", "BodyShape", "check_poses", "clip_to_bounds",
-    "cuboid_corners", "forward_kinematics", "forward_kinematics_reference", "joint_centers",
-    "joint_positions", "local_corners", "marker_layout", "shape_from_height", "transform_points",
-    "virtual_markers", "within_bounds", "zero_pose",
+    "N_SEGMENTS", "PELVIS_DOFS", "PELVIS_ROTATION", "PELVIS_TRANSLATION", "PELVIS_XY", "SEG",
+    "SEGMENTS", "UPPER", "BodyShape", "check_poses", "clip_to_bounds", "cuboid_corners",
+    "forward_kinematics", "forward_kinematics_reference", "joint_centers", "joint_positions",
+    "local_corners", "marker_layout", "shape_from_height", "transform_points", "virtual_markers",
+    "within_bounds", "zero_pose",
 ]

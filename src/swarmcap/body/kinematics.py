@@ -20,6 +20,7 @@ from swarmcap.body.shape import BodyShape, local_corners
 from swarmcap.body.skeleton import (
     N_SEGMENTS,
     PARENTS,
+    PELVIS_TRANSLATION,
     SEG_AXIS,
     SEG_DOF,
     SEG_SIGN,
@@ -55,7 +56,7 @@ def forward_kinematics_reference(poses: FloatArray, shape: BodyShape) -> FloatAr
         for s in range(N_SEGMENTS):
             local = np.eye(4)
             if s == 0:
-                local[:3, 3] = q[p, 0:3]
+                local[:3, 3] = q[p, PELVIS_TRANSLATION]
             else:
                 local[:3, 3] = shape.offsets[s]
             for k in range(3):

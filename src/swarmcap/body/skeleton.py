@@ -127,8 +127,21 @@ LOWER: NDArray[np.float64] = np.array([d.lower for d in DOFS])
 UPPER: NDArray[np.float64] = np.array([d.upper for d in DOFS])
 LOWER.setflags(write=False)
 UPPER.setflags(write=False)
-ANGULAR: NDArray[np.bool_] = np.array([d.unit == "rad" for d in DOFS])
-ANGULAR.setflags(write=False)
+
+
+def _dof_slice(first: str, last: str) -> slice:
+    """The pose-vector slice ``first..last`` (inclusive) of DOFs that are adjacent."""
+    return slice(DOF[first], DOF[last] + 1)
+
+
+PELVIS_TRANSLATION = _dof_slice("pelvis_tx", "pelvis_tz")
+"""Pose-vector slice of the pelvis translation (x, y, z) [m]: ``pose[PELVIS_TRANSLATION]``."""
+PELVIS_ROTATION = _dof_slice("pelvis_yaw", "pelvis_roll")
+"""Pose-vector slice of the pelvis rotation (yaw, pitch, roll) [rad]."""
+PELVIS_DOFS = _dof_slice("pelvis_tx", "pelvis_roll")
+"""Pose-vector slice of all six pelvis DOFs (translation, then rotation)."""
+PELVIS_XY = _dof_slice("pelvis_tx", "pelvis_ty")
+"""Pose-vector slice of the pelvis's floor position (x, y) [m]."""
 
 GROUPS: dict[str, NDArray[np.int64]] = {
     g: np.array([i for i, d in enumerate(DOFS) if d.group == g], dtype=np.int64)

@@ -1,4 +1,4 @@
-"""Edges near the person and their distance map (paper §2.2, DESIGN.md "Cues").
+"""Edges near the person and their distance map (paper §2.2, ``docs/CONVENTIONS.md`` "Cues").
 
 Canny runs on the grey image inside the silhouette dilated by ``dilate_px`` (only on the
 padded bounding box).  The distance map holds, per pixel, the Euclidean distance [px] to the

@@ -27,6 +27,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmcap.body.skeleton import PELVIS_TRANSLATION
+
 PART_BG = 0
 PART_LEGS = 1
 PART_SKIN = 2
@@ -97,8 +99,8 @@ def leg_mask(fg: NDArray[np.bool_], camera: object | None = None,
         Bounding box of ``fg`` (computed when absent).
     """
     point = None
-    if pose is not None and np.all(np.isfinite(pose[:3])):
-        point = np.asarray(pose[:3], np.float64) - np.array([0.0, 0.0, hip_offset])
+    if pose is not None and np.all(np.isfinite(pose[PELVIS_TRANSLATION])):
+        point = np.asarray(pose[PELVIS_TRANSLATION], np.float64) - np.array([0.0, 0.0, hip_offset])
     return below_split(fg, camera, point, leg_frac, box)
 
 

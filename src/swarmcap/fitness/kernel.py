@@ -2,7 +2,7 @@
 # mypy: disable-error-code="assignment, call-arg, arg-type, return-value"
 """The numba fitness kernel: a whole swarm, all cameras, in one call.
 
-Design (``shared/DESIGN.md``, "Fitness"): per particle, FK (:func:`fk_pose_into`) gives the
+Design (``docs/CONVENTIONS.md``, "Fitness"): per particle, FK (:func:`fk_pose_into`) gives the
 11 cuboids; per camera the 8 corners of each cuboid are projected with lens distortion, their
 convex hull (monotone chain) covers one x-span per image row, and spans are OR-ed into per-row
 ``uint64`` bitsets, over only the rows and words the body touches.  Each cuboid goes into one

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmcap.body.skeleton import PELVIS_TRANSLATION
 from swarmcap.ik.markersets import IK_SEG, MarkerMap
 from swarmcap.ik.model import (
     _LI,
@@ -56,7 +57,7 @@ def _shape_step(cal: _Calib, qs: FloatArray, obs: FloatArray) -> IKModel:
         A[np.arange(kk.size), :, cols[:, c]] = Rk[:, :, c]
     A[:, :, 3 * M:] = f.G[kk, ss]
     rows_A: list[FloatArray] = [A.reshape(-1, nz)]
-    rows_b: list[FloatArray] = [(obs[kk, mm] - qs[kk, 0:3]).ravel()]
+    rows_b: list[FloatArray] = [(obs[kk, mm] - qs[kk, PELVIS_TRANSLATION]).ravel()]
     for m in range(M):
         A = np.zeros((3, nz))
         A[:, 3 * m:3 * m + 3] = np.eye(3) * cal.w_off[m]

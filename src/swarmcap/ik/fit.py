@@ -51,7 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.body.shape import DE_LEVA, BodyShape, shape_from_height
-from swarmcap.body.skeleton import N_DOF
+from swarmcap.body.skeleton import DOF, N_DOF
 from swarmcap.errors import InputError
 from swarmcap.ik.calibration import (
     _assign_rigid,
@@ -330,7 +330,7 @@ def _calibrate(names: Sequence[str], kobs: FloatArray, key: IntArray, T: int, pr
     ko = key_obs()
     for k in range(key.size):
         qs[k], _ = _fit_cold(ko[k], model, prev_yaw)
-        prev_yaw = float(qs[k, 3])
+        prev_yaw = float(qs[k, DOF["pelvis_yaw"]])
     assigned: dict[int, tuple[int, float]] = {}
     for it in range(n_steps):
         if progress:
@@ -388,7 +388,8 @@ def _track(xyz: FloatArray, cb: _Calibrated, key: IntArray, reg: float,
             prev = None
             continue
         if prev is None:
-            yaw_hint = float(cb.qs[int(np.argmin(np.abs(key - t))), 3]) if key.size else None
+            near = int(np.argmin(np.abs(key - t))) if key.size else -1
+            yaw_hint = float(cb.qs[near, DOF["pelvis_yaw"]]) if key.size else None
             qt, _ = _fit_cold(obs_all[t], model, yaw_hint)
             qt, _ = solve_frame(obs_all[t], model, qt, reg=reg)
         else:

@@ -28,7 +28,9 @@ from swarmcap.body.shape import BodyShape
 from swarmcap.body.skeleton import (
     DOF_NAMES,
     LOWER,
+    N_DOF,
     PARENTS,
+    PELVIS_TRANSLATION,
     SEG_AXIS,
     SEG_DOF,
     SEG_SIGN,
@@ -53,8 +55,8 @@ _LI = {n: i for i, n in enumerate(LENGTH_NAMES)}
 S_IK = len(IK_SEGMENTS)
 IK_PARENTS: IntArray = np.concatenate([PARENTS, [IK_SEG["shin_l"], IK_SEG["shin_r"],
                                                  IK_SEG["forearm_l"], IK_SEG["forearm_r"]]])
-IK_SEG_DOF: IntArray = np.vstack([SEG_DOF, [[26, -1, -1], [27, -1, -1], [28, -1, -1],
-                                            [29, -1, -1]]]).astype(np.int64)
+IK_SEG_DOF: IntArray = np.vstack([SEG_DOF, [[N_DOF + i, -1, -1] for i in range(len(EXTRA_IK_DOFS))]
+                                 ]).astype(np.int64)
 IK_SEG_AXIS: IntArray = np.vstack([SEG_AXIS, np.tile([1, 0, 0], (4, 1))]).astype(np.int64)
 IK_SEG_SIGN: FloatArray = np.vstack([SEG_SIGN, np.tile([-1.0, 0.0, 0.0], (4, 1))])
 IK_LOWER: FloatArray = np.concatenate([LOWER, np.deg2rad([-40, -40, -80, -80])])
@@ -230,5 +232,5 @@ def observable_dofs(seg: IntArray) -> NDArray[np.bool_]:
     has[np.unique(seg[seg >= 0])] = True
     sub = (ANC.astype(np.int64) @ has.astype(np.int64)) > 0  # any marker in the subtree
     free = sub[DOF_SEGMENT].copy()
-    free[0:3] = True
+    free[PELVIS_TRANSLATION] = True
     return free

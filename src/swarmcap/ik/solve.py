@@ -8,7 +8,13 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from swarmcap.body.kinematics import fk_pose_into
-from swarmcap.body.skeleton import N_DOF
+from swarmcap.body.skeleton import (
+    DOF,
+    N_DOF,
+    PELVIS_DOFS,
+    PELVIS_ROTATION,
+    PELVIS_TRANSLATION,
+)
 from swarmcap.ik.markersets import IK_SEG
 from swarmcap.ik.model import (
     ANC,
@@ -188,15 +194,16 @@ def initial_pose(obs: FloatArray, model: IKModel, yaw_hint: float | None = None)
         vis = np.all(np.isfinite(obs), axis=1)
         if not np.any(vis):
             raise ValueError("no visible markers")
-        q[0:3] = np.nanmean(obs[vis], axis=0)
-        q[2] = float(np.clip(q[2], IK_LOWER[2] + 0.01, IK_UPPER[2] - 0.01))
+        q[PELVIS_TRANSLATION] = np.nanmean(obs[vis], axis=0)
+        z = DOF["pelvis_tz"]
+        q[z] = float(np.clip(q[z], IK_LOWER[z] + 0.01, IK_UPPER[z] - 0.01))
         return q
     R, t = _kabsch(loc[ok], obs[idx][ok])
     yaw, pitch, roll = ypr_from_matrix(R)
     if yaw_hint is not None:
         yaw += 2 * np.pi * round((yaw_hint - yaw) / (2 * np.pi))
-    q[0:3] = t
-    q[3:6] = (yaw, pitch, roll)
+    q[PELVIS_TRANSLATION] = t
+    q[PELVIS_ROTATION] = (yaw, pitch, roll)
     q[:N_DOF] = np.clip(q[:N_DOF], IK_LOWER[:N_DOF] + 1e-6, IK_UPPER[:N_DOF] - 1e-6)
     return q
 
@@ -206,6 +213,6 @@ def _fit_cold(obs: FloatArray, model: IKModel, yaw_hint: float | None = None
     """Fit a frame without a previous pose: pelvis first, then everything."""
     q0 = initial_pose(obs, model, yaw_hint)
     pel = np.zeros(N_Q, dtype=bool)
-    pel[:6] = True
+    pel[PELVIS_DOFS] = True
     q1, _ = solve_frame(obs, model, q0, reg=1e-3, free=pel & model.free)
     return solve_frame(obs, model, q1, reg=1e-3, max_nfev=100)

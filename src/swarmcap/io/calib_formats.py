@@ -378,8 +378,8 @@ def read_qca(path: str | os.PathLike[str], *, qca_distortion: QcaDistortion = "r
              **_: Any) -> Rig:
     """Read a Qualisys QTM calibration export (``.qca.txt``, XML).
 
-    Conversion (see ``shared/data/PROVENANCE.md`` §1; reproduces Pose2Sim's
-    ``Calib_qualisys.toml`` K, R, t to ~1e-15):
+    Conversion (as Pose2Sim converts it: reproduces the K, R, t of its
+    ``Calib_qualisys.toml`` for its demo trial to ~1e-15):
 
     - ``<transform>`` ``x, y, z`` is the camera centre C in **mm** in the lab frame (Z up)
       → metres; ``r11..r33`` is a matrix M whose rows are the camera axes in the world in

@@ -1,4 +1,4 @@
-"""Capture folders (layout of DESIGN.md "Capture folder"): read them, and write their TOML files.
+"""Capture folders (``docs/CONVENTIONS.md``, "Capture folder"): read them, write their TOML.
 
 ::
 

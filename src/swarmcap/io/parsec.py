@@ -1,7 +1,7 @@
 """Reader for the Intel/PARSEC ``bodytrack`` data sets (e.g. ``sequenceB_2``).
 
-The format is documented in ``parsec-bodytrack/FORMAT.md`` of the shared data; this module
-implements its sections 1–5:
+The format is documented in ``docs/formats/PARSEC.md`` (a copy of the data set's FORMAT.md);
+this module implements its sections 1–5:
 
 - images ``CAMn/image%04d.bmp`` (grey 640×480, row 0 = top) and PARSEC's own foreground
   maps ``FGn/image%04d.bmp`` (0/255, any nonzero = foreground), ``n`` = 1…C;
@@ -11,13 +11,13 @@ implements its sections 1–5:
   (:class:`ParsecBody`, converted to **m**);
 - the 31-DOF pose vector (``InitialPose.txt``, the lines of ``poses.txt``): radians and
   **mm** as in the files; :func:`parsec_fk` gives the parts' drawing transforms in **m**;
-- the tracker's edge map (:func:`parsec_edge_map`, FORMAT.md §2).
+- the tracker's edge map (:func:`parsec_edge_map`, docs/formats/PARSEC.md §2).
 
 World frame: PARSEC's, z up, floor at z ≈ 0, in metres here (the files' mm / 1000).  It is
 used unchanged as our world frame (Z up).
 
-Pose vector layout (FORMAT.md §5; ``E(a, b, c) = Rz(c)·Rx(a)·Ry(b)``): 0–2 pelvis rotation,
-3–5 pelvis translation [mm], 6–8 left hip, 9 left knee, 10–12 right hip, 13 right knee,
+Pose vector layout (docs/formats/PARSEC.md §5; ``E(a, b, c) = Rz(c)·Rx(a)·Ry(b)``): 0–2 pelvis
+rotation, 3–5 pelvis translation [mm], 6–8 left hip, 9 left knee, 10–12 right hip, 13 right knee,
 14–15 left clavicle, 16–18 left shoulder, 19 left elbow, 20–21 right clavicle, 22–24 right
 shoulder, 25 right elbow, 26–27 thorax, 28–30 head.  Joint rotations enter inverted.
 """
@@ -69,7 +69,7 @@ class ParsecBody:
         ``(sx, sy)`` cross-section scale per part (semi-axes ``r·sx`` along local x and
         ``r·sy`` along local y); not inherited by child parts.
     lengths : ndarray (18,) float64
-        ``L0 … L17`` [m] (FORMAT.md §4 table).
+        ``L0 … L17`` [m] (docs/formats/PARSEC.md §4 table).
     """
 
     radii: FloatArray
@@ -143,7 +143,7 @@ def euler_zxy(a: float, b: float, c: float) -> FloatArray:
 
 
 def parsec_fk(pose: np.ndarray, body: ParsecBody, scaled: bool = False) -> FloatArray:
-    """Forward kinematics of the 31-DOF PARSEC body (FORMAT.md §5).
+    """Forward kinematics of the 31-DOF PARSEC body (docs/formats/PARSEC.md §5).
 
     Parameters
     ----------
@@ -161,8 +161,8 @@ def parsec_fk(pose: np.ndarray, body: ParsecBody, scaled: bool = False) -> Float
         local z from 0 to :meth:`ParsecBody.part_length`.
     """
     # Not swarmcap.body.kinematics.fk_pose_into: that chain is "offset in the parent frame, then
-    # up to three axis rotations" per segment, while PARSEC's (FORMAT.md §5) puts constant
-    # rotations between joints (_Y180, _X90, _X270, _Q), translates *after* some rotations
+    # up to three axis rotations" per segment, while PARSEC's (docs/formats/PARSEC.md §5) puts
+    # constant rotations between joints (_Y180, _X90, _X270, _Q), translates *after* some rotations
     # (thorax → neck), gives the clavicle and shoulder two Euler triples on one part and
     # enters every triple inverted; mapping it onto our tables would need fixed per-segment
     # rotations and virtual segments that our FK (and the fitness kernel using it) lack.
@@ -277,7 +277,7 @@ _EDGE_BLUR = np.array([0.12149, 0.14204, 0.15600, 0.16095, 0.15600, 0.14204, 0.1
 
 
 def parsec_edge_map(gray: np.ndarray) -> NDArray[np.uint8]:
-    """The tracker's edge map of a grey image (FORMAT.md §2): thresholded Sobel, blurred.
+    """PARSEC's edge map of a grey image (docs/formats/PARSEC.md §2): thresholded Sobel, blurred.
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """A PARSEC bodytrack data set (``sequenceB_2``) as a capture the tracker uses as is.
 
 Three conversions from PARSEC's 10-cone, 31-DOF body (:mod:`swarmcap.io.parsec`,
-``parsec-bodytrack/FORMAT.md``) to our 11-cuboid, 26-DOF body:
+``docs/formats/PARSEC.md``) to our 11-cuboid, 26-DOF body:
 
 1. **Joints of the PARSEC body** (:func:`parsec_joints`), named as
    :data:`swarmcap.body.markers.JOINT_NAMES`.  Each is a point of one part's cone frame
@@ -67,6 +67,7 @@ from swarmcap.body import (
     DOF,
     LOWER,
     N_DOF,
+    PELVIS_TRANSLATION,
     SEG,
     UPPER,
     BodyShape,
@@ -338,7 +339,7 @@ def _starts(target: FloatArray) -> list[FloatArray]:
     lat = lh - rh
     yaw = math.atan2(-lat[0], lat[1])        # x = y × z for the frame (x fwd, y left, z up)
     base = np.zeros(N_DOF)
-    base[0:3] = mid
+    base[PELVIS_TRANSLATION] = mid
     base[DOF["pelvis_yaw"]] = yaw
     out = []
     for flex, abd, elbow in ((0.0, 0.2, 0.3), (1.2, 0.2, 1.0), (-0.5, 0.3, 0.5),

@@ -3,7 +3,7 @@
 References: Deutscher, Blake & Reid, "Articulated body motion capture by annealed particle
 filtering", CVPR 2000; Deutscher & Reid, "Articulated body motion capture by stochastic
 search", IJCV 61(2):185-205, 2005; the PARSEC ``bodytrack`` implementation
-(``/work/shared/data/parsec-bodytrack/FORMAT.md`` §7).
+(``docs/formats/PARSEC.md`` §7).
 
 Per frame, for each layer m = 0..L−1:
 
@@ -118,7 +118,7 @@ def layer_stds(sigma: ArrayLike, layers: int, cfg: APFConfig | None = None) -> N
     """Noise std vector of each layer, shape (L, D), in the order the layers run.
 
     ``"geometric"``: ``σ·decay^(m/2)``, m = 0..L−1. ``"parsec"``: ``σ·decay^((m+1)/2)`` for
-    m = 0..L−2, then σ in the last layer (PARSEC bodytrack's order, FORMAT.md §7).
+    m = 0..L−2, then σ in the last layer (PARSEC bodytrack's order, docs/formats/PARSEC.md §7).
     """
     cfg = cfg if cfg is not None else APFConfig()
     s = np.asarray(sigma, dtype=np.float64)

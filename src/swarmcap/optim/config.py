@@ -387,7 +387,7 @@ class APFConfig(_DictMixin):
     schedule : {"geometric", "parsec"}
         Noise std of layer m = 0..L−1: ``"geometric"``: σ·decay^(m/2) (σ, 0.71σ, 0.5σ, …);
         ``"parsec"``: σ·decay^((m+1)/2) for the first L−1 layers and σ in the last one
-        (PARSEC's quirk, see ``FORMAT.md`` §7).
+        (PARSEC's quirk, see ``docs/formats/PARSEC.md`` §7).
     decay : float
         Variance decay per layer (0.5, i.e. std × √0.5).
     mode : str

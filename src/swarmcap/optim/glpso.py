@@ -38,11 +38,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from swarmcap.body.skeleton import GROUPS, LOWER, N_DOF, UPPER
+from swarmcap.body.skeleton import GROUPS, LOWER, N_DOF, PELVIS_TRANSLATION, UPPER
 from swarmcap.optim.config import GLPSOConfig
 from swarmcap.optim.pso import PSO, Objective, reflect_into
 
-PELVIS_POSITION = np.array([0, 1, 2], dtype=np.int64)
+PELVIS_POSITION = np.arange(N_DOF, dtype=np.int64)[PELVIS_TRANSLATION]
 """DOF indices of the pelvis translation (the "location of the pelvis" of §2.3)."""
 
 _PAPER_BUDGETS: dict[int, tuple[int, int, int]] = {

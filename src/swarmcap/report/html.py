@@ -238,7 +238,7 @@ def _run_plots(run_dir: Path, run: dict[str, Any]) -> None:
 
     import numpy as np
 
-    from swarmcap.body import DOF
+    from swarmcap.body import DOF, PELVIS_XY
     from swarmcap.io.poses import read_poses_csv
     from swarmcap.report.plots import plot_series, plot_trajectory
 
@@ -249,7 +249,7 @@ def _run_plots(run_dir: Path, run: dict[str, Any]) -> None:
     fps = float(run.get("capture", {}).get("fps", 24.0) or 24.0)
     t = np.asarray(frames, np.float64) / fps
     plots = run_dir / "plots"
-    plot_trajectory(poses[:, :2], plots / "pelvis_top_view.png", fps)
+    plot_trajectory(poses[:, PELVIS_XY], plots / "pelvis_top_view.png", fps)
     deg = np.rad2deg
     plot_series(t, {n: deg(poses[:, DOF[f"{n}_flexion"]]) for n in
                     ("hip_l", "hip_r", "knee_l", "knee_r")}, plots / "angles_legs.png",

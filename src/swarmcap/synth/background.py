@@ -2,7 +2,7 @@
 
 Two sources, neither containing a person:
 
-- **photos** (``photos_dir`` given and holding usable images, e.g. ``../shared/data/backgrounds``):
+- **photos** (``photos_dir`` given and holding usable images, e.g. indoor photos):
   each camera gets one photo (cameras take different photos while there are enough), scaled to
   cover the camera's image by a random factor of 1 to 1.35, a random crop and a random mirror,
   so every camera's plate differs.  Files known to show people (:data:`PHOTOS_WITH_PEOPLE`) are
@@ -27,7 +27,8 @@ from swarmcap.camera import Camera, Rig
 FloatArray = NDArray[np.float64]
 
 PHOTOS_WITH_PEOPLE: frozenset[str] = frozenset({"basketball1.png"})
-"""Photos of ``../shared/data/backgrounds`` that show people, never used as plates."""
+"""File names of photos that show people (one of the shared real backgrounds), never used as
+plates."""
 
 _IMAGE_EXT = (".png", ".jpg", ".jpeg", ".bmp")
 

@@ -61,82 +61,28 @@ import inspect
 import math
 import os
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from swarmcap.body import DOF, N_DOF, BodyShape, forward_kinematics, shape_from_height
+from swarmcap.body import (
+    DOF,
+    N_DOF,
+    PELVIS_XY,
+    BodyShape,
+    forward_kinematics,
+    shape_from_height,
+)
 from swarmcap.body.skeleton import SEG
 from swarmcap.errors import InputError
-
-if TYPE_CHECKING:
-    from swarmcap.io.markers import MarkerData
+from swarmcap.synth.motion_record import EXTRA, N_EXTRA, Motion
+from swarmcap.synth.motion_record import EXTRA_DOFS as EXTRA_DOFS  # re-exported
 
 FloatArray = NDArray[np.float64]
 
-EXTRA_DOFS: tuple[str, ...] = (
-    "ankle_l_flexion", "ankle_r_flexion", "wrist_l_flexion", "wrist_r_flexion",
-    "spine_bend", "neck_bend",
-)
-"""Freedoms the renderer's body has and the tracker lacks (rad)."""
-EXTRA = {n: i for i, n in enumerate(EXTRA_DOFS)}
-N_EXTRA = len(EXTRA_DOFS)
-
 MOTION_FILE_TYPES = (".bvh", ".c3d", ".trc")
-
-
-@dataclass(frozen=True, eq=False)
-class Motion:
-    """A motion for one subject.
-
-    Attributes
-    ----------
-    poses : ndarray, shape (T, 26)
-        Tracker DOFs per frame (m, rad), order of :data:`swarmcap.body.DOF_NAMES`.
-    extra : ndarray, shape (T, 6)
-        :data:`EXTRA_DOFS` per frame (rad), 0 where the source has none.
-    fps : float
-        Frame rate [Hz].
-    shape : BodyShape
-        The subject's cuboid-model dimensions (the ones ``poses`` are meant for).
-    markers : MarkerData, optional
-        Recorded markers (world, m) when the motion was driven by markers, at ``fps``.
-    source : str
-        Where the motion came from (for messages and capture.toml).
-    """
-
-    poses: FloatArray
-    extra: FloatArray
-    fps: float
-    shape: BodyShape
-    markers: MarkerData | None = None
-    source: str = ""
-
-    def __post_init__(self) -> None:
-        q = np.array(self.poses, dtype=np.float64)
-        if q.ndim != 2 or q.shape[1] != N_DOF:
-            raise ValueError(f"Motion.poses must be (T, {N_DOF}), got {np.shape(self.poses)}")
-        e = np.array(self.extra, dtype=np.float64)
-        if e.shape != (q.shape[0], N_EXTRA):
-            raise ValueError(f"Motion.extra must be ({q.shape[0]}, {N_EXTRA}), got {e.shape}")
-        if not (float(self.fps) > 0 and math.isfinite(float(self.fps))):
-            raise ValueError(f"Motion.fps must be positive, got {self.fps}")
-        for name, arr in (("poses", q), ("extra", e)):
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
-        object.__setattr__(self, "fps", float(self.fps))
-
-    @property
-    def n_frames(self) -> int:
-        return int(self.poses.shape[0])
-
-    @property
-    def duration(self) -> float:
-        """Time from the first to the last frame [s]."""
-        return (self.n_frames - 1) / self.fps
 
 
 # ----------------------------------------------------------------------------- gait curves
@@ -595,10 +541,8 @@ def motion_from_file(path: str | os.PathLike[str], fps: float, n_frames: int | N
                          f"(supported: {', '.join(MOTION_FILE_TYPES)})")
     if not p.is_file():
         raise InputError(f"{p}: motion file not found")
-    try:
-        from swarmcap.synth.motion_files import load_motion_file
-    except ImportError as exc:  # pragma: no cover - depends on the motion/IK package
-        raise InputError(f"{p}: motion files need swarmcap.synth.motion_files ({exc})") from exc
+    from swarmcap.synth.motion_files import load_motion_file
+
     params = inspect.signature(load_motion_file).parameters
     if not any(v.kind == inspect.Parameter.VAR_KEYWORD for v in params.values()):
         kw = {k: v for k, v in kw.items() if k in params}
@@ -674,6 +618,6 @@ def build_motion(spec: str, frames: int, fps: float, *, height: float | None = N
                              f"{' (it is a folder)' if path.is_dir() else ''}")
         kw = {"height": height} if height else {}
         mot = motion_from_file(path, fps, frames, **kw)
-    xy = mot.poses[:, :2]
+    xy = mot.poses[:, PELVIS_XY]
     c = 0.5 * (xy.min(axis=0) + xy.max(axis=0))
     return translate(mot, CAPTURE_CENTRE[0] - c[0], CAPTURE_CENTRE[1] - c[1])

@@ -55,7 +55,7 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
         Unknown extension, unknown marker set or BVH skeleton, or a gap of unsolvable frames
         longer than :data:`MAX_GAP_S` inside the trial (see :func:`fill_ik_gaps`).
     """
-    from swarmcap.synth.motion import Motion  # owned by the synth engineer
+    from swarmcap.synth.motion_record import Motion
 
     p = Path(path)
     ext = p.suffix.lower()

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from swarmcap.body import DOF, LOWER, UPPER, BodyShape, zero_pose
+from swarmcap.body import DOF, LOWER, N_DOF, UPPER, BodyShape, zero_pose
 from swarmcap.camera import Rig
 from swarmcap.errors import InputError
 from swarmcap.optim import PSO, SigmaConfig, glpso_frame, paper_budgets
@@ -109,12 +109,12 @@ def find_initial_pose(objective: Any, rig: Rig, shape: BodyShape, cues: Any,
     base = zero_pose(shape.standing_pelvis_height())
     base[DOF["pelvis_tx"]], base[DOF["pelvis_ty"]] = centre
     sigma = SigmaConfig().vector(24.0)
-    free = np.zeros(26, bool)
+    free = np.zeros(N_DOF, bool)
     for name in ("pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_yaw", "hip_l_flexion",
                  "hip_r_flexion", "knee_l_flexion", "knee_r_flexion", "shoulder_l_flexion",
                  "shoulder_r_flexion", "torso_flexion"):
         free[DOF[name]] = True
-    spread = np.zeros(26)
+    spread = np.zeros(N_DOF)
     spread[[DOF["pelvis_tx"], DOF["pelvis_ty"]]] = 0.15
     spread[DOF["pelvis_tz"]] = 0.05
     spread[DOF["pelvis_yaw"]] = np.deg2rad(15)
