@@ -11,7 +11,7 @@ import pytest
 from swarmcap.body import DOF, DOF_NAMES, LOWER, UPPER, shape_from_height, virtual_markers
 from swarmcap.body.markers import MARKER_NAMES
 from swarmcap.errors import InputError
-from swarmcap.ik import N_Q, fit_markers, model_from_layout, solve_frame
+from swarmcap.ik import IK_DOF_NAMES, N_Q, fit_markers, model_from_layout, solve_frame
 from swarmcap.io.markers import MarkerData, read_markers, write_trc
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -53,6 +53,32 @@ def test_known_pose_recovered_within_1_degree() -> None:
         assert rms < 1e-6
         assert np.max(np.abs(np.rad2deg(qf[3:26] - q[3:26]))) < 1.0
         assert np.max(np.abs(qf[:3] - q[:3])) < 1e-3
+
+
+def test_marker_jacobian_matches_finite_differences() -> None:
+    """The analytic Jacobian of the solver (``_residual_and_jac``) against central differences
+    of the marker positions, in every one of the 30 IK DOFs (ankle/wrist flexion included)."""
+    from swarmcap.ik.solve import _residual_and_jac
+
+    rng = np.random.default_rng(11)
+    model = model_from_layout(shape_from_height(1.7))
+    M = len(model.names)
+    obs = np.zeros((M, 3))
+    vis = np.ones(M, dtype=bool)
+    all_dofs = np.arange(N_Q)
+    for q26 in _random_poses(rng, 4):
+        q = np.r_[q26, rng.uniform(-0.5, 0.5, N_Q - q26.size)]
+        r, J = _residual_and_jac(q, model, obs, vis, all_dofs, True)
+        assert J is not None and J.shape == (3 * M, N_Q)
+        assert np.allclose(r.reshape(M, 3), model.markers(q[None])[0], atol=1e-12)
+        h = 1e-6
+        for d in range(N_Q):
+            dq = np.zeros(N_Q)
+            dq[d] = h
+            rp, _ = _residual_and_jac(q + dq, model, obs, vis, all_dofs, False)
+            rm, _ = _residual_and_jac(q - dq, model, obs, vis, all_dofs, False)
+            fd = (rp - rm) / (2 * h)
+            assert np.max(np.abs(J[:, d] - fd)) < 1e-7, IK_DOF_NAMES[d]
 
 
 def _walk(T: int = 30) -> np.ndarray:
