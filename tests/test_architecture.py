@@ -187,3 +187,15 @@ def test_no_code_comment_points_outside_the_repository() -> None:
             if re.search(r"shared/|DESIGN\.md|/work/", line):
                 bad.append(f"{path.relative_to(SRC)}:{k}: {line.strip()}")
     assert not bad, "\n".join(bad)
+
+
+def test_every_subpackage_has_an_explicit_all() -> None:
+    import importlib
+
+    for init in sorted((SRC / PACKAGE).glob("*/__init__.py")):
+        name = f"{PACKAGE}.{init.parent.name}"
+        pkg = importlib.import_module(name)
+        assert isinstance(getattr(pkg, "__all__", None), list), f"{name} has no __all__"
+        for item in pkg.__all__:
+            if not hasattr(pkg, item):
+                importlib.import_module(f"{name}.{item}")   # a submodule, imported on use

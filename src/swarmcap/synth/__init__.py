@@ -1,7 +1,13 @@
 """swarmcap.synth: synthetic captures with exact ground truth.
 
-Modules (imported lazily, they pull in numba kernels): ``motion`` (Motion, procedural gait,
-resampling, motion files), ``rigs`` (paper / ring / file rigs), ``surface``, ``render`` and
-``background`` (the renderer), ``capture_writer`` (capture folders), ``motion_files`` and
-``ik`` (BVH and marker-driven motions).
+Submodules (imported on use, they pull in numba kernels): ``motion_record`` (the
+:class:`Motion` record), ``motion`` (procedural gait, resampling, choosing a source),
+``motion_files`` (BVH, C3D and TRC motions, marker files through :mod:`swarmcap.ik`),
+``rigs`` (paper / ring / file rigs), ``surface``, ``render`` and ``background`` (the
+renderer) and ``capture_writer`` (capture folders).
 """
+
+__all__ = [
+    "background", "capture_writer", "motion", "motion_files", "motion_record", "render", "rigs",
+    "surface",
+]
