@@ -20,10 +20,21 @@ from swarmcap.camera import Camera, Rig  # noqa: E402
 __version__ = "0.1.0"
 
 
-def load_rig(path):  # type: ignore[no-untyped-def]
+def load_rig(path: str | os.PathLike[str]) -> Rig:
     """Read a calibration file of any supported format → :class:`Rig`.
 
-    See :func:`swarmcap.io.calibration.load_rig` for the formats and options.
+    Parameters
+    ----------
+    path : str or path-like
+        Calibration file or folder (Calib.toml, Qualisys ``.qca.txt``, EasyMocap YAML,
+        Bouguet/PARSEC ``.cal`` ...; picked from the path).
+
+    Returns
+    -------
+    Rig
+        OpenCV cameras, translations in metres, world as in the file.
+
+    See :func:`swarmcap.io.calibration.load_rig` for the formats and its options.
     """
     from swarmcap.io.calibration import load_rig as _load
 

@@ -58,9 +58,9 @@ def demo_rig(size: tuple[int, int] = (960, 540), half: float = 3.0, height: floa
 
     f = 1000 px at 960 px width, k1 = −0.12, k2 = 0.05 (a paper-like 960×540 set-up).
     """
-    corners = [(half, half), (-half, half), (-half, -half), (half, -half)]
-    return Rig(tuple(look_at_camera(f"cam{i + 1}", (x, y, height), target, size)
-                     for i, (x, y) in enumerate(corners)))
+    from swarmcap.synth.rigs import corner_rig
+
+    return corner_rig(size, half, height, target)
 
 
 def model_labels(pose: NDArray[np.float64], rig: Rig, shape: BodyShape,

@@ -21,7 +21,7 @@ from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -43,7 +43,10 @@ from swarmcap.io.capture import (
 )
 from swarmcap.io.images import VideoWriter, encode_png, frame_name, write_png
 from swarmcap.io.poses import poses_csv_text
-from swarmcap.synth.motion import EXTRA_DOFS, Motion
+from swarmcap.synth.motion_record import EXTRA_DOFS, Motion
+
+if TYPE_CHECKING:  # the renderer pulls in numba kernels: imported where it is used
+    from swarmcap.synth.render import Box, RenderSettings
 
 U8 = NDArray[np.uint8]
 _OWNED = ("images", "videos", "background", "truth")
@@ -102,7 +105,7 @@ def in_view(rig: Rig, motion: Motion, masks: list[NDArray[np.bool_]] | None = No
 
 
 def random_occluders(n: int, rng: np.random.Generator, inner: float = 1.3,
-                     outer: float = 2.1) -> tuple[Any, ...]:
+                     outer: float = 2.1) -> tuple[Box, ...]:
     """``n`` static boxes (clutter that can hide the body) on the floor around the capture area.
 
     Each box is 0.3-0.6 m wide and deep and 0.4-1.1 m high, centred ``inner``-``outer`` m from
@@ -118,8 +121,8 @@ def random_occluders(n: int, rng: np.random.Generator, inner: float = 1.3,
         cx, cy = CAPTURE_CENTRE[0] + r * np.cos(a), CAPTURE_CENTRE[1] + r * np.sin(a)
         sx, sy = rng.uniform(0.3, 0.6, 2) / 2
         h = rng.uniform(0.4, 1.1)
-        col = tuple(int(v) for v in rng.integers(60, 170, 3))
-        out.append(Box((cx - sx, cy - sy, 0.0), (cx + sx, cy + sy, h), col))  # type: ignore[arg-type]
+        b, g, r_ = (int(v) for v in rng.integers(60, 170, 3))
+        out.append(Box((cx - sx, cy - sy, 0.0), (cx + sx, cy + sy, h), (b, g, r_)))
     return tuple(out)
 
 
@@ -161,7 +164,7 @@ def write_capture(
     rig: Rig,
     *,
     seed: int = 0,
-    settings: object | None = None,
+    settings: RenderSettings | None = None,
     backgrounds_dir: Path | None = None,
     video: bool = False,
     requested_frames: int | None = None,

@@ -1,5 +1,9 @@
 """Camera rigs for synthetic captures: the paper's 4-camera lab, rings of N cameras, files.
 
+The one home of generated rigs: :func:`paper_rig` (the lab the captures and the demo use),
+:func:`corner_rig` (a symmetric four-corner room, the fitness tests' and benchmark's scene),
+:func:`ring_rig` and :func:`rig_from_spec` (the ``--rig`` option).
+
 All cameras are built by :func:`look_at`, which gives proper OpenCV rotations (x right,
 y down, z forward; ``x_cam = R @ X + t``) for a world with Z up.
 """
@@ -48,6 +52,23 @@ def paper_rig(size: tuple[int, int] = (960, 540)) -> Rig:
         cams.append(look_at(f"cam{i + 1:02d}", np.array([x, y, z]), target, (w, h), 0.6 * w,
                             dist=np.array([k1, 0.05, 0.0, 0.0, 0.0])))
     return Rig(tuple(cams), "paper")
+
+
+def corner_rig(size: tuple[int, int] = (960, 540), half: float = 3.0, height: float = 2.5,
+               target: tuple[float, float, float] = (0.0, 0.0, 1.0), f_at_960: float = 1000.0,
+               dist: tuple[float, ...] = (-0.12, 0.05, 0.0, 0.0, 0.0)) -> Rig:
+    """Four cameras ``cam1``-``cam4`` at the corners ``(±half, ±half, height)`` [m] of a room,
+    each aimed at ``target`` [m].
+
+    ``f_at_960`` is the focal length [px] at 960 px image width (scaled with ``size``);
+    ``dist`` the OpenCV distortion (default mild barrel, k1 = -0.12, k2 = 0.05).  A symmetric
+    stand-in for :func:`paper_rig` with a longer lens (the body fills more of the image).
+    """
+    corners = [(half, half), (-half, half), (-half, -half), (half, -half)]
+    return Rig(tuple(look_at(f"cam{i + 1}", np.asarray((x, y, height), np.float64),
+                             np.asarray(target, np.float64), size, f_at_960 * size[0] / 960.0,
+                             np.asarray(dist, np.float64))
+                     for i, (x, y) in enumerate(corners)))
 
 
 def ring_rig(n: int, radius: float = 4.0, height: float = 2.2,
