@@ -25,7 +25,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Fit the 26-DOF body (plus ankle/wrist flexion) to recorded markers."""
         from rich.console import Console
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+        from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
         from swarmcap.errors import InputError
         from swarmcap.ik import fit_markers, write_ik_outputs
@@ -38,8 +38,8 @@ def register(app: typer.Typer) -> None:
         if height is not None:
             check_range("--height", height, 0.5, 2.5)
         check_writable(out, folder=True, what="--out")
-        kw = {"up_axis": up_axis.lower()} if up_axis and markers.suffix.lower() == ".c3d" else {}
-        data = read_markers(markers, **kw)
+        c3d_up = up_axis.lower() if up_axis and markers.suffix.lower() == ".c3d" else None
+        data = read_markers(markers, up_axis=c3d_up)
         st = read_markers(static) if static is not None else None
         console = Console(stderr=True)
         with staged_folder(out, force=force, ours=("ik.json", "poses.csv"),
@@ -47,12 +47,12 @@ def register(app: typer.Typer) -> None:
             with Progress(TextColumn("{task.description}"), BarColumn(),
                           TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
                           console=console, transient=False) as bar:
-                tasks: dict[str, int] = {}
+                tasks: dict[str, TaskID] = {}
 
                 def progress(stage: str, done: int, total: int) -> None:
                     if stage not in tasks:
-                        tasks[stage] = int(bar.add_task(stage, total=total))
-                    bar.update(tasks[stage], completed=done)  # type: ignore[arg-type]
+                        tasks[stage] = bar.add_task(stage, total=total)
+                    bar.update(tasks[stage], completed=done)
 
                 res = fit_markers(data, static=st, height=height, progress=progress)
             write_ik_outputs(res, folder)

@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 
 from swarmcap.errors import InputError
 from swarmcap.io.frames import check_range
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
 
 
 def register(app: typer.Typer) -> None:
@@ -120,8 +126,8 @@ def synth(
                   f"cameras in {summary.seconds:.1f} s ({summary.frames_per_second:.1f} frames/s)")
 
 
-def _ranges(idx: object) -> str:
+def _ranges(idx: Sequence[int] | NDArray[np.integer]) -> str:
     """'3-7, 12' style text of sorted frame indices (at most six runs)."""
     from swarmcap.io.frames import ranges_text
 
-    return ranges_text([int(v) for v in idx], most=6)  # type: ignore[attr-defined]
+    return ranges_text([int(v) for v in idx], most=6)

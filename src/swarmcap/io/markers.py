@@ -37,7 +37,7 @@ import math
 import os
 import re
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -553,7 +553,7 @@ def _c3d_layout(p: Path) -> _C3dLayout:
     return _C3dLayout(first, last, promised, n_points, frame_bytes, data_offset, size, named)
 
 
-def _param(params: dict, group: str, name: str) -> Any:  # type: ignore[type-arg]
+def _param(params: Mapping[str, Any], group: str, name: str) -> Any:
     try:
         return params[group][name]["value"]
     except (KeyError, TypeError):
@@ -768,12 +768,17 @@ def _default_mode(p: Path) -> None:
 
 
 # -------------------------------------------------------------------------------------- general
-def read_markers(path: str | os.PathLike[str], **kw: object) -> MarkerData:
-    """Read a ``.trc`` or ``.c3d`` marker file (by extension); ``kw`` go to :func:`read_c3d`."""
+def read_markers(path: str | os.PathLike[str], up_axis: str | None = None,
+                 markers_only: bool = True) -> MarkerData:
+    """Read a ``.trc`` or ``.c3d`` marker file (by extension).
+
+    ``up_axis`` and ``markers_only`` are those of :func:`read_c3d` (a TRC file ignores them:
+    its axes are fixed, Y up).
+    """
     p = Path(path)
     ext = p.suffix.lower()
     if ext == ".trc":
         return read_trc(p)
     if ext == ".c3d":
-        return read_c3d(p, **kw)  # type: ignore[arg-type]
+        return read_c3d(p, up_axis=up_axis, markers_only=markers_only)
     raise InputError(f"{p}: unknown marker file type {ext!r} (expected .trc or .c3d)")

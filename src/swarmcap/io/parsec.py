@@ -32,6 +32,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmcap.camera import Camera
 from swarmcap.errors import InputError
 from swarmcap.rotations import axis_rotation, homogeneous
 
@@ -232,7 +233,7 @@ def cone_points(pose: np.ndarray, body: ParsecBody, n: int = 24) -> FloatArray:
     return out
 
 
-def part_masks(camera: object, pose: np.ndarray, body: ParsecBody,
+def part_masks(camera: Camera, pose: np.ndarray, body: ParsecBody,
                n: int = 24) -> NDArray[np.bool_]:
     """Projected silhouette of each part in one camera (convex hull of its projected rims).
 
@@ -251,9 +252,9 @@ def part_masks(camera: object, pose: np.ndarray, body: ParsecBody,
         (H, W) = the camera's image size.  A part partly behind the camera uses its points
         in front only.
     """
-    w, h = camera.size  # type: ignore[attr-defined]
+    w, h = camera.size
     pts = cone_points(pose, body, n)
-    px = camera.project(pts)  # type: ignore[attr-defined]         # (10, 2n, 2)
+    px = camera.project(pts)                                        # (10, 2n, 2)
     out = np.zeros((10, h, w), bool)
     for k in range(10):
         p = px[k][np.all(np.isfinite(px[k]), axis=1)]
@@ -266,7 +267,7 @@ def part_masks(camera: object, pose: np.ndarray, body: ParsecBody,
     return out
 
 
-def silhouette(camera: object, pose: np.ndarray, body: ParsecBody,
+def silhouette(camera: Camera, pose: np.ndarray, body: ParsecBody,
                n: int = 24) -> NDArray[np.bool_]:
     """Union of :func:`part_masks`: the body's projected silhouette, (H, W) bool."""
     return np.asarray(part_masks(camera, pose, body, n).any(axis=0))

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import NDArray
 
 
-def _plt():  # type: ignore[no-untyped-def]
+def _plt() -> ModuleType:
+    """``matplotlib.pyplot`` on the Agg backend (imported on first use: it is slow)."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)

@@ -14,16 +14,22 @@ import math
 import os
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
+
+if TYPE_CHECKING:
+    from swarmcap.body import BodyShape
+    from swarmcap.io.markers import MarkerData
+    from swarmcap.synth.motion_record import Motion
 
 
 def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[str] | None = None,
                      height: float | None = None, units: str = "auto",
-                     up_axis: str | None = None, **ik_kw: Any) -> Any:
+                     up_axis: str | None = None, **ik_kw: Any) -> Motion:
     """Load a motion from a ``.bvh``, ``.c3d`` or ``.trc`` file.
 
     Parameters
@@ -70,8 +76,7 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
         from swarmcap.ik import fit_markers
         from swarmcap.io.markers import MarkerData, read_markers
 
-        kw: dict[str, Any] = {"up_axis": up_axis} if ext == ".c3d" else {}
-        data = read_markers(p, **kw)
+        data = read_markers(p, up_axis=up_axis if ext == ".c3d" else None)
         st = read_markers(static) if static is not None else None
         res = fit_markers(data, static=st, height=height, **ik_kw)
         poses, extra = spine_bend_from_markers(data, res.poses, res.extra, res.shape)
@@ -191,7 +196,7 @@ _PSIS = (("LPSI", "RPSI"), ("L_IPS", "R_IPS"), ("L.PSIS", "R.PSIS"), ("LPSIS", "
 _BEND_AT_C7 = 0.775
 
 
-def _find(data: Any, names: tuple[str, ...]) -> Any:
+def _find(data: MarkerData, names: tuple[str, ...]) -> NDArray[np.float64] | None:
     upper = {n.upper(): i for i, n in enumerate(data.names)}
     for n in names:
         if n.upper() in upper:
@@ -199,8 +204,8 @@ def _find(data: Any, names: tuple[str, ...]) -> Any:
     return None
 
 
-def spine_bend_from_markers(data: Any, poses: np.ndarray, extra: np.ndarray,
-                            shape: Any) -> tuple[np.ndarray, np.ndarray]:
+def spine_bend_from_markers(data: MarkerData, poses: np.ndarray, extra: np.ndarray,
+                            shape: BodyShape) -> tuple[np.ndarray, np.ndarray]:
     """The recorded trunk bend, where a marker set has C7, a mid-back (T8/T10) and a sacral
     (or both PSIS) marker.
 
