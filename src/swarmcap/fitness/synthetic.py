@@ -1,6 +1,6 @@
 """Synthetic cues rasterised from the cuboid model, and a paper-like demo rig.
 
-For tests and the benchmark only.
+For tests and the benchmark only, until ``swarmcap.cues`` and the synthetic renderer exist.
 Scoring the cuboid model against cues rasterised from the same model is an *inverse crime*:
 the landscape it gives is cleaner than the one of real (or rendered) images; the noise options
 (boundary jitter, shifts, pixel flips) soften that but do not remove it.
