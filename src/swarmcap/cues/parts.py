@@ -27,8 +27,6 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from swarmcap.body.skeleton import PELVIS_TRANSLATION
-
 PART_BG = 0
 PART_LEGS = 1
 PART_SKIN = 2
@@ -98,6 +96,8 @@ def leg_mask(fg: NDArray[np.bool_], camera: object | None = None,
     box : (x0, y0, x1, y1), optional
         Bounding box of ``fg`` (computed when absent).
     """
+    from swarmcap.body.skeleton import PELVIS_TRANSLATION
+
     point = None
     if pose is not None and np.all(np.isfinite(pose[PELVIS_TRANSLATION])):
         point = np.asarray(pose[PELVIS_TRANSLATION], np.float64) - np.array([0.0, 0.0, hip_offset])

@@ -29,7 +29,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from swarmcap.body import DOF, SEG, SEGMENTS, BodyShape
+from swarmcap.body import SEG, SEGMENTS, BodyShape
 from swarmcap.cues.background import median_background
 from swarmcap.cues.skin import segment_masks
 
@@ -151,6 +151,8 @@ def column_mask(camera: Any, pose: NDArray[np.float64], half_width: float, z0: f
                 z1: float) -> NDArray[np.bool_]:
     """Image ``(H, W)`` bool of the vertical box ``|x - x_p|, |y - y_p| <= half_width``,
     ``z0 <= z <= z1`` around the pelvis position of ``pose`` (world, m)."""
+    from swarmcap.body import DOF
+
     x, y = float(pose[DOF["pelvis_tx"]]), float(pose[DOF["pelvis_ty"]])
     h = half_width
     corners = np.array([[x + a * h, y + b * h, z] for a in (-1, 1) for b in (-1, 1)

@@ -57,7 +57,6 @@ from swarmcap.body import (
     forward_kinematics,
     shape_from_height,
 )
-from swarmcap.rotations import axis_rotation, homogeneous
 
 FloatArray = NDArray[np.float64]
 
@@ -275,6 +274,8 @@ class Surface:
 # --------------------------------------------------------------------------- geometry
 def _ry(angle: float) -> FloatArray:
     """4×4 rotation about +y (positive turns +z toward +x)."""
+    from swarmcap.rotations import axis_rotation, homogeneous
+
     return homogeneous(axis_rotation(1, angle))
 
 

@@ -18,8 +18,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from swarmcap.body.skeleton import PELVIS_XY
-
 FloatArray = NDArray[np.float64]
 
 COLLAPSE = 0.6
@@ -56,7 +54,7 @@ def is_lost(pose: FloatArray, fitness: float, recent: Sequence[float], rig: Any,
         if med > 0 and (not np.isfinite(fitness) or fitness < COLLAPSE * med):
             return "collapse"
     if soles_height(pose, shape) > floor_z + FLOAT_M and silhouettes_reach_floor(
-            rig, cues, tuple(float(v) for v in pose[PELVIS_XY]), floor_z):
+            rig, cues, (float(pose[0]), float(pose[1])), floor_z):
         return "floating"
     return ""
 
