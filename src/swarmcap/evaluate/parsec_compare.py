@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from swarmcap.body import BodyShape, joint_positions
 from swarmcap.body.markers import JOINT_NAMES
+from swarmcap.camera import Camera
 from swarmcap.io.parsec import ParsecBody, part_masks
 from swarmcap.io.parsec_capture import (
     DEFAULT_FPS,
@@ -97,7 +98,7 @@ PARSEC_COLOUR = (60, 60, 255)
 """BGR colour of the PARSEC reference body's outlines in the overlays (red)."""
 
 
-def draw_parsec(image: NDArray[np.uint8], camera: Any, pose: np.ndarray, body: ParsecBody,
+def draw_parsec(image: NDArray[np.uint8], camera: Camera, pose: np.ndarray, body: ParsecBody,
                 colour: tuple[int, int, int] = PARSEC_COLOUR,
                 thickness: int = 1) -> NDArray[np.uint8]:
     """The PARSEC body drawn on a copy of a BGR image ``(H, W, 3)``: its projected cones
