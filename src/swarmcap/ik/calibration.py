@@ -103,7 +103,17 @@ def _assign_rigid(names: Sequence[str], obs: FloatArray, qs: FloatArray, model: 
 
 def _harrington(names: Sequence[str], maps: Sequence[MarkerMap], xyz: FloatArray
                 ) -> dict[str, Any] | None:
-    """Pelvis landmark offsets from the inter-ASIS width (Harrington 2007), or None."""
+    """Pelvis landmark offsets from the inter-ASIS width (Harrington 2007), or None.
+
+    Harrington et al. (2007, J. Biomech. 40:595-602) regress the hip joint centre on the
+    pelvis width ``PW`` (ASIS-ASIS) and depth ``PD`` (mid-ASIS to mid-PSIS) [m]: the hip centre
+    lies ``0.24 PD + 9.9 mm`` behind, ``0.30 PW + 10.9 mm`` below and ``0.33 PW + 7.3 mm``
+    lateral of the mid-ASIS point; the ASIS/PSIS/sacrum offsets in our pelvis frame (origin
+    between the hip centres) follow by inverting that.  Our own fallbacks, used where markers
+    are missing: ``PD = 0.6 PW`` without posterior markers, a PSIS half-distance of 45 mm
+    without both PSIS; widths outside 0.12-0.45 m or depths outside 0.05-0.35 m are taken as a
+    mislabelled set (None).
+    """
     idx = {(mp.landmark, mp.side): i for i, mp in enumerate(maps) if mp.landmark}
     if ("ASIS", "l") not in idx or ("ASIS", "r") not in idx:
         return None

@@ -61,6 +61,11 @@ IK_SEG_AXIS: IntArray = np.vstack([SEG_AXIS, np.tile([1, 0, 0], (4, 1))]).astype
 IK_SEG_SIGN: FloatArray = np.vstack([SEG_SIGN, np.tile([-1.0, 0.0, 0.0], (4, 1))])
 IK_LOWER: FloatArray = np.concatenate([LOWER, np.deg2rad([-40, -40, -80, -80])])
 IK_UPPER: FloatArray = np.concatenate([UPPER, np.deg2rad([50, 50, 80, 80])])
+"""Bounds of the 30 IK DOFs: the tracker's (:data:`swarmcap.body.LOWER`/``UPPER``), then ankle
+flexion -40°..50° and wrist flexion ±80°.  The ankle range is deliberately wider than the
+AAOS normal one (20° dorsiflexion, 50° plantar flexion, the source of the tracker's limits):
+an ankle angle also absorbs how the foot markers sit (their offsets are fitted), so a clinical
+bound would pin gauge rather than anatomy; the wrist's ±80° is AAOS's flexion range."""
 
 # segment owning each DOF (translations: pelvis)
 DOF_SEGMENT: IntArray = np.zeros(N_Q, dtype=np.int64)
