@@ -21,8 +21,8 @@ from numpy.typing import ArrayLike, NDArray
 FloatArray = NDArray[np.float64]
 
 __all__ = [
-    "axis_rotation", "homogeneous", "matrix_to_rodrigues", "rodrigues_to_matrix",
-    "rotate_axis_inplace", "ypr_from_matrix",
+    "axis_rotation", "homogeneous", "intrinsic_zxy_deg", "matrix_to_rodrigues",
+    "rodrigues_to_matrix", "rotate_axis_inplace", "ypr_from_matrix",
 ]
 
 _PLANE = ((1, 2), (2, 0), (0, 1))
@@ -75,6 +75,15 @@ def ypr_from_matrix(R: FloatArray) -> tuple[float, float, float]:
     yaw = float(np.arctan2(R[1, 0], R[0, 0]))
     roll = float(np.arctan2(R[2, 1], R[2, 2]))
     return yaw, pitch, roll
+
+
+def intrinsic_zxy_deg(R: FloatArray) -> FloatArray:
+    """Intrinsic Z, X, Y angles [deg] ``(..., 3)`` of rotations ``(..., 3, 3)``:
+    ``R = Rz(a) @ Rx(b) @ Ry(c)`` (BVH's ``Zrotation Xrotation Yrotation`` channels)."""
+    from scipy.spatial.transform import Rotation
+
+    return np.asarray(Rotation.from_matrix(R.reshape(-1, 3, 3)).as_euler("ZXY", degrees=True)
+                      ).reshape(R.shape[:-2] + (3,))
 
 
 def rodrigues_to_matrix(rvec: FloatArray) -> FloatArray:

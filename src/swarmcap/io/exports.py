@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from swarmcap.body import DOFS, SEGMENTS, BodyShape, forward_kinematics
 from swarmcap.body.skeleton import PARENTS, SEG
 from swarmcap.io.calibration import atomic_write_bytes
+from swarmcap.rotations import intrinsic_zxy_deg
 
 FloatArray = NDArray[np.float64]
 
@@ -116,14 +117,6 @@ def _bvh_joint_name(seg: str) -> str:
             "shin_r": "RightLeg"}[seg]
 
 
-def _euler_zxy_deg(R: FloatArray) -> FloatArray:
-    """Intrinsic Z, X, Y angles [deg] of rotations ``(..., 3, 3)``: R = Rz(a) Rx(b) Ry(c)."""
-    from scipy.spatial.transform import Rotation
-
-    return np.asarray(Rotation.from_matrix(R.reshape(-1, 3, 3)).as_euler("ZXY", degrees=True)
-                      ).reshape(R.shape[:-2] + (3,))
-
-
 def bvh_text(data: RunData, scale: float = 1.0) -> str:
     """The run as BVH text: our 11 segments as joints, Y up (see the module docstring).
 
@@ -193,7 +186,7 @@ def bvh_text(data: RunData, scale: float = 1.0) -> str:
         R_local[:, s] = R_world[:, s] if p < 0 else np.einsum(
             "tji,tjk->tik", R_world[:, int(p)], R_world[:, s])
     R_file = np.einsum("ij,tsjk,lk->tsil", P, R_local, P)  # P R P^T
-    ang = _euler_zxy_deg(R_file)  # (T, 11, 3)
+    ang = intrinsic_zxy_deg(R_file)  # (T, 11, 3)
     order: list[int] = []
 
     def walk(s: int) -> None:
