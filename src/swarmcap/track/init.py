@@ -130,7 +130,7 @@ def find_initial_pose(objective: Any, rig: Rig, shape: BodyShape, cues: Any,
         yaw = -np.pi + 2 * np.pi * k / headings
         x = base.copy()
         x[DOF["pelvis_yaw"]] = yaw
-        x0 = np.clip(x + rng.standard_normal((n_coarse, 26)) * spread, lo, hi)
+        x0 = np.clip(x + rng.standard_normal((n_coarse, N_DOF)) * spread, lo, hi)
         x0[0] = np.clip(x, lo, hi)
         pso = PSO(x0, lo, hi, mask=free, rng=rng)
         pso.run(objective, max(5, iterations // 2))
