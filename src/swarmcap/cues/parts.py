@@ -96,9 +96,11 @@ def leg_mask(fg: NDArray[np.bool_], camera: Camera | None = None,
     box : (x0, y0, x1, y1), optional
         Bounding box of ``fg`` (computed when absent).
     """
+    from swarmcap.body.skeleton import PELVIS_TRANSLATION
+
     point = None
-    if pose is not None and np.all(np.isfinite(pose[:3])):
-        point = np.asarray(pose[:3], np.float64) - np.array([0.0, 0.0, hip_offset])
+    if pose is not None and np.all(np.isfinite(pose[PELVIS_TRANSLATION])):
+        point = np.asarray(pose[PELVIS_TRANSLATION], np.float64) - np.array([0.0, 0.0, hip_offset])
     return below_split(fg, camera, point, leg_frac, box)
 
 

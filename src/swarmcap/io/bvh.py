@@ -13,7 +13,7 @@ Conventions
   (end sites included) is read in each unit and the one closest to a 1.65 m person wins
   (the shared PyMO file, about 62 units tall, is inches).
 
-Retargeting (:func:`retarget_bvh`) fits the IK body of :mod:`swarmcap.synth.ik` to the BVH joint
+Retargeting (:func:`retarget_bvh`) fits the IK body of :mod:`swarmcap.ik` to the BVH joint
 centres (treated as markers, joint centres with a strong prior on a zero offset in their
 segment), rather than converting Euler angles between different rest poses.
 """
@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
+from swarmcap.rotations import axis_rotation
 
 FloatArray = NDArray[np.float64]
 
@@ -238,17 +239,8 @@ def read_bvh(path: str | os.PathLike[str]) -> BvhData:
 
 
 def _axis_rot(axis: str, deg: FloatArray) -> FloatArray:
-    a = np.deg2rad(deg)
-    c, s = np.cos(a), np.sin(a)
-    R = np.zeros(a.shape + (3, 3))
-    k = "xyz".index(axis)
-    i, j = [(1, 2), (2, 0), (0, 1)][k]
-    R[..., k, k] = 1.0
-    R[..., i, i] = c
-    R[..., i, j] = -s
-    R[..., j, i] = s
-    R[..., j, j] = c
-    return R
+    """Rotations ``(..., 3, 3)`` about axis ``"x"``/``"y"``/``"z"`` by ``deg`` [degrees]."""
+    return axis_rotation("xyz".index(axis), np.deg2rad(deg))
 
 
 def detect_units(bvh: BvhData) -> str:
@@ -331,11 +323,11 @@ def retarget_bvh(path_or_bvh: str | os.PathLike[str] | BvhData, units: str = "au
     height : float, optional
         Subject stature [m] for the nominal shape (default: estimated from the joints).
     **ik_kw
-        Passed to :func:`swarmcap.synth.ik.fit_markers`.
+        Passed to :func:`swarmcap.ik.fit_markers`.
 
     Returns
     -------
-    swarmcap.synth.ik.IKResult
+    swarmcap.ik.IKResult
         ``result.markers`` holds the BVH joint positions (names as in the file).
 
     Raises
@@ -344,9 +336,9 @@ def retarget_bvh(path_or_bvh: str | os.PathLike[str] | BvhData, units: str = "au
         When joints needed for a segment are missing or unknown (the message lists them).
     """
     from swarmcap.body.shape import shape_from_height
+    from swarmcap.ik import fit_markers
+    from swarmcap.ik.markersets import map_bvh_joint
     from swarmcap.io.markers import MarkerData
-    from swarmcap.synth.ik import fit_markers
-    from swarmcap.synth.markersets import map_bvh_joint
 
     bvh = path_or_bvh if isinstance(path_or_bvh, BvhData) else read_bvh(path_or_bvh)
     X = bvh_positions(bvh, units)

@@ -1,7 +1,7 @@
 """Reader for the Intel/PARSEC ``bodytrack`` data sets (e.g. ``sequenceB_2``).
 
-The format is documented in ``parsec-bodytrack/FORMAT.md`` of the shared data; this module
-implements its sections 1–5:
+The format is documented in ``docs/formats/PARSEC.md`` (a copy of the data set's FORMAT.md);
+this module implements its sections 1–5:
 
 - images ``CAMn/image%04d.bmp`` (grey 640×480, row 0 = top) and PARSEC's own foreground
   maps ``FGn/image%04d.bmp`` (0/255, any nonzero = foreground), ``n`` = 1…C;
@@ -11,13 +11,13 @@ implements its sections 1–5:
   (:class:`ParsecBody`, converted to **m**);
 - the 31-DOF pose vector (``InitialPose.txt``, the lines of ``poses.txt``): radians and
   **mm** as in the files; :func:`parsec_fk` gives the parts' drawing transforms in **m**;
-- the tracker's edge map (:func:`parsec_edge_map`, FORMAT.md §2).
+- the tracker's edge map (:func:`parsec_edge_map`, docs/formats/PARSEC.md §2).
 
 World frame: PARSEC's, z up, floor at z ≈ 0, in metres here (the files' mm / 1000).  It is
 used unchanged as our world frame (Z up).
 
-Pose vector layout (FORMAT.md §5; ``E(a, b, c) = Rz(c)·Rx(a)·Ry(b)``): 0–2 pelvis rotation,
-3–5 pelvis translation [mm], 6–8 left hip, 9 left knee, 10–12 right hip, 13 right knee,
+Pose vector layout (docs/formats/PARSEC.md §5; ``E(a, b, c) = Rz(c)·Rx(a)·Ry(b)``): 0–2 pelvis
+rotation, 3–5 pelvis translation [mm], 6–8 left hip, 9 left knee, 10–12 right hip, 13 right knee,
 14–15 left clavicle, 16–18 left shoulder, 19 left elbow, 20–21 right clavicle, 22–24 right
 shoulder, 25 right elbow, 26–27 thorax, 28–30 head.  Joint rotations enter inverted.
 """
@@ -25,7 +25,6 @@ shoulder, 25 right elbow, 26–27 thorax, 28–30 head.  Joint rotations enter i
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,7 +32,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmcap.camera import Camera
 from swarmcap.errors import InputError
+from swarmcap.rotations import axis_rotation, homogeneous
 
 FloatArray = NDArray[np.float64]
 
@@ -69,7 +70,7 @@ class ParsecBody:
         ``(sx, sy)`` cross-section scale per part (semi-axes ``r·sx`` along local x and
         ``r·sy`` along local y); not inherited by child parts.
     lengths : ndarray (18,) float64
-        ``L0 … L17`` [m] (FORMAT.md §4 table).
+        ``L0 … L17`` [m] (docs/formats/PARSEC.md §4 table).
     """
 
     radii: FloatArray
@@ -136,37 +137,14 @@ def _read_numbers(path: str | os.PathLike[str], n: int | None, what: str) -> Flo
 
 
 # ---------------------------------------------------------------------------- kinematics
-def _rx(a: float) -> FloatArray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _ry(a: float) -> FloatArray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
-
-
-def _rz(a: float) -> FloatArray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-
-
 def euler_zxy(a: float, b: float, c: float) -> FloatArray:
     """PARSEC's ``E(a, b, c) = Rz(c)·Rx(a)·Ry(b)`` (angles about X, Y, Z [rad]) → (3, 3)."""
-    return _rz(c) @ _rx(a) @ _ry(b)
+    return axis_rotation(2, c) @ axis_rotation(0, a) @ axis_rotation(1, b)
 
-
-def _h(R: FloatArray | None = None, t: Sequence[float] | None = None) -> FloatArray:
-    M = np.eye(4)
-    if R is not None:
-        M[:3, :3] = R
-    if t is not None:
-        M[:3, 3] = t
-    return M
 
 
 def parsec_fk(pose: np.ndarray, body: ParsecBody, scaled: bool = False) -> FloatArray:
-    """Forward kinematics of the 31-DOF PARSEC body (FORMAT.md §5).
+    """Forward kinematics of the 31-DOF PARSEC body (docs/formats/PARSEC.md §5).
 
     Parameters
     ----------
@@ -183,6 +161,12 @@ def parsec_fk(pose: np.ndarray, body: ParsecBody, scaled: bool = False) -> Float
         Part local → world transforms (world z up, **m**); the cone of part ``k`` runs along
         local z from 0 to :meth:`ParsecBody.part_length`.
     """
+    # Not swarmcap.body.kinematics.fk_pose_into: that chain is "offset in the parent frame, then
+    # up to three axis rotations" per segment, while PARSEC's (docs/formats/PARSEC.md §5) puts
+    # constant rotations between joints (_Y180, _X90, _X270, _Q), translates *after* some rotations
+    # (thorax → neck), gives the clavicle and shoulder two Euler triples on one part and
+    # enters every triple inverted; mapping it onto our tables would need fixed per-segment
+    # rotations and virtual segments that our FK (and the fitness kernel using it) lack.
     q = np.asarray(pose, np.float64)
     if q.shape[-1] != N_DOF:
         raise ValueError(f"parsec_fk: pose must have {N_DOF} values, got shape {q.shape}")
@@ -193,24 +177,24 @@ def parsec_fk(pose: np.ndarray, body: ParsecBody, scaled: bool = False) -> Float
     L = body.lengths
 
     def inv(x: float, y: float, z: float) -> FloatArray:
-        return _h(euler_zxy(x, y, z).T)
+        return homogeneous(euler_zxy(x, y, z).T)
 
     def tr(x: float, y: float, z: float) -> FloatArray:
-        return _h(None, (x, y, z))
+        return homogeneous(None, (x, y, z))
 
-    P = tr(a[3], a[4], a[5]) @ _h(euler_zxy(a[0], a[1], a[2]))
-    lthigh = P @ _h(_Y180) @ tr(0, L[1], 0) @ inv(a[6], a[7], a[8])
+    P = tr(a[3], a[4], a[5]) @ homogeneous(euler_zxy(a[0], a[1], a[2]))
+    lthigh = P @ homogeneous(_Y180) @ tr(0, L[1], 0) @ inv(a[6], a[7], a[8])
     lshin = lthigh @ tr(0, 0, L[2]) @ inv(0, a[9], 0)
-    rthigh = P @ _h(_Y180) @ tr(0, -L[5], 0) @ inv(a[10], a[11], a[12])
+    rthigh = P @ homogeneous(_Y180) @ tr(0, -L[5], 0) @ inv(a[10], a[11], a[12])
     rshin = rthigh @ tr(0, 0, L[6]) @ inv(0, a[13], 0)
-    th = P @ _h(_X180) @ inv(0, a[26], a[27]) @ tr(0, 0, -L[0])
-    lup = (th @ _h(_X90) @ inv(a[14], a[15], 0) @ tr(0, 0, -L[9]) @ _h(_Q)
+    th = P @ homogeneous(_X180) @ inv(0, a[26], a[27]) @ tr(0, 0, -L[0])
+    lup = (th @ homogeneous(_X90) @ inv(a[14], a[15], 0) @ tr(0, 0, -L[9]) @ homogeneous(_Q)
            @ inv(a[16], a[17], a[18]))
     llo = lup @ tr(0, 0, -L[10]) @ inv(0, a[19], 0)
-    rup = (th @ _h(_X270) @ inv(a[20], a[21], 0) @ tr(0, 0, -L[13]) @ _h(_Q)
+    rup = (th @ homogeneous(_X270) @ inv(a[20], a[21], 0) @ tr(0, 0, -L[13]) @ homogeneous(_Q)
            @ inv(a[22], a[23], a[24]))
     rlo = rup @ tr(0, 0, -L[14]) @ inv(0, a[25], 0)
-    head = th @ _h(_X180) @ inv(a[28], a[29], a[30])
+    head = th @ homogeneous(_X180) @ inv(a[28], a[29], a[30])
     out = np.stack([P, lthigh, lshin, rthigh, rshin, lup, llo, rup, rlo, head])
     if scaled:
         S = np.ones((10, 4))
@@ -249,7 +233,7 @@ def cone_points(pose: np.ndarray, body: ParsecBody, n: int = 24) -> FloatArray:
     return out
 
 
-def part_masks(camera: object, pose: np.ndarray, body: ParsecBody,
+def part_masks(camera: Camera, pose: np.ndarray, body: ParsecBody,
                n: int = 24) -> NDArray[np.bool_]:
     """Projected silhouette of each part in one camera (convex hull of its projected rims).
 
@@ -268,9 +252,9 @@ def part_masks(camera: object, pose: np.ndarray, body: ParsecBody,
         (H, W) = the camera's image size.  A part partly behind the camera uses its points
         in front only.
     """
-    w, h = camera.size  # type: ignore[attr-defined]
+    w, h = camera.size
     pts = cone_points(pose, body, n)
-    px = camera.project(pts)  # type: ignore[attr-defined]         # (10, 2n, 2)
+    px = camera.project(pts)                                        # (10, 2n, 2)
     out = np.zeros((10, h, w), bool)
     for k in range(10):
         p = px[k][np.all(np.isfinite(px[k]), axis=1)]
@@ -283,7 +267,7 @@ def part_masks(camera: object, pose: np.ndarray, body: ParsecBody,
     return out
 
 
-def silhouette(camera: object, pose: np.ndarray, body: ParsecBody,
+def silhouette(camera: Camera, pose: np.ndarray, body: ParsecBody,
                n: int = 24) -> NDArray[np.bool_]:
     """Union of :func:`part_masks`: the body's projected silhouette, (H, W) bool."""
     return np.asarray(part_masks(camera, pose, body, n).any(axis=0))
@@ -294,7 +278,7 @@ _EDGE_BLUR = np.array([0.12149, 0.14204, 0.15600, 0.16095, 0.15600, 0.14204, 0.1
 
 
 def parsec_edge_map(gray: np.ndarray) -> NDArray[np.uint8]:
-    """The tracker's edge map of a grey image (FORMAT.md §2): thresholded Sobel, blurred.
+    """PARSEC's edge map of a grey image (docs/formats/PARSEC.md §2): thresholded Sobel, blurred.
 
     Parameters
     ----------

@@ -2,7 +2,7 @@
 
 :func:`load_motion_file` returns a :class:`swarmcap.synth.motion.Motion` at the file's own
 frame rate (``swarmcap.synth.motion.motion_from_file`` resamples it), with finite poses on
-every frame.  Frames the IK cannot solve (too few markers, see :mod:`swarmcap.synth.ik`) are
+every frame.  Frames the IK cannot solve (too few markers, see :mod:`swarmcap.ik`) are
 handled by :func:`fill_ik_gaps`: cut at the start and end of the trial, interpolated in joint
 space across gaps of at most :data:`MAX_GAP_S` inside it (one warning each), and refused
 (:class:`~swarmcap.errors.InputError`) across longer gaps.
@@ -14,16 +14,22 @@ import math
 import os
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
+
+if TYPE_CHECKING:
+    from swarmcap.body import BodyShape
+    from swarmcap.io.markers import MarkerData
+    from swarmcap.synth.motion_record import Motion
 
 
 def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[str] | None = None,
                      height: float | None = None, units: str = "auto",
-                     up_axis: str | None = None, **ik_kw: Any) -> Any:
+                     up_axis: str | None = None, **ik_kw: Any) -> Motion:
     """Load a motion from a ``.bvh``, ``.c3d`` or ``.trc`` file.
 
     Parameters
@@ -38,7 +44,7 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
     up_axis : {"x", "y", "z"}, optional
         C3D lab up axis (default: from the file, else Z).
     **ik_kw
-        Passed to :func:`swarmcap.synth.ik.fit_markers`.
+        Passed to :func:`swarmcap.ik.fit_markers`.
 
     Returns
     -------
@@ -55,7 +61,7 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
         Unknown extension, unknown marker set or BVH skeleton, or a gap of unsolvable frames
         longer than :data:`MAX_GAP_S` inside the trial (see :func:`fill_ik_gaps`).
     """
-    from swarmcap.synth.motion import Motion  # owned by the synth engineer
+    from swarmcap.synth.motion_record import Motion
 
     p = Path(path)
     ext = p.suffix.lower()
@@ -67,11 +73,10 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
         return Motion(poses=poses, extra=extra, fps=res.markers.fps, shape=res.shape,
                       markers=None, source=str(p))
     if ext in (".c3d", ".trc"):
+        from swarmcap.ik import fit_markers
         from swarmcap.io.markers import MarkerData, read_markers
-        from swarmcap.synth.ik import fit_markers
 
-        kw: dict[str, Any] = {"up_axis": up_axis} if ext == ".c3d" else {}
-        data = read_markers(p, **kw)
+        data = read_markers(p, up_axis=up_axis if ext == ".c3d" else None)
         st = read_markers(static) if static is not None else None
         res = fit_markers(data, static=st, height=height, **ik_kw)
         poses, extra = spine_bend_from_markers(data, res.poses, res.extra, res.shape)
@@ -191,7 +196,7 @@ _PSIS = (("LPSI", "RPSI"), ("L_IPS", "R_IPS"), ("L.PSIS", "R.PSIS"), ("LPSIS", "
 _BEND_AT_C7 = 0.775
 
 
-def _find(data: Any, names: tuple[str, ...]) -> Any:
+def _find(data: MarkerData, names: tuple[str, ...]) -> NDArray[np.float64] | None:
     upper = {n.upper(): i for i, n in enumerate(data.names)}
     for n in names:
         if n.upper() in upper:
@@ -199,8 +204,8 @@ def _find(data: Any, names: tuple[str, ...]) -> Any:
     return None
 
 
-def spine_bend_from_markers(data: Any, poses: np.ndarray, extra: np.ndarray,
-                            shape: Any) -> tuple[np.ndarray, np.ndarray]:
+def spine_bend_from_markers(data: MarkerData, poses: np.ndarray, extra: np.ndarray,
+                            shape: BodyShape) -> tuple[np.ndarray, np.ndarray]:
     """The recorded trunk bend, where a marker set has C7, a mid-back (T8/T10) and a sacral
     (or both PSIS) marker.
 
