@@ -1,4 +1,5 @@
-"""The package's shape: no import cycles among swarmcap modules; the documented DOF table."""
+"""The package's shape: no import cycles, typed core signatures, a short track(), the documented
+DOF table, no pointer outside the repository, explicit __all__."""
 
 from __future__ import annotations
 
@@ -190,3 +191,33 @@ def test_every_subpackage_has_an_explicit_all() -> None:
         for item in pkg.__all__:
             if not hasattr(pkg, item):
                 importlib.import_module(f"{name}.{item}")   # a submodule, imported on use
+
+
+def test_core_signatures_take_no_any_or_object() -> None:
+    """No ``Any``/``object`` parameter in track/, cues/, fitness/, optim/ (Protocols instead)."""
+    bad = []
+    for sub in ("track", "cues", "fitness", "optim"):
+        for path in sorted((SRC / PACKAGE / sub).glob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    continue
+                a = node.args
+                args = [*a.posonlyargs, *a.args, *a.kwonlyargs,
+                        *(x for x in (a.vararg, a.kwarg) if x is not None)]
+                for arg in args:
+                    if arg.annotation is None:
+                        continue
+                    words = set(re.findall(r"\w+", ast.unparse(arg.annotation)))
+                    if words & {"Any", "object"}:
+                        bad.append(f"{path.relative_to(SRC)}:{node.lineno} {node.name}"
+                                   f"({arg.arg}: {ast.unparse(arg.annotation)})")
+    assert not bad, "\n".join(bad)
+
+
+def test_track_fits_on_a_screen() -> None:
+    """The frame loop's entry point stays short: ``track()`` ≤ 60 lines, docstring included."""
+    path = SRC / PACKAGE / "track" / "loop.py"
+    fn = next(n for n in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+              if isinstance(n, ast.FunctionDef) and n.name == "track")
+    assert fn.end_lineno is not None
+    assert fn.end_lineno - fn.lineno + 1 <= 60

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.body import BodyShape
-from swarmcap.camera import Rig
+from swarmcap.cues.protocols import CaptureLike
 
 
 class CaptureInfoLike(Protocol):
@@ -29,10 +29,11 @@ class CaptureInfoLike(Protocol):
     def height_source(self) -> str: ...
 
 
-class TrackCapture(Protocol):
+class TrackCapture(CaptureLike, Protocol):
     """A capture as :func:`swarmcap.track.track` reads it (:class:`swarmcap.io.capture.Capture`,
     :class:`swarmcap.io.scaled.ScaledCapture`, :class:`swarmcap.cues.rebuild.PlateCapture`,
-    :class:`swarmcap.io.parsec_capture.ParsecCapture`)."""
+    :class:`swarmcap.io.parsec_capture.ParsecCapture`): the cue extractor's
+    :class:`~swarmcap.cues.protocols.CaptureLike` (rig, frames, plates) and the subject."""
 
     @property
     def root(self) -> Path: ...
@@ -41,24 +42,10 @@ class TrackCapture(Protocol):
     def info(self) -> CaptureInfoLike: ...
 
     @property
-    def rig(self) -> Rig: ...
-
-    @property
     def shape(self) -> BodyShape: ...
 
     @property
-    def n_frames(self) -> int: ...
-
-    @property
     def initial_pose(self) -> NDArray[np.float64] | None: ...
-
-    def frame(self, cam: int | str, i: int) -> NDArray[np.uint8]:
-        """Image of camera ``cam`` at frame ``i`` (BGR, uint8)."""
-        ...
-
-    def background(self, cam: int | str) -> NDArray[np.uint8] | None:
-        """Clean plate of camera ``cam``, None when there is none."""
-        ...
 
     def truth_poses(self) -> NDArray[np.float64] | None:
         """Ground-truth poses ``(T, 26)``, None when there are none."""
