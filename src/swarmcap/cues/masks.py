@@ -59,6 +59,17 @@ def bbox(mask: BoolImage, pad: int = 0) -> tuple[int, int, int, int] | None:
             min(W, int(cols[-1]) + 1 + pad), min(H, int(rows[-1]) + 1 + pad))
 
 
+def region_of(fg: NDArray[np.bool_], box: tuple[int, int, int, int] | None = None
+              ) -> tuple[int, int, int, int] | None:
+    """``box`` (x0, y0, x1, y1), or the bounding box of ``fg`` when None; None when that
+    region is empty (no foreground, or a box without area)."""
+    if box is None:
+        box = bbox(fg)
+    if box is None or box[2] <= box[0] or box[3] <= box[1]:
+        return None
+    return box
+
+
 def fill_holes(mask: BoolImage, max_area: float) -> BoolImage:
     """Fill background components that do not touch the border and are ≤ ``max_area`` px."""
     box = bbox(mask)

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from swarmcap.body.labels import PartLabel
 from swarmcap.camera import Camera
-from swarmcap.cues.masks import bbox
+from swarmcap.cues.masks import region_of
 
 
 def down_direction(camera: Camera | None, point: np.ndarray | None = None,
@@ -132,13 +132,11 @@ def below_split(fg: NDArray[np.bool_], camera: Camera | None, point: np.ndarray 
     perpendicular to the image direction of world down there (module docstring); without a
     point (or camera), below ``frac`` of the silhouette's extent along that direction,
     counted from the bottom."""
-    H, W = fg.shape
-    out = np.zeros((H, W), bool)
-    if box is None:
-        box = bbox(fg)
-        if box is None:
-            return out
-    x0, y0, x1, y1 = box
+    out = np.zeros(fg.shape, bool)
+    region = region_of(fg, box)
+    if region is None:
+        return out
+    x0, y0, x1, y1 = region
     sub = fg[y0:y1, x0:x1]
     if not sub.any():
         return out

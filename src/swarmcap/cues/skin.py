@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from swarmcap.body import SEG, BodyShape, cuboid_corners
 from swarmcap.camera import Camera
-from swarmcap.cues.masks import bbox
+from swarmcap.cues.masks import region_of
 
 BINS = 16
 _SCALE = 256.0 / 1.0   # chromaticity [0, 1] → 8-bit code used for binning
@@ -199,15 +199,11 @@ class SkinModel:
         box : (x0, y0, x1, y1), optional
             Only this region is evaluated (the foreground's bounding box).
         """
-        H, W = fg.shape
-        out = np.zeros((H, W), bool)
-        if box is None:
-            box = bbox(fg)
-            if box is None:
-                return out
-        x0, y0, x1, y1 = box
-        if x1 <= x0 or y1 <= y0:
+        out = np.zeros(fg.shape, bool)
+        region = region_of(fg, box)
+        if region is None:
             return out
+        x0, y0, x1, y1 = region
         p = self.probability(image[y0:y1, x0:x1])
         m = ((p >= self.threshold) & fg[y0:y1, x0:x1]).view(np.uint8)
         if self.clean_px > 1:

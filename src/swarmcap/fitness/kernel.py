@@ -317,6 +317,34 @@ def convex_hull_into(px: FloatArray, py: FloatArray, n: int, order: IntArray, hx
     return m - 1  # last point repeats the first
 
 
+@njit(cache=True, inline="always")
+def _pixel_span(lo: float, hi: float, n: int) -> tuple[int, int]:
+    """Pixel centres ``ceil(lo) … floor(hi)`` clipped to ``0 … n − 1`` (empty when a > b)."""
+    a = np.int64(np.ceil(lo))
+    b = np.int64(np.floor(hi))
+    if a < 0:
+        a = 0
+    if b > n - 1:
+        b = n - 1
+    return a, b
+
+
+@njit(cache=True, inline="always")
+def _hull_edge(hx: FloatArray, hy: FloatArray, i: int, nh: int,
+               step: float) -> tuple[float, float, float, float, int]:
+    """Edge ``i → i + 1`` (cyclic) of a hull: start ``(ax, ay)``, vector ``(dx, dy)`` [px] and
+    its number of f2 samples ``n = max(1, ceil(len / step))``."""
+    j = i + 1 if i + 1 < nh else 0
+    ax = hx[i]
+    ay = hy[i]
+    dx = hx[j] - ax
+    dy = hy[j] - ay
+    n = np.int64(np.ceil(np.sqrt(dx * dx + dy * dy) / step))
+    if n < 1:
+        n = 1
+    return ax, ay, dx, dy, n
+
+
 @njit(cache=True)
 def _sample_edges(hx: FloatArray, hy: FloatArray, nh: int, w: int, h: int,
                   edist: NDArray[np.uint8], stride: int, step: float,
@@ -344,14 +372,7 @@ def _sample_edges(hx: FloatArray, hy: FloatArray, nh: int, w: int, h: int,
         ymax = max(ymax, hy[i])
     if xmin >= 0.0 and ymin >= 0.0 and xmax <= w - 1.0 and ymax <= h - 1.0:
         for i in range(nh):
-            j = i + 1 if i + 1 < nh else 0
-            ax = hx[i]
-            ay = hy[i]
-            dx = hx[j] - ax
-            dy = hy[j] - ay
-            n = np.int64(np.ceil(np.sqrt(dx * dx + dy * dy) / step))
-            if n < 1:
-                n = 1
+            ax, ay, dx, dy, n = _hull_edge(hx, hy, i, nh, step)
             n_tot += n
             sx = dx / n
             sy = dy / n
@@ -369,15 +390,7 @@ def _sample_edges(hx: FloatArray, hy: FloatArray, nh: int, w: int, h: int,
             s_tot += s_odd
         return n_tot, s_tot
     for i in range(nh):
-        j = i + 1 if i + 1 < nh else 0
-        ax = hx[i]
-        ay = hy[i]
-        dx = hx[j] - ax
-        dy = hy[j] - ay
-        L = np.sqrt(dx * dx + dy * dy)
-        n = np.int64(np.ceil(L / step))
-        if n < 1:
-            n = 1
+        ax, ay, dx, dy, n = _hull_edge(hx, hy, i, nh, step)
         n_tot += n
         t0 = 0.0
         t1 = 1.0
@@ -466,12 +479,7 @@ def _raster_hull(hx: FloatArray, hy: FloatArray, nh: int, w: int, h: int, B: Wor
     ymax = hy[ibot]
     if not (ymax > ymin) or xmax < 0.0 or xmin > w - 1.0 or ymax < 0.0 or ymin > h - 1.0:
         return np.int64(EMPTY_LO), np.int64(-1)
-    r0 = np.int64(np.ceil(ymin))
-    r1 = np.int64(np.floor(ymax))
-    if r0 < 0:
-        r0 = 0
-    if r1 > h - 1:
-        r1 = h - 1
+    r0, r1 = _pixel_span(ymin, ymax, h)
     rr0 = np.int64(EMPTY_LO)
     rr1 = np.int64(-1)
     ra = itop
@@ -508,12 +516,7 @@ def _raster_hull(hx: FloatArray, hy: FloatArray, nh: int, w: int, h: int, B: Wor
         xl = hx[la] + (rf - hy[la]) * ls
         if xr < 0.0 or xl > wlast:
             continue
-        x0 = np.int64(np.ceil(xl))
-        x1 = np.int64(np.floor(xr))
-        if x0 < 0:
-            x0 = 0
-        if x1 > w - 1:
-            x1 = w - 1
+        x0, x1 = _pixel_span(xl, xr, w)
         if x0 > x1:
             continue
         if r < rr0:

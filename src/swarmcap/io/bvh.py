@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
+from swarmcap.io.text import read_text_lenient
 from swarmcap.rotations import axis_rotation
 
 FloatArray = NDArray[np.float64]
@@ -107,13 +108,7 @@ def read_bvh(path: str | os.PathLike[str]) -> BvhData:
         number of values, non-finite numbers, fewer rows than ``Frames:`` says.
     """
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read BVH file ({exc.strerror or exc})") from None
-    if b"\x00" in raw:
-        raise InputError(f"{p}: not a BVH text file (holds NUL bytes)")
-    lines = raw.decode("utf-8", errors="replace").splitlines()
+    lines = read_text_lenient(p, "BVH").splitlines()
     names: list[str] = []
     parents: list[int] = []
     offsets: list[list[float]] = []

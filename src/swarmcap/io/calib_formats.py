@@ -46,6 +46,7 @@ from swarmcap.io.calibration import (
     register_reader,
     scale_rig_translation,
 )
+from swarmcap.io.text import read_text
 
 __all__ = [
     "BOUGUET_DEFAULT_SIZE",
@@ -99,12 +100,7 @@ def _cv_message(exc: BaseException) -> str:
 def _open_fs(path: Path) -> Any:
     import cv2
 
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CalibrationError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise CalibrationError(f"{path}: not a text file: {_one_line(str(exc))}") from None
+    text = read_text(path, "calibration file", error=CalibrationError)
     if not text.strip():
         raise CalibrationError(f"{path}: empty file")
     if "\x00" in text:
@@ -529,13 +525,8 @@ def read_bouguet(path: str | os.PathLike[str], *, size: Sequence[int] | None = N
     """
     path = Path(path)
     name = name or path.stem
-    try:
-        tokens = path.read_text(encoding="ascii").split()
-    except OSError as exc:
-        raise CalibrationError(f"{path}: camera {name!r}: cannot read "
-                               f"({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise CalibrationError(f"{path}: camera {name!r}: not a text file of numbers") from exc
+    tokens = read_text(path, f"camera {name!r}", encoding="ascii",
+                       error=CalibrationError).split()
     n_expected = sum(n for _, n in _BOUGUET_FIELDS)
     if len(tokens) != n_expected:
         raise _err(path, name, "values", f"expected {n_expected} numbers "

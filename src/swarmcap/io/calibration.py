@@ -22,7 +22,6 @@ import inspect
 import math
 import os
 import tempfile
-import tomllib
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -32,6 +31,7 @@ import numpy as np
 import tomli_w
 
 from swarmcap.camera import CalibrationError, Camera, Rig, rodrigues_to_matrix
+from swarmcap.io.text import parse_toml
 
 
 class CalibrationWarning(UserWarning):
@@ -91,19 +91,7 @@ def read_toml(path: str | os.PathLike[str], *, units: str = "auto", **_: Any) ->
         :func:`length_scale`.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise CalibrationError(f"{path}: cannot read calibration file "
-                               f"({exc.strerror or exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CalibrationError(f"{path}: not valid TOML: {exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise CalibrationError(f"{path}: not a text file: {_one_line(exc)}") from None
-    except ValueError as exc:  # e.g. an integer of more than 4300 digits
-        raise CalibrationError(f"{path}: not valid TOML: {_one_line(exc)}") from None
-    except RecursionError:
-        raise CalibrationError(f"{path}: not valid TOML: nested too deeply") from None
+    data = parse_toml(path, "calibration file", CalibrationError)
     cams = []
     for key, tbl in data.items():
         if key == "metadata" or not isinstance(tbl, dict):

@@ -25,7 +25,6 @@ import csv
 import io
 import math
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -42,6 +41,7 @@ from swarmcap.errors import InputError
 from swarmcap.io.calibration import atomic_write_bytes
 from swarmcap.io.images import FrameSource, ImageSequence, VideoFile, frame_name, read_image
 from swarmcap.io.poses import read_poses_csv
+from swarmcap.io.text import parse_toml
 
 if TYPE_CHECKING:
     from swarmcap.io.markers import MarkerData
@@ -209,18 +209,7 @@ def _did_you_mean(key: str, known: Any) -> str:
 
 def _load_toml(p: Path, what: str) -> dict[str, Any]:
     """Parse a TOML file; every failure (unreadable, not UTF-8, bad syntax) is an InputError."""
-    try:
-        text = p.read_bytes().decode("utf-8")
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read {what} ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML: not UTF-8 text (byte {exc.start})") from None
-    try:
-        return tomllib.loads(text)
-    except ValueError as exc:  # TOMLDecodeError, or an integer of more than 4300 digits
-        raise InputError(f"{p}: not valid TOML: {' '.join(str(exc).split())[:300]}") from None
-    except RecursionError:
-        raise InputError(f"{p}: not valid TOML: nested too deeply") from None
+    return parse_toml(p, what)
 
 
 _INITIAL_POSE_TOLERANCE = 1e-6

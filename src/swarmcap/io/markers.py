@@ -47,6 +47,7 @@ from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
 from swarmcap.io.calibration import atomic_write_bytes
+from swarmcap.io.text import read_text_lenient
 
 FloatArray = NDArray[np.float64]
 
@@ -154,17 +155,6 @@ def _float_cell(cell: str, where: str) -> float:
     return v
 
 
-def _read_text_file(p: Path, what: str) -> str:
-    """The text of ``p`` (UTF-8, undecodable bytes replaced); InputError if unreadable."""
-    try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read {what} file ({exc.strerror or exc})") from None
-    if b"\x00" in data:
-        raise InputError(f"{p}: not a {what} text file (holds NUL bytes)")
-    return data.decode("utf-8", errors="replace")
-
-
 def read_trc(path: str | os.PathLike[str]) -> MarkerData:
     """Read an OpenSim / Pose2Sim TRC file.
 
@@ -191,7 +181,7 @@ def read_trc(path: str | os.PathLike[str]) -> MarkerData:
         rows than ``NumFrames`` promises (truncated file); the message names the file and line.
     """
     p = Path(path)
-    lines = _read_text_file(p, "TRC").splitlines()
+    lines = read_text_lenient(p, "TRC").splitlines()
     if not lines or not lines[0].lstrip("\ufeff").startswith("PathFileType"):
         raise InputError(f"{p}: line 1: not a TRC file (expected 'PathFileType ...')")
     if len(lines) < 5:

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
+from swarmcap.io.text import read_text
 
 BODY25B: dict[str, int] = {
     "Nose": 0, "LShoulder": 5, "RShoulder": 6, "LElbow": 7, "RElbow": 8, "LWrist": 9,
@@ -33,12 +34,7 @@ def read_openpose_json(path: str | Path, n_keypoints: int = 25
         The file is missing, not JSON, or a person's keypoint list has the wrong length.
     """
     p = Path(path)
-    try:
-        text = p.read_bytes().decode("utf-8-sig")
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{p}: not a UTF-8 text file (byte {exc.start})") from None
+    text = read_text(p, "OpenPose JSON", encoding="utf-8-sig")
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:

@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 
 from swarmcap.camera import Camera
 from swarmcap.errors import InputError
+from swarmcap.io.text import read_text
 from swarmcap.rotations import axis_rotation, homogeneous
 
 FloatArray = NDArray[np.float64]
@@ -118,13 +119,7 @@ def read_poses(path: str | os.PathLike[str]) -> FloatArray:
 
 def _read_numbers(path: str | os.PathLike[str], n: int | None, what: str) -> FloatArray:
     p = Path(path)
-    try:
-        text = p.read_bytes().decode("ascii")
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read the {what} file ({exc})") from exc
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{p}: {what} file: not a text file of numbers (byte {exc.start})"
-                         ) from None
+    text = read_text(p, f"the {what} file", encoding="ascii")
     try:
         v = np.array([float(t) for t in text.split()], np.float64)
     except ValueError as exc:

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from swarmcap.body import DOF_NAMES, N_DOF
 from swarmcap.errors import InputError
+from swarmcap.io.text import read_text
 
 EXTRA_PREFIX = "extra_"
 
@@ -84,12 +85,7 @@ def read_poses_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.int64],
         Unreadable file, missing columns, a cell that is not a number (line given).
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read poses ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{p}: cannot read poses: not UTF-8 text (byte {exc.start})") from None
+    text = read_text(p, "poses", encoding="utf-8-sig")
     try:
         rows = list(csv.reader(io.StringIO(text)))
     except csv.Error as exc:

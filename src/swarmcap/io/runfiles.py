@@ -11,12 +11,12 @@ from __future__ import annotations
 import json
 import math
 import os
-import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeAlias
 
 from swarmcap.errors import InputError
+from swarmcap.io.text import parse_toml, read_text
 
 TomlValue: TypeAlias = ("str | int | float | bool | None | Sequence[TomlValue] "
                         "| Mapping[str, TomlValue]")
@@ -29,31 +29,17 @@ TomlTable: TypeAlias = Mapping[str, TomlValue]
 
 def read_toml_file(path: str | os.PathLike[str], what: str = "file") -> dict[str, Any]:
     """Parse a TOML file → dict; InputError naming ``path`` when it is missing or corrupt."""
-    p = Path(path)
-    try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{p}: {what} not found") from None
-    except IsADirectoryError:
-        raise InputError(f"{p}: is a folder, expected a {what}") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, ValueError,
-            RecursionError) as exc:  # ValueError: integers of more than 4300 digits
-        msg = " ".join(str(exc).split())[:160] or type(exc).__name__
-        raise InputError(f"{p}: corrupt or unreadable {what} ({msg})") from None
+    return parse_toml(path, what)
 
 
 def read_json_file(path: str | os.PathLike[str], what: str = "file") -> Any:
     """Parse a JSON file; InputError naming ``path`` when it is missing or corrupt."""
-    p = Path(path)
+    text = read_text(path, what)
     try:
-        return json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{p}: {what} not found") from None
-    except IsADirectoryError:
-        raise InputError(f"{p}: is a folder, expected a {what}") from None
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        return json.loads(text)
+    except (ValueError, RecursionError) as exc:
         msg = " ".join(str(exc).split())[:160] or type(exc).__name__
-        raise InputError(f"{p}: corrupt or unreadable {what} ({msg})") from None
+        raise InputError(f"{Path(path)}: corrupt {what} ({msg})") from None
 
 
 def finite_or_none(obj: Any) -> Any:

@@ -15,8 +15,9 @@ Adding a fourth optimiser: write a class with these four methods, add it to
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -106,7 +107,10 @@ def _final(objective: Objective, pose: FloatArray) -> float:
 
 
 class _Stateless:
-    """Base of the optimisers that carry nothing between frames."""
+    """Base of the optimisers that carry nothing between frames (GLPSO and PSO)."""
+
+    def __init__(self, spec: OptimiserSpec, sigma: FloatArray) -> None:
+        self.spec, self.sigma = spec, sigma
 
     def begin(self, pose: FloatArray, rng: np.random.Generator) -> None:
         return None
@@ -117,35 +121,39 @@ class _Stateless:
     def restore(self, state: APFState | None) -> None:
         return None
 
+    frame_function: Callable[..., tuple[FloatArray, dict[str, Any]]]
+    """``glpso_frame`` or ``pso_frame``: (objective, prev, prev2, swarm, iterations, sigma,
+    rng, config) → (estimate, info)."""
 
-class GLPSOFrame(_Stateless):
-    """Global-local PSO (paper §2.3): :func:`~swarmcap.optim.glpso.glpso_frame`."""
-
-    def __init__(self, spec: OptimiserSpec, sigma: FloatArray) -> None:
-        self.spec, self.sigma = spec, sigma
+    def swarm(self) -> tuple[int, int, int] | int:
+        """The swarm size argument of :attr:`frame_function`."""
+        raise NotImplementedError
 
     def step(self, objective: Objective, prev: FloatArray, prev2: FloatArray | None,
              rng: np.random.Generator) -> FrameResult:
         s = self.spec
-        est, info = glpso_frame(objective, prev, prev2, s.budgets, s.iterations, self.sigma,
-                                rng, s.glpso)
+        est, info = type(self).frame_function(objective, prev, prev2, self.swarm(),
+                                              s.iterations, self.sigma, rng, s.glpso)
         return FrameResult(est, {k: float(v) for k, v in info["fitness"].items()},
                            bool(info.get("valid", True)))
+
+
+class GLPSOFrame(_Stateless):
+    """Global-local PSO (paper §2.3): :func:`~swarmcap.optim.glpso.glpso_frame`."""
+
+    frame_function = staticmethod(glpso_frame)
+
+    def swarm(self) -> tuple[int, int, int]:
+        return self.spec.budgets
 
 
 class PSOFrame(_Stateless):
     """The paper's plain PSO baseline: :func:`~swarmcap.optim.glpso.pso_frame`."""
 
-    def __init__(self, spec: OptimiserSpec, sigma: FloatArray) -> None:
-        self.spec, self.sigma = spec, sigma
+    frame_function = staticmethod(pso_frame)
 
-    def step(self, objective: Objective, prev: FloatArray, prev2: FloatArray | None,
-             rng: np.random.Generator) -> FrameResult:
-        s = self.spec
-        est, info = pso_frame(objective, prev, prev2, s.particles, s.iterations, self.sigma,
-                              rng, s.glpso)
-        return FrameResult(est, {k: float(v) for k, v in info["fitness"].items()},
-                           bool(info.get("valid", True)))
+    def swarm(self) -> int:
+        return self.spec.particles
 
 
 class APFFrame:

@@ -46,7 +46,7 @@ capsule as a union of spheres searched numerically) is what tests hold the kerne
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import cv2
@@ -692,6 +692,19 @@ def _darken(img: NDArray[np.uint8], shadow: NDArray[np.bool_], mask: NDArray[np.
 
 
 # --------------------------------------------------------------------------- reference
+def _ternary_min(f: Callable[[FloatArray], FloatArray], lo: FloatArray, hi: FloatArray,
+                 iterations: int) -> tuple[FloatArray, FloatArray]:
+    """Brackets ``[lo, hi]`` (P,) shrunk by ternary search towards the minimum of the convex
+    functions ``f`` (evaluated for all P at once)."""
+    for _ in range(iterations):
+        m1 = lo + (hi - lo) / 3
+        m2 = hi - (hi - lo) / 3
+        left = f(m1) < f(m2)
+        hi = np.where(left, m2, hi)
+        lo = np.where(left, lo, m1)
+    return lo, hi
+
+
 def _ref_cone_t(o: FloatArray, d: FloatArray, a: FloatArray, b: FloatArray, ra: float,
                 rb: float) -> FloatArray:
     """Entry distance (P,) of unit rays ``o, d`` (P, 3) into the hull of two spheres.
@@ -718,13 +731,7 @@ def _ref_cone_t(o: FloatArray, d: FloatArray, a: FloatArray, b: FloatArray, ra: 
         h = r * r - (np.einsum("pk,pk->p", oc, oc) - tau * tau)
         return np.where(h >= 0.0, tau - np.sqrt(np.maximum(h, 0.0)), np.inf)
 
-    lo, hi = np.zeros(P), np.ones(P)
-    for _ in range(80):
-        m1 = lo + (hi - lo) / 3
-        m2 = hi - (hi - lo) / 3
-        left = gap(m1) < gap(m2)
-        hi = np.where(left, m2, hi)
-        lo = np.where(left, lo, m1)
+    lo, hi = _ternary_min(gap, np.zeros(P), np.ones(P), 80)
     hit = ((gap(0.5 * (lo + hi)) <= 0.0) | (gap(np.zeros(P)) <= 0.0)
            | (gap(np.ones(P)) <= 0.0))
     grid = np.linspace(0.0, 1.0, 257)
@@ -732,12 +739,7 @@ def _ref_cone_t(o: FloatArray, d: FloatArray, a: FloatArray, b: FloatArray, ra: 
     k = np.argmin(vals, axis=1)
     lo = grid[np.maximum(k - 1, 0)]
     hi = grid[np.minimum(k + 1, len(grid) - 1)]
-    for _ in range(60):
-        m1 = lo + (hi - lo) / 3
-        m2 = hi - (hi - lo) / 3
-        left = entry(m1) < entry(m2)
-        hi = np.where(left, m2, hi)
-        lo = np.where(left, lo, m1)
+    lo, hi = _ternary_min(entry, lo, hi, 60)
     t = np.minimum(entry(0.5 * (lo + hi)), vals.min(axis=1))
     return np.where(hit & np.isfinite(t), t, np.inf)
 
