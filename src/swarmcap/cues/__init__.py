@@ -27,8 +27,8 @@ from swarmcap.cues.edges import edge_distance
 from swarmcap.cues.extractor import CueConfig, CueExtractor, CueWarning, FrameCues
 from swarmcap.cues.masks import REFERENCE_ROWS, px_at_rows
 from swarmcap.cues.parts import PART_COLOURS, label_parts, leg_mask
-from swarmcap.cues.protocols import CaptureLike
 from swarmcap.cues.skin import SkinModel, default_skin_model
+from swarmcap.io.protocols import CaptureLike
 
 __all__ = [
     "METHODS",

@@ -62,7 +62,6 @@ from swarmcap.cues.edges import CAP, dilate_disk, edge_distance
 from swarmcap.cues.floor import FloorMaps, confirm_floor_shadows
 from swarmcap.cues.masks import bbox, px_at_rows
 from swarmcap.cues.parts import below_knees, label_parts, leg_mask
-from swarmcap.cues.protocols import CaptureLike, GivenForeground
 from swarmcap.cues.skin import (
     SKIN_REGION_SEGMENTS,
     SkinModel,
@@ -72,6 +71,7 @@ from swarmcap.cues.skin import (
     skin_samples_from_pose,
 )
 from swarmcap.errors import InputError
+from swarmcap.io.protocols import CaptureLike, GivenForeground
 
 _T = TypeVar("_T")
 _R = TypeVar("_R")

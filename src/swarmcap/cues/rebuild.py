@@ -32,8 +32,8 @@ from numpy.typing import NDArray
 from swarmcap.body import SEG, SEGMENTS, BodyShape
 from swarmcap.camera import Camera
 from swarmcap.cues.background import median_background
-from swarmcap.cues.protocols import CaptureLike
 from swarmcap.cues.skin import segment_masks
+from swarmcap.io.protocols import CaptureLike
 
 U8 = NDArray[np.uint8]
 

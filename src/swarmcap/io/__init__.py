@@ -9,10 +9,13 @@ Submodules (imported on use; some pull in OpenCV or numba):
 - ``frames``, ``images``: frame ranges, video and image sequences;
 - ``markers``, ``bvh``, ``openpose``: C3D/TRC markers, BVH motions, OpenPose keypoints;
 - ``poses``, ``exports``, ``runfiles``, ``outdir``: run outputs and output folders;
-- ``parsec``, ``parsec_capture``: the PARSEC bodytrack data set.
+- ``parsec``, ``parsec_capture``: the PARSEC bodytrack data set;
+- ``text``: reading a field file with one message rule; ``protocols``: what the pipeline
+  reads from a capture (``CaptureLike``).
 """
 
 __all__ = [
     "bvh", "calib_formats", "calibration", "capture", "exports", "frames", "images", "layouts",
-    "markers", "openpose", "outdir", "parsec", "parsec_capture", "poses", "runfiles", "scaled",
+    "markers", "openpose", "outdir", "parsec", "parsec_capture", "poses", "protocols",
+    "runfiles", "scaled", "text",
 ]

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.body import BodyShape
-from swarmcap.cues.protocols import CaptureLike
+from swarmcap.io.protocols import CaptureLike
 
 
 class CaptureInfoLike(Protocol):
@@ -33,7 +33,7 @@ class TrackCapture(CaptureLike, Protocol):
     """A capture as :func:`swarmcap.track.track` reads it (:class:`swarmcap.io.capture.Capture`,
     :class:`swarmcap.io.scaled.ScaledCapture`, :class:`swarmcap.cues.rebuild.PlateCapture`,
     :class:`swarmcap.io.parsec_capture.ParsecCapture`): the cue extractor's
-    :class:`~swarmcap.cues.protocols.CaptureLike` (rig, frames, plates) and the subject."""
+    :class:`~swarmcap.io.protocols.CaptureLike` (rig, frames, plates) and the subject."""
 
     @property
     def root(self) -> Path: ...

@@ -1,4 +1,5 @@
-"""What the cue stages read from a capture: :class:`CaptureLike` (a structural type).
+"""What the pipeline reads from a capture: :class:`CaptureLike` (a structural type; the tracker
+extends it as :class:`swarmcap.track.protocols.TrackCapture`).
 
 :class:`swarmcap.io.capture.Capture`, :class:`swarmcap.io.parsec_capture.ParsecCapture` and
 the wrappers of :mod:`swarmcap.cues.rebuild` all satisfy it.  Optional members are looked up
