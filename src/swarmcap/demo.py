@@ -12,18 +12,22 @@ from typing import Any
 from swarmcap.errors import InputError
 
 
-def run_demo(out: Path, *, frames: int = 48, particles: int = 300, iterations: int = 20,
-             size: str = "960x540", seed: int = 0, progress: bool = True,
-             force: bool = False) -> dict[str, Any]:
+def run_demo(out: Path, *, frames: int = 48, particles: int | None = None,
+             iterations: int | None = None, size: str = "960x540", seed: int = 0,
+             progress: bool = True, force: bool = False) -> dict[str, Any]:
     """Synthesise → cues → GLPSO → evaluation → HTML report, under ``out``.
+
+    ``particles`` and ``iterations`` default to the tracker's own defaults
+    (:class:`swarmcap.track.TrackerConfig`: the paper's 300 × 20).
 
     ``out`` must be new or empty, unless ``force`` (then an earlier demo there is replaced).
 
     Returns
     -------
     dict
-        ``capture``, ``run``, ``report`` paths, ``evaluation`` (see
-        :func:`swarmcap.evaluate.run_eval.evaluate_run`) and ``timing`` [s].
+        ``capture``, ``run``, ``report`` paths, ``tracker`` (the TrackerConfig that ran),
+        ``evaluation`` (see :func:`swarmcap.evaluate.run_eval.evaluate_run`) and ``timing``
+        [s].
     """
     from swarmcap.evaluate.run_eval import evaluate_run
     from swarmcap.io.capture import open_capture
@@ -38,8 +42,8 @@ def run_demo(out: Path, *, frames: int = 48, particles: int = 300, iterations: i
     if not 2 <= frames <= 10_000:
         raise InputError(f"--frames must be 2..10000, got {frames}")
     wh = parse_size(size)
-    cfg = TrackerConfig(method="glpso", particles=particles, iterations=iterations, seed=seed,
-                        overlay_every=max(1, frames // 6))
+    cfg = TrackerConfig(method="glpso", seed=seed, overlay_every=max(1, frames // 6))
+    cfg = cfg.with_options(particles=particles, iterations=iterations)
     out = prepare_folder(out, force=force, ours=("capture", "run"), kind="demo folder")
     cap_dir, run_dir = out / "capture", out / "run"
     timing: dict[str, float] = {}
@@ -61,4 +65,4 @@ def run_demo(out: Path, *, frames: int = 48, particles: int = 300, iterations: i
     ev = evaluate_run(run_dir)
     report = write_run_report(run_dir)
     return {"capture": cap_dir, "run": run_dir, "report": report, "evaluation": ev,
-            "timing": timing}
+            "tracker": cfg, "timing": timing}

@@ -246,8 +246,10 @@ def register(app: typer.Typer) -> None:
     def demo_cmd(
         out: Path = typer.Option(Path("swarmcap-demo"), help="Folder for the capture and run."),
         frames: int = typer.Option(48, help="Frames of procedural walking (24 fps)."),
-        particles: int = typer.Option(300, help="GLPSO particles (paper split)."),
-        iterations: int = typer.Option(20, help="Iterations per stage."),
+        particles: int | None = typer.Option(None, help="GLPSO particles (paper split; "
+                                             "default the tracker's, 300)."),
+        iterations: int | None = typer.Option(None, help="Iterations per stage (default the "
+                                              "tracker's, 20)."),
         size: str = typer.Option("960x540", help="Image size WxH."),
         seed: int = typer.Option(0, help="Random seed (>= 0)."),
         force: bool = typer.Option(False, help="Replace an earlier demo in --out."),
@@ -257,6 +259,7 @@ def register(app: typer.Typer) -> None:
 
         res = run_demo(out, frames=frames, particles=particles, iterations=iterations,
                        size=size, seed=seed, force=force)
-        _print_errors(res["evaluation"], f"demo: GLPSO {particles}×{iterations} vs truth")
+        tr = res["tracker"]
+        _print_errors(res["evaluation"], f"demo: GLPSO {tr.particles}×{tr.iterations} vs truth")
         typer.echo(f"report: {res['report']}")
         typer.echo(json.dumps(res["timing"], indent=None))

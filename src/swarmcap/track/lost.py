@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.body import BodyShape
+from swarmcap.body.skeleton import PELVIS_XY
 from swarmcap.camera import Rig
 from swarmcap.optim.pso import Objective
 
@@ -61,7 +62,7 @@ def is_lost(pose: FloatArray, fitness: float, recent: Sequence[float], rig: Rig,
         if med > 0 and (not np.isfinite(fitness) or fitness < COLLAPSE * med):
             return "collapse"
     if soles_height(pose, shape) > floor_z + FLOAT_M and silhouettes_reach_floor(
-            rig, cues, (float(pose[0]), float(pose[1])), floor_z):
+            rig, cues, (float(pose[PELVIS_XY][0]), float(pose[PELVIS_XY][1])), floor_z):
         return "floating"
     return ""
 
