@@ -51,13 +51,14 @@ def _root(
 
 
 def _register() -> None:
-    from swarmcap.commands import calib, cues, ik, synth, track
+    from swarmcap.commands import calib, cues, experiment, ik, synth, track
 
     app.add_typer(calib.app, name="calib")
     synth.register(app)
     ik.register(app)
     cues.register(app)
     track.register(app)
+    experiment.register(app)
     escape_help(app)
 
 
@@ -188,7 +189,10 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:  # not the main thread (e.g. called from a worker): leave signals alone
         old_term = None
     try:
-        rv = app(args=argv, prog_name="swarmcap", standalone_mode=False)
+        from swarmcap.commands.experiment import spread_multi_values
+
+        args = spread_multi_values(sys.argv[1:] if argv is None else list(argv))
+        rv = app(args=args, prog_name="swarmcap", standalone_mode=False)
     except typer.Exit as exc:
         return int(exc.exit_code or 0)
     except SystemExit as exc:

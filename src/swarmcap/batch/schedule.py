@@ -1,0 +1,109 @@
+"""Run independent tasks in-process or on Dask ``distributed`` (no scheduler of our own).
+
+Schedulers (the ``--scheduler`` option of ``swarmcap experiment paper`` and ``swarmcap batch``):
+
+``local``
+    The tasks run in this process, one after another.
+``dask-local:N``
+    A ``distributed.LocalCluster`` of N worker processes with one thread each, started for the
+    call and closed after it.
+anything else
+    The address of a running Dask scheduler (``tcp://host:8786``; e.g. a dask-jobqueue
+    ``SLURMCluster``'s ``scheduler_address``); its workers must import swarmcap and see the
+    same capture and output paths.
+
+Tasks are submitted with ``retries`` and ``pure=False``: a worker that dies loses only the task
+it ran, which the scheduler runs again elsewhere; a task must therefore be idempotent (write
+its result atomically, last).  Each task sets its own numba threads, so results do not depend
+on where it ran.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+from swarmcap.errors import InputError
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+__all__ = ["check_scheduler", "run_tasks"]
+
+
+def check_scheduler(scheduler: str) -> str:
+    """Validate a ``--scheduler`` value (before any work); returns it stripped."""
+    s = scheduler.strip()
+    if s.startswith("dask-local"):
+        _, _, n = s.partition(":")
+        if not n.isdigit() or int(n) < 1:
+            raise InputError(f"--scheduler {scheduler!r}: expected dask-local:N with N >= 1 "
+                             "worker processes, e.g. dask-local:2")
+    elif not s:
+        raise InputError("--scheduler: expected local, dask-local:N or a scheduler address")
+    return s
+
+
+def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], scheduler: Any = "local", *,
+              on_result: Callable[[R], None] | None = None, retries: int = 2) -> list[R]:
+    """``[fn(t) for t in tasks]``, run where ``scheduler`` says; results in task order.
+
+    Parameters
+    ----------
+    fn : callable
+        A module-level function (pickled to the workers).
+    tasks : sequence
+        One argument per task (picklable).
+    scheduler : str or distributed.Client
+        ``local``, ``dask-local:N``, a scheduler address, or a Client already connected.
+    on_result : callable, optional
+        Called in this process with each result as it arrives (any order).
+    retries : int
+        Times a failed task (its worker died, or it raised) is run again.
+    """
+    if not tasks:
+        return []
+    if not isinstance(scheduler, str):
+        return _on_client(scheduler, fn, tasks, on_result, retries)
+    s = check_scheduler(scheduler)
+    if s == "local":
+        out = []
+        for t in tasks:
+            r = fn(t)
+            if on_result is not None:
+                on_result(r)
+            out.append(r)
+        return out
+    from distributed import Client, LocalCluster
+
+    if s.startswith("dask-local"):
+        n = int(s.partition(":")[2])
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                          dashboard_address=None) as cluster, Client(cluster) as client:
+            return _on_client(client, fn, tasks, on_result, retries)
+    try:
+        client = Client(s, timeout=30)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InputError(f"--scheduler {s}: cannot reach a Dask scheduler there ({exc})") \
+            from None
+    with client:
+        return _on_client(client, fn, tasks, on_result, retries)
+
+
+def _on_client(client: Any, fn: Callable[[T], R], tasks: Sequence[T],
+               on_result: Callable[[R], None] | None, retries: int) -> list[R]:
+    from distributed import as_completed
+
+    futures = [client.submit(fn, t, retries=retries, pure=False) for t in tasks]
+    index = {f.key: i for i, f in enumerate(futures)}
+    out: list[Any] = [None] * len(futures)
+    try:
+        for fut in as_completed(futures):
+            r = fut.result()
+            out[index[fut.key]] = r
+            if on_result is not None:
+                on_result(r)
+    finally:
+        for f in futures:
+            f.cancel()
+    return out
