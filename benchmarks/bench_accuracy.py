@@ -14,8 +14,12 @@ sigma_mm: {mean, sd}, ...}``, and the same for ``holdout[holdout_S]``: 48-frame 
 of the subjects of seeds ``--holdout-seeds`` (other clothes, skin, room and gait), GLPSO and PSO
 300×20, one seed — a check that defaults chosen on the two captures carry over.
 
+The grid runs through :mod:`swarmcap.evaluate.experiment` (the code of ``swarmcap experiment
+paper``), whose tables land in ``WORK/experiment/tables``; a rerun with the same ``--work``
+computes only the runs not finished.
+
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/bench_accuracy.py [--quick] --out FILE.json``
-(``--jobs 2`` runs two tracks at once with one numba thread each).
+(``--jobs 2`` runs two tracks at once with one numba thread each, on a Dask LocalCluster).
 """
 
 from __future__ import annotations
@@ -24,7 +28,6 @@ import argparse
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -33,34 +36,6 @@ from _common import QUALISYS, machine, make_capture, write_json  # noqa: E402
 
 BUDGETS = [(100, 10), (200, 10), (300, 10), (100, 20), (200, 20), (300, 20)]
 METHODS = ["pso", "glpso"]
-
-
-def _one(job: tuple[str, str, str, int, int, int, str, int]) -> dict[str, Any]:
-    cap_dir, name, method, n, it, seed, work, threads = job
-    import numba
-
-    from swarmcap.evaluate.run_eval import evaluate_run
-    from swarmcap.io.capture import open_capture
-    from swarmcap.track import TrackerConfig, track
-
-    numba.set_num_threads(threads)
-    cap = open_capture(cap_dir)
-    cfg = TrackerConfig(method=method, particles=n, iterations=it, seed=seed, overlay_every=0,
-                        checkpoint_every=1000, threads=threads)
-    out = Path(work) / "runs" / f"{name}-{method}-{n}x{it}-s{seed}"
-    t0 = time.perf_counter()
-    res = track(cap, cfg, out, progress=False)
-    dt = time.perf_counter() - t0
-    ev = evaluate_run(out, plots=False)
-    pm = ev["per_marker"]
-    return {"capture": name, "label": f"{method}-{n}x{it}", "seed": seed,
-            "mean_error_mm": ev["mean_error_mm"], "sigma_mm": ev["sigma_mm"],
-            "rms_mm": ev["rms_mm"], "leg_swaps": ev.get("leg_swaps", {}).get("swaps"),
-            "frames_over_150mm": ev["frames_over_150mm"],
-            "max_frame_mean_mm": ev["max_frame_mean_mm"],
-            "RKNE": pm.get("RKNE"), "RTIB": pm.get("RTIB"),
-            "groups": {g: v["mean_error_mm"] for g, v in ev["groups"].items()},
-            "s_per_frame": res.timing["s_per_frame"], "wall_s": dt}
 
 
 def main() -> None:
@@ -76,7 +51,7 @@ def main() -> None:
     ap.add_argument("--holdout-seeds", type=int, nargs="*", default=[7, 8, 9],
                     help="extra 48-frame walks of other subjects, GLPSO and PSO 300×20, seed 0")
     ap.add_argument("--resume", action="store_true",
-                    help="keep the runs already in --out (same frames) and run only the rest")
+                    help="(kept for old scripts) finished runs in --work are always reused")
     args = ap.parse_args()
     from swarmcap.evaluate.metrics import aggregate
 
@@ -95,31 +70,23 @@ def main() -> None:
                                             (960, 540), 202, fps=60.0)
         else:
             print(f"skipping the qualisys capture: {QUALISYS} not found", flush=True)
-    # seed-major order: every finished seed is a complete comparison of all settings
+    # the grid is swarmcap.evaluate.experiment's (seed-major: every finished seed is a complete
+    # comparison); its runs live in WORK/experiment and a rerun with the same --work resumes
+    from swarmcap.evaluate.experiment import grid, run_experiment
+
     jobs_threads = 1 if args.jobs > 1 else 2
-    jobs = [(str(p), name, m, n, it, s, str(work), jobs_threads)
-            for s in range(seeds) for name, p in caps.items() for (n, it) in budgets
-            for m in METHODS]
+    exp = work / "experiment"
+    specs = grid(list(caps.values()), exp, seeds=seeds, particles=[], iterations=[],
+                 budgets=budgets, threads=[jobs_threads])
     # hold-out subjects (clothes, skin, room and gait from other seeds; straight walk): a check
     # that the defaults, chosen on the two captures above, carry over; reported apart
-    for hs in args.holdout_seeds:
-        hp = make_capture(work / f"holdout_{hs}", "gait", 48, (960, 540), hs)
-        jobs += [(str(hp), f"holdout_{hs}", m, 300, 20, 0, str(work), jobs_threads)
-                 for m in METHODS]
+    holdouts = [make_capture(work / f"holdout_{hs}", "gait", 48, (960, 540), hs)
+                for hs in args.holdout_seeds]
+    if holdouts:
+        specs += grid(holdouts, exp, seeds=1, particles=[], iterations=[],
+                      budgets=[(300, 20)], threads=[jobs_threads])
     rows: list[dict[str, Any]] = []
     elapsed_before = 0.0
-    if args.resume and args.out.exists():
-        import json
-
-        old = json.loads(args.out.read_text())
-        if old.get("frames") != frames:
-            raise SystemExit(f"{args.out}: made with {old.get('frames')} frames, not {frames}")
-        rows = [r for sec in ("results", "holdout") for cap_res in old.get(sec, {}).values()
-                for v in cap_res.values() for r in v["per_seed"]]
-        elapsed_before = float(old.get("elapsed_s", 0.0))
-        done = {(r["capture"], r["label"], r["seed"]) for r in rows}
-        jobs = [j for j in jobs if (j[1], f"{j[2]}-{j[3]}x{j[4]}", j[5]) not in done]
-        print(f"resuming: {len(rows)} runs kept from {args.out}, {len(jobs)} to go", flush=True)
     t0 = time.perf_counter()
     doc: dict[str, Any] = {"machine": machine(), "frames": frames, "seeds": seeds,
                            "size": "960x540", "work": str(work)}
@@ -152,21 +119,14 @@ def main() -> None:
         doc["elapsed_s"] = elapsed_before + time.perf_counter() - t0
         write_json(args.out, doc)
 
-    if args.jobs > 1:
-        import multiprocessing as mp
+    def said(r: dict[str, Any]) -> None:
+        print(f"{r['name']} {r['label']} seed {r['seed']}: d̄ {r['mean_error_mm']:.1f}"
+              f" σ̄ {r['sigma_mm']:.1f} mm, swaps {r['leg_swaps']}, "
+              f"{r['s_per_frame']:.2f} s/frame", flush=True)
 
-        # spawn, not fork: the parent has started numba's OpenMP threads while rendering
-        with ProcessPoolExecutor(args.jobs, mp_context=mp.get_context("spawn")) as pool:
-            for r in pool.map(_one, jobs):
-                rows.append(r)
-                print(f"{r['capture']} {r['label']} seed {r['seed']}: d̄ {r['mean_error_mm']:.1f}"
-                      f" σ̄ {r['sigma_mm']:.1f} mm, swaps {r['leg_swaps']}, "
-                      f"{r['s_per_frame']:.2f} s/frame", flush=True)
-                summarise()
-    else:
-        for j in jobs:
-            rows.append(_one(j))
-            summarise()
+    scheduler = f"dask-local:{args.jobs}" if args.jobs > 1 else "local"
+    rows = [{**r, "capture": r["name"]}
+            for r in run_experiment(specs, exp, scheduler, on_result=said)]
     summarise()
     print(f"wrote {args.out} in {time.perf_counter() - t0:.0f} s")
 

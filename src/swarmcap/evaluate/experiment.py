@@ -63,19 +63,23 @@ def run_folder(out: Path, name: str, method: str, particles: int, iterations: in
 def grid(captures: Sequence[Path], out: Path, *, seeds: int, particles: Sequence[int],
          iterations: Sequence[int], methods: Sequence[str] = METHODS,
          frames: tuple[int | None, int | None] = (None, None),
-         threads: Sequence[int] = (1,)) -> list[RunSpec]:
+         threads: Sequence[int] = (1,),
+         budgets: Sequence[tuple[int, int]] | None = None) -> list[RunSpec]:
     """The runs of the grid, seed-major (every finished seed is a full comparison).
 
-    ``threads[0]`` is the thread count of every run; each further count adds one timing run
-    (seed 0) per capture, method and budget for Table 3.
+    The budgets are ``particles × iterations`` (every pair), or the given ``budgets`` pairs
+    ``(particles, iterations)``.  ``threads[0]`` is the thread count of every run; each
+    further count adds one timing run (seed 0) per capture, method and budget for Table 3.
     """
+    pairs_pi = list(budgets) if budgets is not None else [(p, i) for i in iterations
+                                                          for p in particles]
     names = [Path(c).resolve().name for c in captures]
     if len(set(names)) != len(names):
         raise InputError(f"--captures: two captures have the same folder name ({names})")
     for m in methods:
         if m not in METHODS:
             raise InputError(f"--methods: expected pso or glpso, got {m!r}")
-    if seeds < 1 or not particles or not iterations or not threads:
+    if seeds < 1 or not pairs_pi or not threads:
         raise InputError("the grid is empty (--seeds >= 1, --particles, --iterations)")
     for c in captures:
         if not (Path(c) / "truth" / "markers.trc").is_file():
@@ -90,9 +94,9 @@ def grid(captures: Sequence[Path], out: Path, *, seeds: int, particles: Sequence
                        str(run_folder(out.resolve(), name, m, p, i, s, th, main)))
 
     specs = [spec(c, n, m, p, i, s, main) for s in range(seeds) for c, n in pairs
-             for i in iterations for p in particles for m in methods]
+             for p, i in pairs_pi for m in methods]
     specs += [spec(c, n, m, p, i, 0, th) for th in threads[1:] for c, n in pairs
-              for i in iterations for p in particles for m in methods]
+              for p, i in pairs_pi for m in methods]
     return specs
 
 
