@@ -74,8 +74,11 @@ def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], scheduler: Any = "local"
                 on_result(r)
             out.append(r)
         return out
-    from distributed import Client, LocalCluster
-
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise InputError(f"--scheduler {s}: needs Dask distributed (pip install "
+                         "'dask[distributed]'); --scheduler local runs without it") from None
     if s.startswith("dask-local"):
         n = int(s.partition(":")[2])
         with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,

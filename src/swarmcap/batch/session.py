@@ -4,8 +4,9 @@ configuration, on any scheduler of :mod:`swarmcap.batch.schedule`, and a summary
 A trial is a subfolder that :func:`swarmcap.io.layouts.find_layout` reads (a swarmcap capture,
 a Pose2Sim trial, a FreeMoCap recording, an anipose session).  Its run goes to ``OUT/<trial>/``
 and ``OUT/<trial>/batch.json`` (written atomically, last) marks it finished: a rerun of the
-same command skips finished trials.  ``OUT/summary.csv`` and ``summary.md``: trial, frames,
-mean fitness, lost frames, wall time and, for trials with truth, the errors (eq. 2 and 3).
+same command skips finished trials, and an unfinished ``OUT/<trial>/`` is started afresh.
+``OUT/summary.csv`` and ``summary.md``: trial, frames, mean fitness, lost frames, wall time
+and, for trials with truth, the errors (eq. 2 and 3).
 """
 
 from __future__ import annotations
@@ -76,6 +77,10 @@ def run_trial(task: BatchTask) -> dict[str, Any]:
 
     cfg = task.config
     cap = open_capture(task.trial)
+    if out.exists():  # left by a task that died (its worker was lost): start it afresh
+        import shutil
+
+        shutil.rmtree(out)
     t0 = time.perf_counter()
     res = track(cap, cfg, out, progress=False, force=True)
     wall = time.perf_counter() - t0

@@ -119,6 +119,10 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
                                    checkpoint_every=100000)
     cap = open_capture(spec.capture)
     run = folder / "run"
+    if run.exists():  # left by a task that died (its worker was lost): start it afresh
+        import shutil
+
+        shutil.rmtree(run)
     t0 = time.perf_counter()
     res = track(cap, cfg, run, progress=False, force=True)
     wall = time.perf_counter() - t0
