@@ -148,3 +148,20 @@ def test_batch_tracks_every_capture_and_resumes(captures: list[Path], tmp_path: 
     assert len(stamps) == 2
     _cli(*args)
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+
+
+def test_batch_finds_the_trials_of_a_pose2sim_session(captures: list[Path],
+                                                      tmp_path: Path) -> None:
+    """Session/calibration/Calib_scene.toml + Session/<trial>/images/<cam>/: the trials are
+    found, the calibration folder and a folder of notes are not trials."""
+    from swarmcap.batch.session import find_trials
+
+    session = tmp_path / "Session"
+    (session / "calibration").mkdir(parents=True)
+    (session / "calibration" / "Calib_scene.toml").write_text(
+        (captures[0] / "calibration.toml").read_text())
+    for i, c in enumerate(captures, start=1):
+        (session / f"trial_{i}").mkdir()
+        (session / f"trial_{i}" / "images").symlink_to(c / "images")
+    (session / "notes").mkdir()
+    assert [t.name for t in find_trials(session)] == ["trial_1", "trial_2"]
