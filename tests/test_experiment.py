@@ -165,3 +165,36 @@ def test_batch_finds_the_trials_of_a_pose2sim_session(captures: list[Path],
         (session / f"trial_{i}" / "images").symlink_to(c / "images")
     (session / "notes").mkdir()
     assert [t.name for t in find_trials(session)] == ["trial_1", "trial_2"]
+
+
+@pytest.mark.slow
+def test_timing_runs_with_other_thread_counts(captures: list[Path], tmp_path: Path) -> None:
+    """``--threads 1 2``: the grid with 1 thread, one timing run per setting with 2 (Table 3);
+    Tables 1-2 come from the 1-thread runs only."""
+    out = tmp_path / "threads"
+    _cli("experiment", "paper", "--captures", str(captures[0]), "--seeds", "1", "--particles",
+         "20", "--iterations", "3", "--methods", "pso", "--threads", "1", "2", "--out", str(out))
+    assert (out / "runs" / "walk_a" / "pso-20x3-t2" / "seed0" / "result.json").is_file()
+    t3 = list(csv.DictReader((out / "tables" / "table3.csv").open()))
+    assert sorted(r["threads"] for r in t3) == ["1", "2"]
+    t1 = list(csv.DictReader((out / "tables" / "table1.csv").open()))
+    assert [r["seeds"] for r in t1] == ["1"]
+
+
+@pytest.mark.slow
+def test_batch_on_a_scheduler_address(captures: list[Path], tmp_path: Path) -> None:
+    """``--scheduler tcp://...``: the batch runs on a cluster someone else started."""
+    pytest.importorskip("distributed")
+    from distributed import LocalCluster
+
+    session = tmp_path / "session"
+    session.mkdir()
+    for c in captures:
+        (session / c.name).symlink_to(c)
+    out = tmp_path / "batch"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        _cli("batch", str(session), "--out", str(out), "--particles", "20", "--iterations",
+             "3", "--overlay-every", "0", "--scheduler", cluster.scheduler_address)
+    rows = list(csv.DictReader((out / "summary.csv").open()))
+    assert [r["trial"] for r in rows] == ["walk_a", "walk_b"]
