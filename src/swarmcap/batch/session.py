@@ -16,6 +16,7 @@ import io
 import json
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -100,17 +101,19 @@ def run_trial(task: BatchTask) -> dict[str, Any]:
     return doc
 
 
-def run_batch(session: Path, out: Path, config: RunConfig, scheduler: Any = "local"
+def run_batch(session: Path, out: Path, config: RunConfig, scheduler: Any = "local", *,
+              on_result: Callable[[dict[str, Any]], None] | None = None,
               ) -> list[dict[str, Any]]:
     """Track every trial of ``session`` with ``config`` (a RunConfig) into ``out/<trial>/``;
-    finished trials are skipped; writes ``out/summary.{csv,md}``; returns the trials' rows."""
+    finished trials are skipped; writes ``out/summary.{csv,md}``; returns the trials' rows
+    (``on_result(row)`` is called for each trial run now, as it finishes)."""
     from swarmcap.batch.schedule import run_tasks
 
     trials = find_trials(session)
     tasks = [BatchTask(str(t.resolve()), t.name, str((out / t.name).resolve()), config)
              for t in trials]
     todo = [t for t in tasks if not (Path(t.out) / DONE).is_file()]
-    run_tasks(run_trial, todo, scheduler)
+    run_tasks(run_trial, todo, scheduler, on_result=on_result)
     rows = [run_trial(t) for t in tasks]
     write_summary(rows, out)
     return rows

@@ -125,7 +125,9 @@ def register(root: typer.Typer) -> None:
                                 seed=seed, threads=threads if threads is not None else
                                 (base.tracker.threads or 1), overlay_every=overlay_every,
                                 start=start, stop=stop)
-        rows = run_batch(session, out, cfg, sched)
-        for r in rows:
-            typer.echo(f"{r['trial']}: {r['frames']} frames, lost {r['lost_frames']}", err=True)
+        def said(r: dict[str, object]) -> None:
+            typer.echo(f"{r['trial']}: {r['frames']} frames, {r['lost_frames']} lost, "
+                       f"{r['wall_s']:.1f} s", err=True)
+
+        run_batch(session, out, cfg, sched, on_result=said)
         typer.echo(f"wrote {out / 'summary.csv'} and {out / 'summary.md'}")

@@ -87,6 +87,14 @@ def grid(captures: Sequence[Path], out: Path, *, seeds: int, particles: Sequence
                              "ground truth, e.g. from swarmcap synth)")
     main = threads[0]
     pairs = list(zip(captures, names, strict=True))
+    from swarmcap.track import TrackerConfig
+
+    for m in methods:  # bad settings are usage errors now, not failed tasks later
+        for p, i in pairs_pi:
+            for th in threads:
+                TrackerConfig().with_options(method=m, particles=int(p), iterations=int(i),
+                                             threads=int(th), seed=seeds - 1,
+                                             start=frames[0], stop=frames[1])
 
     def spec(cap: Path, name: str, m: str, p: int, i: int, s: int, th: int) -> RunSpec:
         return RunSpec(str(Path(cap).resolve()), name, m, int(p), int(i), s, int(th),
