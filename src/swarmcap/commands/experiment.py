@@ -80,7 +80,9 @@ def paper(
                err=True)
 
     def said(r: dict[str, object]) -> None:
-        typer.echo(f"{r['name']} {r['label']} seed {r['seed']} ({r['threads']} threads): "
+        n = r["threads"]
+        threads = f"{n} thread" + ("" if n == 1 else "s")
+        typer.echo(f"{r['name']} {r['label']} seed {r['seed']} ({threads}): "
                    f"d̄ {r['mean_error_mm']:.1f} mm, σ̄ {r['sigma_mm']:.1f} mm, "
                    f"{r['s_per_frame']:.3f} s/frame", err=True)
 
