@@ -16,8 +16,6 @@ from swarmcap.io.images import read_image, write_png
 from swarmcap.synth.motion import procedural_gait
 from swarmcap.synth.rigs import ring_rig
 
-render = pytest.importorskip("swarmcap.synth.render", reason="renderer not available")
-
 
 def _make(out: Path, seed: int = 3, threads: int = 2) -> None:
     from swarmcap.synth.capture_writer import write_capture

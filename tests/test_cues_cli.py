@@ -15,7 +15,7 @@ DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 
 @pytest.fixture(scope="module")
 def tiny_capture(tmp_path_factory):
-    synth = pytest.importorskip("swarmcap.synth.capture_writer")
+    import swarmcap.synth.capture_writer as synth
     from swarmcap.synth.motion import procedural_gait
     from swarmcap.synth.rigs import rig_from_spec
 

@@ -66,11 +66,11 @@ def test_true_pose_beats_perturbations(kind: int, mode: str) -> None:
 
 def rendered_cues(q: np.ndarray, seed: int):  # type: ignore[no-untyped-def]
     """Cues extracted (swarmcap.cues) from a frame rendered by swarmcap.synth at pose q."""
-    render = pytest.importorskip("swarmcap.synth.render")
-    surface = pytest.importorskip("swarmcap.synth.surface")
-    background = pytest.importorskip("swarmcap.synth.background")
-    rigs = pytest.importorskip("swarmcap.synth.rigs")
-    cues_mod = pytest.importorskip("swarmcap.cues")
+    import swarmcap.cues as cues_mod
+    import swarmcap.synth.background as background
+    import swarmcap.synth.render as render
+    import swarmcap.synth.rigs as rigs
+    import swarmcap.synth.surface as surface
     rig = rigs.paper_rig((480, 270))
     rng = np.random.default_rng(seed)
     bgs = background.room_backgrounds(rig, rng)
