@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import pose2sim_session
 from swarmcap.errors import InputError
 from swarmcap.io.capture import open_capture
 from swarmcap.io.layouts import LayoutWarning, find_layout, match_cameras
@@ -116,16 +117,10 @@ def test_pose2sim_qca_calibration(tmp_path: Path) -> None:
 
 def test_the_acceptance_session_layout(tmp_path: Path) -> None:
     """Calib_qualisys.toml + balancing_trial/videos exactly as Pose2Sim lays them out."""
-    if not P2S.is_dir():
-        pytest.skip(f"shared data not available: {P2S}")
-    (tmp_path / "Session" / "calibration").mkdir(parents=True)
-    shutil.copy(P2S / "calibration" / "Calib_qualisys.toml", tmp_path / "Session" / "calibration")
-    (tmp_path / "Session" / "balancing_trial").mkdir()
-    (tmp_path / "Session" / "balancing_trial" / "videos").symlink_to(
-        P2S / "balancing_trial" / "videos")
+    trial = pose2sim_session(tmp_path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        cap = open_capture(tmp_path / "Session" / "balancing_trial")
+        cap = open_capture(trial)
     assert cap.rig.names == ["cam_01", "cam_02", "cam_03", "cam_04"]
     assert cap.n_frames == 100
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import pose2sim_session
 from swarmcap.body import JOINT_NAMES, joint_positions
 from swarmcap.io.capture import open_capture
 
@@ -212,19 +213,12 @@ def test_evaluate_against_keypoints(capture_dir: Path, tmp_path: Path) -> None:
 def test_pose2sim_trial_from_its_folder_reaches_the_tracker(tmp_path: Path) -> None:
     """The acceptance layout opens, works at half resolution, and its first frame's cues hold
     the person (the rest is benchmarks/bench_real.py)."""
-    p2s = SHARED / "pose2sim_demo"
-    if not p2s.is_dir():
-        pytest.skip(f"shared data not available: {p2s}")
     from swarmcap.io.scaled import working_capture
 
-    (tmp_path / "Session" / "calibration").mkdir(parents=True)
-    shutil.copy(p2s / "calibration" / "Calib_qualisys.toml", tmp_path / "Session" / "calibration")
-    (tmp_path / "Session" / "balancing_trial").mkdir()
-    (tmp_path / "Session" / "balancing_trial" / "videos").symlink_to(
-        p2s / "balancing_trial" / "videos")
+    trial = pose2sim_session(tmp_path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        cap = working_capture(open_capture(tmp_path / "Session" / "balancing_trial"))
+        cap = working_capture(open_capture(trial))
     assert cap.scale == 0.5 and [c.size for c in cap.rig][2] == (544, 960)
     assert cap.frame(0, 5).shape == (960, 540, 3)
     assert cap.info.height_source == "default"

@@ -20,7 +20,10 @@ on where it ran.
 
 from __future__ import annotations
 
+import json
+import shutil
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, TypeVar
 
 from swarmcap.errors import InputError
@@ -28,7 +31,28 @@ from swarmcap.errors import InputError
 T = TypeVar("T")
 R = TypeVar("R")
 
-__all__ = ["check_scheduler", "run_tasks"]
+__all__ = ["check_scheduler", "finished", "fresh_folder", "run_tasks", "write_result"]
+
+
+def finished(done: Path) -> dict[str, Any] | None:
+    """The result a finished task wrote to ``done`` (its JSON, written last), else None."""
+    if not done.is_file():
+        return None
+    return dict(json.loads(done.read_text(encoding="utf-8")))
+
+
+def fresh_folder(folder: Path) -> None:
+    """Remove what a task whose worker died left in ``folder`` (a retried task starts afresh)."""
+    if folder.exists():
+        shutil.rmtree(folder)
+
+
+def write_result(done: Path, doc: dict[str, Any]) -> None:
+    """Write a task's result JSON atomically: it marks the task finished (:func:`finished`)."""
+    from swarmcap.io.calibration import atomic_write_bytes
+    from swarmcap.io.runfiles import json_text
+
+    atomic_write_bytes(done, json_text(doc).encode())
 
 
 def check_scheduler(scheduler: str) -> str:

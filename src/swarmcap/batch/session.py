@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import time
 import warnings
 from collections.abc import Callable
@@ -23,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from swarmcap.batch.schedule import finished, fresh_folder, write_result
 from swarmcap.errors import InputError
 
 if TYPE_CHECKING:
@@ -69,19 +69,14 @@ def run_trial(task: BatchTask) -> dict[str, Any]:
     """Track one trial (and evaluate it when it has truth); idempotent."""
     out = Path(task.out)
     done = out / DONE
-    if done.is_file():
-        return dict(json.loads(done.read_text(encoding="utf-8")))
-    from swarmcap.io.calibration import atomic_write_bytes
+    if (earlier := finished(done)) is not None:
+        return earlier
     from swarmcap.io.capture import open_capture
-    from swarmcap.io.runfiles import json_text
     from swarmcap.track import track
 
     cfg = task.config
     cap = open_capture(task.trial)
-    if out.exists():  # left by a task that died (its worker was lost): start it afresh
-        import shutil
-
-        shutil.rmtree(out)
+    fresh_folder(out)
     t0 = time.perf_counter()
     res = track(cap, cfg, out, progress=False, force=True)
     wall = time.perf_counter() - t0
@@ -97,7 +92,7 @@ def run_trial(task: BatchTask) -> dict[str, Any]:
 
         ev = evaluate_run(out, plots=False)
         doc["mean_error_mm"], doc["sigma_mm"] = ev["mean_error_mm"], ev["sigma_mm"]
-    atomic_write_bytes(done, json_text(doc).encode())
+    write_result(done, doc)
     return doc
 
 

@@ -12,7 +12,6 @@ own numba threads, so the tables do not depend on the scheduler.
 from __future__ import annotations
 
 import hashlib
-import json
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
@@ -21,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from swarmcap.batch.schedule import finished, fresh_folder, write_result
 from swarmcap.errors import InputError
 
 __all__ = ["PAPER_ITERATIONS", "PAPER_PARTICLES", "RunSpec", "grid", "run_experiment",
@@ -112,12 +112,10 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     """Track and evaluate one run; idempotent (a finished run's result.json is returned)."""
     folder = Path(spec.out)
     done = folder / RESULT
-    if done.is_file():
-        return dict(json.loads(done.read_text(encoding="utf-8")))
+    if (earlier := finished(done)) is not None:
+        return earlier
     from swarmcap.evaluate.run_eval import evaluate_run
-    from swarmcap.io.calibration import atomic_write_bytes
     from swarmcap.io.capture import open_capture
-    from swarmcap.io.runfiles import json_text
     from swarmcap.track import RunConfig, track
 
     cfg = RunConfig().with_options(method=spec.method, particles=spec.particles,
@@ -127,10 +125,7 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
                                    checkpoint_every=100000)
     cap = open_capture(spec.capture)
     run = folder / "run"
-    if run.exists():  # left by a task that died (its worker was lost): start it afresh
-        import shutil
-
-        shutil.rmtree(run)
+    fresh_folder(run)
     t0 = time.perf_counter()
     res = track(cap, cfg, run, progress=False, force=True)
     wall = time.perf_counter() - t0
@@ -147,7 +142,7 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
            "frames": ev["frames"], "frame_mean_mm": ev["frame_mean_mm"],
            "s_per_frame": res.timing["s_per_frame"], "wall_s": wall,
            "poses_sha256": hashlib.sha256(poses.tobytes()).hexdigest()}
-    atomic_write_bytes(done, json_text(doc).encode())
+    write_result(done, doc)
     return doc
 
 
