@@ -193,3 +193,41 @@ def test_spine_bend_from_markers() -> None:
     p3, e3 = spine_bend_from_markers(MarkerData(("C7", "SACR"), xyz[:, [0, 2]], 100.0), poses,
                                      extra, shape)
     assert np.array_equal(p3, poses) and np.array_equal(e3, extra)
+
+
+def test_keypoint_sets_are_recognised() -> None:
+    from swarmcap.ik.markersets import is_keypoint_set, map_keypoint
+
+    p2s = ["RHip", "RKnee", "RAnkle", "RBigToe", "RSmallToe", "RHeel", "LHip", "LKnee",
+           "LAnkle", "LBigToe", "LSmallToe", "LHeel", "Neck", "Head", "Nose", "RShoulder",
+           "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist"]
+    assert is_keypoint_set(p2s)
+    assert not is_keypoint_set(["LASI", "RASI", "LKNE", "RKNE", "LHip", "RHip"])
+    assert not is_keypoint_set(p2s + ["LASI"])
+    shape = shape_from_height(1.75)
+    m = map_keypoint("LHip", shape)
+    assert (m.landmark, m.segment) == ("JC_HIP", "thigh_l")
+    assert np.allclose(m.offset, 0.0)
+    assert map_keypoint("Head", shape).landmark == "JC_HEADTOP"
+
+
+def test_pose2sim_keypoints_ik_non_walking() -> None:
+    """Pose2Sim's triangulated keypoints of the balancing trial (a non-walking motion: one leg
+    raised behind, trunk forward, an arm overhead) fitted through ``swarmcap ik``.  Keypoints are
+    not rigid on bones (their bone lengths vary by 15-37 mm sd over the trial), so the bound is
+    looser than for skin markers."""
+    src = _shared("pose2sim_demo/balancing_trial/pose3d_pose2sim_triangulated/"
+                  "S00_P00_T01_BalancingTrial_0-100.trc")
+    data = read_markers(src)
+    res = fit_markers(data, n_key=15, n_alt=4)
+    assert res.valid.all()
+    assert res.report["rms_mm"] <= 25.0
+    used = res.report["markers_used"]
+    assert used["LHip"]["landmark"] == "JC_HIP" and used["Neck"]["segment"] == "torso"
+    # the trunk leans far forward in this trial: the keypoints' neck is up to ~49° from above
+    # the mid-hip, and the fit follows (pelvis pitch + torso flexion)
+    x = {n: data.xyz[:, data.names.index(n)] for n in ("Neck", "LHip", "RHip")}
+    v = x["Neck"] - 0.5 * (x["LHip"] + x["RHip"])
+    incl = np.rad2deg(np.arccos(v[:, 2] / np.linalg.norm(v, axis=1)))
+    lean = np.rad2deg(res.poses[:, DOF["pelvis_pitch"]] + res.poses[:, DOF["torso_flexion"]])
+    assert incl.max() > 45.0 and np.nanmax(lean) > 30.0

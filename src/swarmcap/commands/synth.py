@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,7 +24,8 @@ def register(app: typer.Typer) -> None:
 
 
 def synth(
-    motion: str = typer.Option("gait", "--motion", help="'gait' (procedural walking) or a "
+    motion: str = typer.Option("gait", "--motion", help="'gait' (procedural walking), an exercise "
+                               "(squat, jump, arms, turn: on the spot) or a "
                                "motion file: .bvh, .c3d or .trc (markers, solved by IK)."),
     rig: str = typer.Option("paper", "--rig", help="'paper' (4 lab cameras), 'ring-N' or a "
                             "calibration file."),
@@ -41,6 +43,8 @@ def synth(
                                "instead of lossless images/<cam>/NNNNNN.png."),
     height: float = typer.Option(0.0, "--height", help="Subject stature [m] (gait default "
                                  "1.75; motion files: their own unless given)."),
+    start: float = typer.Option(0.0, "--start", help="Motion files: seconds into the file to "
+                                "start from."),
     speed: float = typer.Option(1.3, "--speed", help="Gait walking speed [m/s]."),
     turn: float = typer.Option(0.0, "--turn", help="Gait total heading change [deg]."),
     backgrounds: str = typer.Option("none", "--backgrounds", help="Folder of background photos "
@@ -74,6 +78,7 @@ def synth(
     check_range("--noise", noise, 0.0, 100.0)
     check_range("--blur", blur, 0.0, 20.0)
     check_range("--speed", speed, 0.0, 10.0)
+    check_range("--start", start, 0.0, 1e6)
     check_range("--turn", turn, -3600.0, 3600.0)
     if height != 0.0:
         check_range("--height", height, 0.5, 2.5)
@@ -94,7 +99,9 @@ def synth(
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         mot = build_motion(motion, frames, fps, height=height if height > 0 else None,
-                           speed=speed, turn=turn, seed=seed)
+                           speed=speed, turn=turn, seed=seed, start=start)
+        if start > 0:
+            mot = dataclasses.replace(mot, source=f"{mot.source} from {start:g} s")
     for w in caught:
         console.print(f"[yellow]warning:[/yellow] {w.message}")
     # early warning: where the person leaves the view (also recorded in truth/visibility.csv)

@@ -62,7 +62,15 @@ from swarmcap.ik.calibration import (
     _regauge,
     _shape_step,
 )
-from swarmcap.ik.markersets import IK_SEG, IK_SEGMENTS, JOINT_LANDMARKS, MarkerMap, map_label
+from swarmcap.ik.markersets import (
+    IK_SEG,
+    IK_SEGMENTS,
+    JOINT_LANDMARKS,
+    MarkerMap,
+    is_keypoint_set,
+    map_keypoint,
+    map_label,
+)
 from swarmcap.ik.model import (
     _LI,
     IK_DOF_NAMES,
@@ -225,13 +233,15 @@ def _map_markers(names: Sequence[str], allxyz: FloatArray, height: float | None,
     H0 = float(height) if height is not None else None
     nominal_h = H0 if H0 is not None else NOMINAL_HEIGHT
     nominal = shape if shape is not None else shape_from_height(nominal_h)
-    mp = list(maps) if maps is not None else [map_label(n, nominal) for n in names]
+    keypoints = maps is None and is_keypoint_set(names)
+    mapper = map_keypoint if keypoints else map_label
+    mp = list(maps) if maps is not None else [mapper(n, nominal) for n in names]
     if len(mp) != M:
         raise ValueError(f"maps must have {M} entries, got {len(mp)}")
     if H0 is None and shape is None:
         H0 = _estimate_height(allxyz, mp)
         nominal = shape_from_height(H0)
-        mp = [map_label(n, nominal) if m.method in ("exact", "pattern") else m
+        mp = [mapper(n, nominal) if keypoints or m.method in ("exact", "pattern") else m
               for n, m in zip(names, mp, strict=True)]
     return mp, nominal
 

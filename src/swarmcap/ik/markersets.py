@@ -22,7 +22,7 @@ to :mod:`swarmcap.ik`, which attaches them to the segment they move most rigidly
 from __future__ import annotations
 
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -223,6 +223,13 @@ LANDMARKS: dict[str, tuple[str, OffsetFn]] = {
                            lambda s: -0.7 * s.lengths["ankle_height"])),
     "JC_TOEEND": ("foot", _lm("foot", lambda s: 0.8 * s.lengths["foot"], _zero,
                               lambda s: -0.8 * s.lengths["ankle_height"])),
+    # keypoints of 2D detectors triangulated (Pose2Sim, OpenPose names) that are not joints
+    "KP_NECK": ("torso", _lm("torso", _zero, _zero,
+                             lambda s: s.lengths["torso"] - s.lengths["shoulder_drop"])),
+    "KP_NOSE": ("head", _lm("head", _front("head"), _zero, _z("head", 0.45))),
+    "KP_EYE": ("head", _lm("head", lambda s: 0.8 * _front("head")(s),
+                           lambda s: 0.35 * _half("head")(s), _z("head", 0.55))),
+    "KP_EAR": ("head", _lm("head", _zero, _half("head"), _z("head", 0.5))),
 }
 """Landmark key → (segment kind, nominal offset function of (shape, lateral sign))."""
 
@@ -332,7 +339,7 @@ def map_label(label: str, shape: BodyShape) -> MarkerMap:
 
 
 _SIDED_MIDLINE = frozenset({"ASIS", "PSIS", "ILIAC", "BACK", "FHD", "BHD", "TEMPLE",
-                            "JC_CLAVICLE"})
+                            "JC_CLAVICLE", "KP_EYE", "KP_EAR"})
 
 
 def landmark_map(label: str, landmark: str, side: str, shape: BodyShape,
@@ -352,6 +359,41 @@ def landmark_map(label: str, landmark: str, side: str, shape: BodyShape,
         lat = 1.0 if side == "l" else -1.0
     off = np.array(fn(shape, lat), dtype=np.float64)
     return MarkerMap(label, landmark, side, seg, off, method)
+
+
+# ------------------------------------------------------------------ keypoints (Pose2Sim, OpenPose)
+
+_KEYPOINT_WORDS: dict[str, str] = {
+    "HIP": "JC_HIP", "KNEE": "JC_KNEE", "ANKLE": "JC_ANKLE", "SHOULDER": "JC_SHOULDER",
+    "ELBOW": "JC_ELBOW", "WRIST": "JC_WRIST", "HEEL": "HEE", "BIGTOE": "TOETIP",
+    "SMALLTOE": "MT5", "NECK": "KP_NECK", "HEAD": "JC_HEADTOP", "NOSE": "KP_NOSE",
+    "EYE": "KP_EYE", "EAR": "KP_EAR",
+}
+"""Keypoint word (side removed) → landmark.  The correspondence is the one
+:mod:`swarmcap.evaluate.reference` scores with: hips, knees, ankles, shoulders, elbows and wrists
+are our joint centres; ``Neck`` the top of the torso between the shoulders; ``Head`` the top of
+the head (BODY_25B's and HALPE_26's head keypoint)."""
+
+
+def is_keypoint_set(names: Sequence[str]) -> bool:
+    """Whether marker labels are triangulated 2D keypoints (Pose2Sim/OpenPose names, e.g.
+    ``RHip``, ``LKnee``, ``RBigToe``) rather than skin markers: both hips and both knees by
+    their keypoint names, and every other label a keypoint name too."""
+    readings = [split_label(n)[0] for n in names]
+    have = {(side, word) for side, word in readings}
+    if not {("l", "HIP"), ("r", "HIP"), ("l", "KNEE"), ("r", "KNEE")} <= have:
+        return False
+    return all(w in _KEYPOINT_WORDS and (bool(side) == (w not in ("NECK", "HEAD", "NOSE")))
+               for side, w in readings)
+
+
+def map_keypoint(label: str, shape: BodyShape) -> MarkerMap:
+    """Map a keypoint label (see :func:`is_keypoint_set`) to its landmark."""
+    side, word = split_label(label)[0]
+    lm = _KEYPOINT_WORDS.get(word, "")
+    if not lm:
+        return MarkerMap(label, "", "", "", np.full(3, np.nan), "unmapped")
+    return landmark_map(label, lm, side, shape, method="joint")
 
 
 # ---------------------------------------------------------------------------------- BVH joints
@@ -393,6 +435,8 @@ def map_bvh_joint(name: str, all_names: set[str], shape: BodyShape) -> MarkerMap
                   "JC_ANKLE": "JC_TOEEND"}.get(_BVH_WORDS.get(stem, ""), "")
         if not lm and side and re.match(r"^(HAND)?(THUMB|INDEX|MIDDLE|RING|PINKY|FINGER)", word):
             lm = "JC_HANDEND"
+        if word == "HIP" and side:  # LeftHip / RightHip: the hip joint, not the pelvis
+            lm = "JC_HIP"
         if word == "SHOULDER" and side:
             up = {_clean(n.split(":")[-1]) for n in all_names}
             pre = "LEFT" if side == "l" else "RIGHT"

@@ -164,7 +164,8 @@ def _kabsch(local: FloatArray, world: FloatArray) -> tuple[FloatArray, FloatArra
 
 
 def _pelvis_points(model: IKModel) -> tuple[IntArray, FloatArray]:
-    """Markers rigid with the pelvis (its markers, hip centres), pelvis-frame offsets."""
+    """Markers rigid with the pelvis (its markers, hip centres), pelvis-frame offsets; with
+    fewer than 3 of those, the torso's markers as they sit at zero torso flexion and twist."""
     idx: list[int] = []
     loc: list[FloatArray] = []
     off = OFFSET_MAP @ model.lengths
@@ -176,6 +177,14 @@ def _pelvis_points(model: IKModel) -> tuple[IntArray, FloatArray]:
         elif s in (IK_SEG["thigh_l"], IK_SEG["thigh_r"]) and np.linalg.norm(model.offset[m]) < 1e-3:
             idx.append(m)
             loc.append(off[s])
+    if len(idx) < 3:
+        # only the hip centres (triangulated keypoints): the torso's markers at zero torso
+        # flexion and twist (a start for the pelvis; the fit frees the torso after it)
+        t = IK_SEG["torso"]
+        for m in range(len(model.names)):
+            if int(model.seg[m]) == t:
+                idx.append(m)
+                loc.append(off[t] + model.offset[m])
     return np.array(idx, dtype=np.int64), np.array(loc).reshape(-1, 3)
 
 

@@ -332,7 +332,7 @@ def retarget_bvh(path_or_bvh: str | os.PathLike[str] | BvhData, units: str = "au
     """
     from swarmcap.body.shape import shape_from_height
     from swarmcap.ik import fit_markers
-    from swarmcap.ik.markersets import map_bvh_joint
+    from swarmcap.ik.markersets import MarkerMap, map_bvh_joint
     from swarmcap.io.markers import MarkerData
 
     bvh = path_or_bvh if isinstance(path_or_bvh, BvhData) else read_bvh(path_or_bvh)
@@ -343,6 +343,14 @@ def retarget_bvh(path_or_bvh: str | os.PathLike[str] | BvhData, units: str = "au
     shape = shape_from_height(height)
     names = set(bvh.names)
     maps = [map_bvh_joint(n, names, shape) for n in bvh.names]
+    # A joint at zero offset from its parent sits where the parent does (CMU's LHipJoint at the
+    # root, lowerneck and the collars at the upper chest, lhand at the wrist): its name says what
+    # its segment reaches, not where the joint is, so it gives no landmark of its own.
+    for j, m in enumerate(maps):
+        if (bvh.parents[j] >= 0 and m.method != "unmapped"
+                and not any(c.upper().endswith("POSITION") for c in bvh.channels[j])
+                and float(np.linalg.norm(bvh.offsets[j])) <= 1e-9):
+            maps[j] = MarkerMap(m.name, "", "", "", np.full(3, np.nan), "unmapped")
     have = {(m.landmark, m.side) for m in maps}
     has_torso = any(m.segment in ("torso", "head") for m in maps)
     missing = [f"{'Left' if s == 'l' else 'Right' if s == 'r' else ''}"

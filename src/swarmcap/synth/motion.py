@@ -77,6 +77,8 @@ from swarmcap.body import (
 )
 from swarmcap.body.skeleton import SEG
 from swarmcap.errors import InputError
+from swarmcap.synth.contact import _contact_points, _noslip_steps
+from swarmcap.synth.exercises import EXERCISES, procedural_exercise
 from swarmcap.synth.motion_record import EXTRA, N_EXTRA, Motion
 from swarmcap.synth.motion_record import EXTRA_DOFS as EXTRA_DOFS  # re-exported
 
@@ -156,56 +158,6 @@ def gait_curve(name: str, phase: FloatArray | float) -> FloatArray:
 
 
 # ----------------------------------------------------------------------------- gait synthesis
-def _foot_points(shape: BodyShape) -> tuple[FloatArray, FloatArray]:
-    """Points of one foot: ``(heel and toe (2, 3) relative to the ankle joint in the foot
-    frame, shin box bottom corners (4, 3) in the shin frame)``."""
-    L = shape.lengths
-    ah, F = L["ankle_height"], L["foot"]
-    foot = np.array([[-0.2 * F, 0.0, -ah], [0.65 * F, 0.0, -ah]])
-    s = SEG["shin_l"]
-    lo, hi = shape.box_lo[s], shape.box_hi[s]
-    box = np.array([[x, y, lo[2]] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
-    return foot, box
-
-
-def _contact_points(poses: FloatArray, ankle: FloatArray, shape: BodyShape) -> FloatArray:
-    """World positions ``(T, 2 sides, 6, 3)`` of the contact candidates (left, right)."""
-    T = forward_kinematics(poses, shape)
-    foot, box = _foot_points(shape)
-    shin_len = shape.lengths["shin"]
-    out = np.empty((poses.shape[0], 2, 6, 3))
-    for k, seg in enumerate(("shin_l", "shin_r")):
-        R = T[:, SEG[seg], :3, :3]
-        o = T[:, SEG[seg], :3, 3]
-        th = -ankle[:, k]                        # dorsiflexion = toes up = Ry(-θ)
-        c, s = np.cos(th), np.sin(th)
-        fx = c[:, None] * foot[None, :, 0] + s[:, None] * foot[None, :, 2]
-        fz = -s[:, None] * foot[None, :, 0] + c[:, None] * foot[None, :, 2] - shin_len
-        local = np.stack([fx, np.zeros_like(fx), fz], axis=-1)          # (T, 2, 3) shin frame
-        out[:, k, :2] = np.einsum("tij,tkj->tki", R, local) + o[:, None, :]
-        out[:, k, 2:] = np.einsum("tij,kj->tki", R, box) + o[:, None, :]
-    return out
-
-
-def _noslip_steps(pts: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Pelvis height ``(T,)`` putting the lowest heel/toe point on the floor, and the
-    per-interval displacement ``(T-1, 2)`` of the pelvis (body frame) keeping it from sliding.
-
-    ``pts`` are the contact candidates of :func:`_contact_points` (T, 2, 6, 3) computed with
-    the pelvis at height 0."""
-    T = pts.shape[0]
-    flat = pts[:, :, :2].reshape(T, -1, 3)          # heel and toe of both feet
-    z_min = flat[:, :, 2].min(axis=1)
-    pelvis_z = -z_min
-    if T < 2:
-        return pelvis_z, np.zeros((0, 2))
-    zz = flat[:-1, :, 2] + flat[1:, :, 2]
-    idx = np.argmin(zz, axis=1)
-    r = np.arange(T - 1)
-    d = flat[1:][r, idx, :2] - flat[:-1][r, idx, :2]
-    return pelvis_z, -d
-
-
 def _smooth_noise(rng: np.random.Generator, n: int, fps: float, sigma: float,
                   period_s: float = 2.0) -> FloatArray:
     """Smooth random signal ``(n,)``: cubic-interpolated normal knots every ``period_s``."""
@@ -489,13 +441,14 @@ def _interp(src_t: FloatArray, values: FloatArray, new_t: FloatArray) -> FloatAr
     return (1.0 - w) * values[i0] + w * values[i0 + 1]
 
 
-def clip_frames(motion: Motion, n_frames: int) -> Motion:
-    """The first ``n_frames`` frames of a motion (markers too)."""
-    n = int(n_frames)
+def clip_frames(motion: Motion, n_frames: int, start: int = 0) -> Motion:
+    """Frames ``start .. start + n_frames - 1`` of a motion (markers too)."""
+    a, b = int(start), int(start) + int(n_frames)
     markers = motion.markers
     if markers is not None:
-        markers = dataclasses.replace(markers, xyz=markers.xyz[:n])
-    return dataclasses.replace(motion, poses=motion.poses[:n], extra=motion.extra[:n],
+        markers = dataclasses.replace(markers, xyz=markers.xyz[a:b],
+                                      first_frame=markers.first_frame + a)
+    return dataclasses.replace(motion, poses=motion.poses[a:b], extra=motion.extra[a:b],
                                markers=markers)
 
 
@@ -514,7 +467,7 @@ def translate(motion: Motion, dx: float, dy: float) -> Motion:
 
 
 def motion_from_file(path: str | os.PathLike[str], fps: float, n_frames: int | None = None,
-                     **kw: Any) -> Motion:
+                     start: float = 0.0, **kw: Any) -> Motion:
     """Load a motion file (``.bvh``, ``.c3d``, ``.trc``) and resample it to ``fps``.
 
     Parameters
@@ -526,6 +479,8 @@ def motion_from_file(path: str | os.PathLike[str], fps: float, n_frames: int | N
     n_frames : int, optional
         Wanted number of frames.  A longer motion is cut; a shorter one is kept whole with a
         :class:`UserWarning` (the caller can compare ``motion.n_frames``).
+    start : float
+        Seconds into the file where the motion starts (after resampling to ``fps``).
     **kw
         Passed to :func:`swarmcap.synth.motion_files.load_motion_file` (only the keywords it
         accepts).
@@ -547,6 +502,12 @@ def motion_from_file(path: str | os.PathLike[str], fps: float, n_frames: int | N
     if not any(v.kind == inspect.Parameter.VAR_KEYWORD for v in params.values()):
         kw = {k: v for k, v in kw.items() if k in params}
     motion = resample(load_motion_file(p, **kw), fps)
+    k0 = int(round(float(start) * fps))
+    if k0 > 0:
+        if k0 >= motion.n_frames:
+            raise InputError(f"{p}: --start {start:g} s is past the motion's end "
+                             f"({motion.n_frames / fps:.2f} s)")
+        motion = clip_frames(motion, motion.n_frames - k0, start=k0)
     if n_frames is not None:
         if motion.n_frames < int(n_frames):
             warnings.warn(f"{p}: motion has only {motion.n_frames} frames at {fps:g} fps, "
@@ -557,14 +518,17 @@ def motion_from_file(path: str | os.PathLike[str], fps: float, n_frames: int | N
 
 
 def build_motion(spec: str, frames: int, fps: float, *, height: float | None = None,
-                 speed: float = 1.3, turn: float = 0.0, seed: int = 0) -> Motion:
+                 speed: float = 1.3, turn: float = 0.0, seed: int = 0,
+                 start: float = 0.0) -> Motion:
     """The motion ``swarmcap synth --motion SPEC`` renders, centred on the capture area.
 
     Parameters
     ----------
     spec : str
-        ``"gait"`` (procedural walking through the capture centre along +X) or a motion file
-        (.bvh, .c3d, .trc), whose path is re-centred on the capture centre.
+        ``"gait"`` (procedural walking through the capture centre along +X), an exercise of
+        :data:`swarmcap.synth.exercises.EXERCISES` (``squat``, ``jump``, ``arms``, ``turn``:
+        on the spot at the capture centre) or a motion file (.bvh, .c3d, .trc), whose path is
+        re-centred on the capture centre.
     frames : int
         Frames wanted (a shorter file gives a warning and what exists).
     fps : float
@@ -574,7 +538,9 @@ def build_motion(spec: str, frames: int, fps: float, *, height: float | None = N
     speed, turn : float
         Gait walking speed [m/s] and total heading change [deg].
     seed : int
-        Seeds the gait's natural variability.
+        Seeds the gait's (or exercise's) natural variability.
+    start : float
+        Motion files: seconds into the file to start from (default 0).
 
     Raises
     ------
@@ -605,19 +571,25 @@ def build_motion(spec: str, frames: int, fps: float, *, height: float | None = N
                               heading=0.0, rng=rng)
         if not turn:
             return mot
+    elif spec.strip().lower() in EXERCISES:
+        mot = procedural_exercise(spec, frames, fps, height=height if height else 1.75,
+                                  start=(CAPTURE_CENTRE[0], CAPTURE_CENTRE[1]), rng=rng)
     else:
         path = Path(spec)
         if path.suffix.lower() not in MOTION_FILE_TYPES:
             kinds = ", ".join(MOTION_FILE_TYPES[:-1]) + f" or {MOTION_FILE_TYPES[-1]}"
             what = ("but a folder" if path.is_dir() else "and not a motion file"
                     if path.exists() else "and not a file")
-            raise InputError(f"--motion {spec!r}: not 'gait' {what} (expected gait or a "
+            raise InputError(f"--motion {spec!r}: not 'gait' or an exercise ("
+                             f"{', '.join(EXERCISES)}) {what} (expected one of those or a "
                              f"{kinds} file)")
         if not path.is_file():
             raise InputError(f"--motion {spec!r}: file not found"
                              f"{' (it is a folder)' if path.is_dir() else ''}")
         kw = {"height": height} if height else {}
-        mot = motion_from_file(path, fps, frames, **kw)
+        if not (math.isfinite(float(start)) and start >= 0):
+            raise InputError(f"--start: expected seconds ≥ 0, got {start!r}")
+        mot = motion_from_file(path, fps, frames, start=start, **kw)
     xy = mot.poses[:, PELVIS_XY]
     c = 0.5 * (xy.min(axis=0) + xy.max(axis=0))
     return translate(mot, CAPTURE_CENTRE[0] - c[0], CAPTURE_CENTRE[1] - c[1])
