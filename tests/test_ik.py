@@ -47,7 +47,8 @@ def test_known_pose_recovered_within_1_degree() -> None:
     for q, x in zip(poses, X, strict=True):
         qt = np.zeros(N_Q)
         qt[:26] = q
-        q0 = qt + np.r_[rng.normal(0, 0.03, 3), rng.normal(0, np.deg2rad(10), 27)]
+        q0 = qt + np.r_[rng.normal(0, 0.03, 3), rng.normal(0, np.deg2rad(10), 27),
+                        np.zeros(N_Q - 30)]
         q0[26:] = 0.0
         qf, rms = solve_frame(x, model, q0, reg=1e-6)
         assert rms < 1e-6
@@ -57,7 +58,8 @@ def test_known_pose_recovered_within_1_degree() -> None:
 
 def test_marker_jacobian_matches_finite_differences() -> None:
     """The analytic Jacobian of the solver (``_residual_and_jac``) against central differences
-    of the marker positions, in every one of the 30 IK DOFs (ankle/wrist flexion included)."""
+    of the marker positions, in every one of the 31 IK DOFs (ankle/wrist flexion, trunk lateral
+    bend included)."""
     from swarmcap.ik.solve import _residual_and_jac
 
     rng = np.random.default_rng(11)
@@ -140,7 +142,7 @@ def test_cli_ik(tmp_path: Path) -> None:
     assert head[0] == "frame" and tuple(head[1:27]) == DOF_NAMES
     assert head[27:] == ["extra_ankle_l_flexion", "extra_ankle_r_flexion",
                          "extra_wrist_l_flexion", "extra_wrist_r_flexion", "extra_spine_bend",
-                         "extra_neck_bend"]
+                         "extra_neck_bend", "extra_spine_lateral_bend"]
     assert len(lines) == 13
     rep = json.loads((tmp_path / "out" / "ik.json").read_text())
     assert rep["rms_mm"] < 5.0 and set(rep["per_marker"]) == set(MARKER_NAMES)
@@ -231,3 +233,36 @@ def test_pose2sim_keypoints_ik_non_walking() -> None:
     incl = np.rad2deg(np.arccos(v[:, 2] / np.linalg.norm(v, axis=1)))
     lean = np.rad2deg(res.poses[:, DOF["pelvis_pitch"]] + res.poses[:, DOF["torso_flexion"]])
     assert incl.max() > 45.0 and np.nanmax(lean) > 30.0
+
+
+def test_trunk_lateral_bend_recovered_and_optional() -> None:
+    """The IK trunk bends sideways (a freedom the 26-DOF body lacks): a side-bent pose with the
+    arms overhead is recovered from its markers; ``lateral_bend=False`` keeps it at 0."""
+    from swarmcap.ik.model import SPINE_LATERAL
+
+    shape = shape_from_height(1.75)
+    model = model_from_layout(shape)
+    q = np.zeros(N_Q)
+    q[:3] = [0.0, 0.0, 0.95]
+    q[DOF["shoulder_l_flexion"]] = q[DOF["shoulder_r_flexion"]] = np.deg2rad(160)
+    q[DOF["elbow_l_flexion"]] = q[DOF["elbow_r_flexion"]] = np.deg2rad(20)
+    q[DOF["knee_l_flexion"]] = q[DOF["knee_r_flexion"]] = np.deg2rad(15)
+    q[DOF["torso_twist"]] = np.deg2rad(20)
+    q[SPINE_LATERAL] = np.deg2rad(25)
+    x = model.markers(q[None])[0]
+    q0 = q.copy()
+    q0[SPINE_LATERAL] = 0.0
+    q0[DOF["torso_twist"]] = 0.0
+    qf, rms = solve_frame(x, model, q0, reg=1e-6)
+    assert rms < 1e-5
+    assert abs(np.rad2deg(qf[SPINE_LATERAL]) - 25.0) < 0.5
+    # the bend moves the upper trunk to the subject's left (+y of the pelvis, yaw 0)
+    up = model.markers(q[None])[0][list(MARKER_NAMES).index("C7")]
+    q[SPINE_LATERAL] = 0.0
+    assert up[1] > model.markers(q[None])[0][list(MARKER_NAMES).index("C7")][1] + 0.05
+    T = 10
+    poses = np.tile(q[:26], (T, 1))
+    data = MarkerData(MARKER_NAMES, virtual_markers(poses, shape), 100.0, "virtual")
+    res = fit_markers(data, height=1.75, n_key=4, n_alt=2, lateral_bend=False)
+    assert "spine_lateral_bend" in res.report["fixed_dofs"]
+    assert np.all(res.q[:, SPINE_LATERAL] == 0.0)

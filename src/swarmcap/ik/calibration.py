@@ -43,7 +43,7 @@ class _Calib:
 
 
 def _shape_step(cal: _Calib, qs: FloatArray, obs: FloatArray) -> IKModel:
-    """Lengths and marker offsets by linear least squares, given key-frame poses ``qs (K, 30)``."""
+    """Lengths and marker offsets by linear least squares, given key-frame poses ``qs (K, 31)``."""
     model = cal.model
     M = len(model.names)
     f = ik_fk(qs, model.lengths)

@@ -6,10 +6,12 @@ The IK body is the tracker's 11-segment chain (:mod:`swarmcap.body.skeleton`, sa
 order and signs) plus four distal segments: ``foot_l``/``foot_r`` hang from the shins at the
 ankle centre ``(0, 0, -shin)`` and turn by ankle flexion, ``hand_l``/``hand_r`` hang from the
 forearms at the wrist centre ``(0, 0, -forearm)`` and turn by wrist flexion.  The IK pose vector
-``q`` has 30 entries: the 26 tracker DOFs, then ``ankle_l_flexion``, ``ankle_r_flexion``,
+``q`` has 31 entries: the 26 tracker DOFs, then ``ankle_l_flexion``, ``ankle_r_flexion``,
 ``wrist_l_flexion``, ``wrist_r_flexion`` (the first four of ``EXTRA_DOFS``) [rad], each a
 rotation ``Ry(-angle)`` of the distal segment: positive ankle flexion is dorsiflexion (toes
-up), positive wrist flexion moves the hand towards the palm (forward in the anatomical pose).
+up), positive wrist flexion moves the hand towards the palm (forward in the anatomical pose);
+then ``spine_lateral_bend``, the trunk's side bend (see :mod:`swarmcap.ik.model`), which
+``poses.csv`` of ``swarmcap ik`` carries as its last column.
 
 Segment offsets are linear in 9 lengths (:data:`LENGTH_NAMES`, as in
 :func:`swarmcap.body.shape_from_height`).  Every marker is rigid in one IK segment with an
@@ -78,6 +80,7 @@ from swarmcap.ik.model import (
     N_LEN,
     N_Q,
     S_IK,
+    SPINE_LATERAL,
     IKModel,
     lengths_of,
     observable_dofs,
@@ -99,7 +102,7 @@ class IKResult:
 
     Attributes
     ----------
-    q : ndarray, shape (T, 30)
+    q : ndarray, shape (T, 31)
         IK poses (26 tracker DOFs, then ankle/wrist flexion) [m, rad]; NaN rows = invalid.
     poses : ndarray, shape (T, 26)
         Tracker DOFs (NaN rows = invalid frames).
@@ -311,7 +314,7 @@ def _key_frames(valid_all: NDArray[np.bool_], T: int, n_key: int, source: str | 
 @dataclass
 class _Calibrated:
     model: IKModel
-    qs: FloatArray                          # (K, 30) key-frame poses
+    qs: FloatArray                          # (K, 31) key-frame poses
     use: NDArray[np.bool_]                  # (M,) markers used (mapped or attached)
     seg: IntArray                           # (M,) their segments
     assigned: dict[int, tuple[int, float]]  # attached marker → (segment, spread [m])
@@ -319,12 +322,16 @@ class _Calibrated:
 
 def _calibrate(names: Sequence[str], kobs: FloatArray, key: IntArray, T: int, pri: _Priors,
                mapped: NDArray[np.bool_], model0: IKModel, n_alt: int, reg: float,
-               weights: IKWeights, progress: Progress | None) -> _Calibrated:
+               weights: IKWeights, progress: Progress | None,
+               lateral_bend: bool = True) -> _Calibrated:
     """Alternate key-frame pose fits and shape steps; attach unmapped markers; regauge."""
     seg = pri.seg.copy()
     prior_off = pri.offset.copy()
     use = mapped.copy()
-    model = replace(model0, seg=np.where(use, seg, 0), free=observable_dofs(seg[use]))
+    free = observable_dofs(seg[use])
+    if not lateral_bend:
+        free[SPINE_LATERAL] = False
+    model = replace(model0, seg=np.where(use, seg, 0), free=free)
     cal = _Calib(model, prior_off, np.where(use, pri.w_off, 1.0), pri.lengths, pri.w_len)
     n_steps = n_alt + 1
     qs = np.zeros((key.size, N_Q))
@@ -382,7 +389,7 @@ def _calibrate(names: Sequence[str], kobs: FloatArray, key: IntArray, T: int, pr
 
 def _track(xyz: FloatArray, cb: _Calibrated, key: IntArray, reg: float,
            progress: Progress | None) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Poses ``(T, 30)`` (NaN rows = invalid) and validity ``(T,)`` over the trial: each
+    """Poses ``(T, 31)`` (NaN rows = invalid) and validity ``(T,)`` over the trial: each
     frame warm-started from the previous valid one, cold after a gap."""
     model, use = cb.model, cb.use
     T = xyz.shape[0]
@@ -481,7 +488,7 @@ def fit_markers(data: MarkerData, static: MarkerData | None = None, height: floa
                 maps: Sequence[MarkerMap] | None = None, n_key: int = 40, n_alt: int = 8,
                 reg: float = 1e-3, progress: Progress | None = None,
                 shape: BodyShape | None = None, anatomical_priors: bool = True,
-                weights: IKWeights = DEFAULT_WEIGHTS) -> IKResult:
+                weights: IKWeights = DEFAULT_WEIGHTS, lateral_bend: bool = True) -> IKResult:
     """Fit the body to a marker trial (calibration, then frame-by-frame tracking).
 
     Parameters
@@ -511,6 +518,10 @@ def fit_markers(data: MarkerData, static: MarkerData | None = None, height: floa
         :func:`swarmcap.body.virtual_markers` gauge-exact.
     weights : IKWeights
         Prior weights and thresholds of the calibration.
+    lateral_bend : bool
+        Fit the trunk's lateral bend (``spine_lateral_bend``, ``q[:, 30]``) where trunk markers
+        see it (default); False keeps it at 0, the best fit of the tracker's 26-DOF body alone
+        (what a synthetic capture renders).
 
     Returns
     -------
@@ -534,7 +545,7 @@ def fit_markers(data: MarkerData, static: MarkerData | None = None, height: floa
     _check_pelvis(model0, mapped, mp, names, data.source)
     key = _key_frames(_valid_frames(allxyz, pri.seg, mapped), T, n_key, data.source)
     cb = _calibrate(names, allxyz[key], key, T, pri, mapped, model0, n_alt, reg, weights,
-                    progress)
+                    progress, lateral_bend)
 
     t_track = time.perf_counter()
     q, valid = _track(xyz, cb, key, reg, progress)
@@ -549,7 +560,7 @@ def fit_markers(data: MarkerData, static: MarkerData | None = None, height: floa
     fitted_shape, h_fit, observed_len = _fitted_shape(model, height)
     poses = q[:, :N_DOF].copy()
     extra = np.zeros((T, len(_EXTRA_ORDER)))
-    extra[:, :N_Q - N_DOF] = np.nan_to_num(q[:, N_DOF:], nan=0.0)
+    extra[:, :4] = np.nan_to_num(q[:, N_DOF:N_DOF + 4], nan=0.0)  # ankles, wrists
     extra[~valid] = np.nan
     report = _report(data, static, names, mp, cb, res, valid, h_fit, observed_len,
                      pri.harrington, key)
@@ -568,6 +579,7 @@ def write_ik_outputs(result: IKResult, out_dir: str | os.PathLike[str]) -> tuple
     out.mkdir(parents=True, exist_ok=True)
     p_csv = out / "poses.csv"
     p_json = out / "ik.json"
-    write_poses_csv(p_csv, result.poses, result.extra, _EXTRA_ORDER)
+    extra = np.concatenate([result.extra, result.q[:, SPINE_LATERAL:SPINE_LATERAL + 1]], axis=1)
+    write_poses_csv(p_csv, result.poses, extra, (*_EXTRA_ORDER, "spine_lateral_bend"))
     atomic_write_bytes(p_json, (json.dumps(result.report, indent=2) + "\n").encode("utf-8"))
     return p_csv, p_json

@@ -4,11 +4,15 @@ The IK body is the tracker's 11-segment chain (:mod:`swarmcap.body.skeleton`, sa
 order and signs) plus four distal segments: ``foot_l``/``foot_r`` hang from the shins at the
 ankle centre ``(0, 0, -shin)`` and turn by ankle flexion, ``hand_l``/``hand_r`` hang from the
 forearms at the wrist centre ``(0, 0, -forearm)`` and turn by wrist flexion.  The IK pose vector
-``q`` has 30 entries (:data:`N_Q`): the 26 tracker DOFs, then ``ankle_l_flexion``,
+``q`` has 31 entries (:data:`N_Q`): the 26 tracker DOFs, then ``ankle_l_flexion``,
 ``ankle_r_flexion``, ``wrist_l_flexion``, ``wrist_r_flexion`` (the first four of
 ``EXTRA_DOFS``) [rad], each a rotation ``Ry(-angle)`` of the distal segment: positive ankle
 flexion is dorsiflexion (toes up), positive wrist flexion moves the hand towards the palm
-(forward in the anatomical pose).
+(forward in the anatomical pose); and ``spine_lateral_bend`` [rad], the torso's third rotation
+after flexion and twist, about its anterior axis, positive to the subject's left: the 26-DOF
+trunk cannot bend sideways (side-bends, throws, reaching), so marker trials that show it are
+fitted with it, and a fit for the tracker's body (``fit_markers(..., lateral_bend=False)``,
+what ``swarmcap synth`` renders) keeps it at 0.
 
 Segment offsets are linear in 9 lengths (:data:`LENGTH_NAMES`, as in
 :func:`swarmcap.body.shape_from_height`).  Every marker is rigid in one IK segment with an
@@ -43,7 +47,7 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 EXTRA_IK_DOFS: tuple[str, ...] = ("ankle_l_flexion", "ankle_r_flexion", "wrist_l_flexion",
-                                  "wrist_r_flexion")
+                                  "wrist_r_flexion", "spine_lateral_bend")
 IK_DOF_NAMES: tuple[str, ...] = DOF_NAMES + EXTRA_IK_DOFS
 N_Q = len(IK_DOF_NAMES)
 
@@ -55,17 +59,28 @@ _LI = {n: i for i, n in enumerate(LENGTH_NAMES)}
 S_IK = len(IK_SEGMENTS)
 IK_PARENTS: IntArray = np.concatenate([PARENTS, [IK_SEG["shin_l"], IK_SEG["shin_r"],
                                                  IK_SEG["forearm_l"], IK_SEG["forearm_r"]]])
-IK_SEG_DOF: IntArray = np.vstack([SEG_DOF, [[N_DOF + i, -1, -1] for i in range(len(EXTRA_IK_DOFS))]
+IK_SEG_DOF: IntArray = np.vstack([SEG_DOF, [[N_DOF + i, -1, -1] for i in range(4)]
                                  ]).astype(np.int64)
 IK_SEG_AXIS: IntArray = np.vstack([SEG_AXIS, np.tile([1, 0, 0], (4, 1))]).astype(np.int64)
 IK_SEG_SIGN: FloatArray = np.vstack([SEG_SIGN, np.tile([-1.0, 0.0, 0.0], (4, 1))])
-IK_LOWER: FloatArray = np.concatenate([LOWER, np.deg2rad([-40, -40, -80, -80])])
-IK_UPPER: FloatArray = np.concatenate([UPPER, np.deg2rad([50, 50, 80, 80])])
-"""Bounds of the 30 IK DOFs: the tracker's (:data:`swarmcap.body.LOWER`/``UPPER``), then ankle
-flexion -40°..50° and wrist flexion ±80°.  The ankle range is deliberately wider than the
-AAOS normal one (20° dorsiflexion, 50° plantar flexion, the source of the tracker's limits):
-an ankle angle also absorbs how the foot markers sit (their offsets are fitted), so a clinical
-bound would pin gauge rather than anatomy; the wrist's ±80° is AAOS's flexion range."""
+# the torso's third rotation (after flexion and twist): lateral bend about its anterior axis,
+# positive to the subject's left (Rx(-angle): the top of the torso moves to +y)
+_T = IK_SEG["torso"]
+assert IK_SEG_DOF[_T, 2] < 0
+IK_SEG_DOF[_T, 2] = N_DOF + 4
+IK_SEG_AXIS[_T, 2] = 0
+IK_SEG_SIGN[_T, 2] = -1.0
+SPINE_LATERAL = N_DOF + 4
+"""IK pose index of ``spine_lateral_bend``."""
+IK_LOWER: FloatArray = np.concatenate([LOWER, np.deg2rad([-40, -40, -80, -80, -40])])
+IK_UPPER: FloatArray = np.concatenate([UPPER, np.deg2rad([50, 50, 80, 80, 40])])
+"""Bounds of the 31 IK DOFs: the tracker's (:data:`swarmcap.body.LOWER`/``UPPER``), then ankle
+flexion -40°..50°, wrist flexion ±80° and the trunk's lateral bend ±40°.  The ankle range is
+deliberately wider than the AAOS normal one (20° dorsiflexion, 50° plantar flexion, the source
+of the tracker's limits): an ankle angle also absorbs how the foot markers sit (their offsets
+are fitted), so a clinical bound would pin gauge rather than anatomy; the wrist's ±80° is
+AAOS's flexion range; lateral flexion of the thoracolumbar spine is 25-35° (AAOS), widened as
+the tracker's limits are."""
 
 # segment owning each DOF (translations: pelvis)
 DOF_SEGMENT: IntArray = np.zeros(N_Q, dtype=np.int64)
@@ -107,7 +122,7 @@ def lengths_of(shape: BodyShape) -> FloatArray:
 class _FK:
     R: FloatArray      # (P, S, 3, 3) segment rotations (world)
     pos: FloatArray    # (P, S, 3) segment origins (world) [m]
-    axes: FloatArray   # (P, 30, 3) world axis of each rotational DOF (signed); 0 for translations
+    axes: FloatArray   # (P, 31, 3) world axis of each rotational DOF (signed); 0 for translations
     G: FloatArray      # (P, S, 3, NL) d pos / d lengths
 
 
@@ -116,7 +131,7 @@ def ik_fk(q: FloatArray, lengths: FloatArray) -> _FK:
 
     Parameters
     ----------
-    q : ndarray, shape (P, 30)
+    q : ndarray, shape (P, 31)
         IK poses (m, rad), order :data:`IK_DOF_NAMES`.
     lengths : ndarray, shape (9,)
         [m], order :data:`LENGTH_NAMES`.
@@ -125,7 +140,7 @@ def ik_fk(q: FloatArray, lengths: FloatArray) -> _FK:
     -------
     _FK
         Rotations ``R (P, 15, 3, 3)``, origins ``pos (P, 15, 3)`` [m], signed world DOF axes
-        ``axes (P, 30, 3)`` and ``G (P, 15, 3, 9)`` = d pos / d lengths.
+        ``axes (P, 31, 3)`` and ``G (P, 15, 3, 9)`` = d pos / d lengths.
     """
     q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=np.float64)))
     P = q.shape[0]
@@ -192,7 +207,7 @@ class IKModel:
         IK segment of each marker (index into :data:`IK_SEGMENTS`).
     offset : ndarray, shape (M, 3)
         Marker positions in their segment frames [m].
-    free : ndarray of bool, shape (30,)
+    free : ndarray of bool, shape (31,)
         IK DOFs that are fitted; the others stay at their start value.
     """
 
@@ -203,7 +218,7 @@ class IKModel:
     free: NDArray[np.bool_] = field(default_factory=lambda: np.ones(N_Q, dtype=bool))
 
     def markers(self, q: FloatArray, fk: _FK | None = None) -> FloatArray:
-        """World marker positions ``(P, M, 3)`` [m] for IK poses ``q (P, 30)``."""
+        """World marker positions ``(P, M, 3)`` [m] for IK poses ``q (P, 31)``."""
         f = ik_fk(q, self.lengths) if fk is None else fk
         return np.einsum("pmij,mj->pmi", f.R[:, self.seg], self.offset) + f.pos[:, self.seg]
 
@@ -232,7 +247,7 @@ def model_from_layout(shape: BodyShape) -> IKModel:
 
 
 def observable_dofs(seg: IntArray) -> NDArray[np.bool_]:
-    """DOFs ``(30,)`` whose segment subtree carries at least one of the markers ``seg (M,)``."""
+    """DOFs ``(31,)`` whose segment subtree carries at least one of the markers ``seg (M,)``."""
     has = np.zeros(S_IK, dtype=bool)
     has[np.unique(seg[seg >= 0])] = True
     sub = (ANC.astype(np.int64) @ has.astype(np.int64)) > 0  # any marker in the subtree

@@ -41,7 +41,7 @@ def _markers_jac_nb(q: FloatArray, off: FloatArray, parents: IntArray, seg_dof: 
                     seg_axis: IntArray, seg_sign: FloatArray, dof_seg: IntArray,
                     anc: NDArray[np.bool_], mseg: IntArray, moff: FloatArray, want_jac: bool,
                     X: FloatArray, J: FloatArray) -> None:
-    """Markers ``X (M, 3)`` and, if asked, ``J (M, 3, 30)`` = dX/dq of one IK pose (numba)."""
+    """Markers ``X (M, 3)`` and, if asked, ``J (M, 3, 31)`` = dX/dq of one IK pose (numba)."""
     S = off.shape[0]
     R = np.zeros((S, 3, 3))
     pos = np.zeros((S, 3))
@@ -103,20 +103,20 @@ def solve_frame(obs: FloatArray, model: IKModel, q0: FloatArray, q_ref: FloatArr
     obs : ndarray, shape (M, 3)
         Observed marker positions [m], NaN = missing.
     model : IKModel
-    q0 : ndarray, shape (30,)
+    q0 : ndarray, shape (31,)
         Start pose (also the value of DOFs that are not fitted).
-    q_ref : ndarray, shape (30,), optional
+    q_ref : ndarray, shape (31,), optional
         Pose the fitted angles are weakly pulled towards (default ``q0``).
     reg : float
         Weight of that pull [m/rad] (1e-3: a 1° change costs 0.017 mm of residual).
     max_nfev : int
         Iteration limit of the trust-region solver.
-    free : ndarray of bool, shape (30,), optional
+    free : ndarray of bool, shape (31,), optional
         DOFs to fit (default ``model.free``).
 
     Returns
     -------
-    q : ndarray, shape (30,)
+    q : ndarray, shape (31,)
     rms : float
         RMS 3D marker residual [m] over the visible markers.
     """
@@ -189,7 +189,7 @@ def _pelvis_points(model: IKModel) -> tuple[IntArray, FloatArray]:
 
 
 def initial_pose(obs: FloatArray, model: IKModel, yaw_hint: float | None = None) -> FloatArray:
-    """Start pose ``(30,)``: pelvis from a rigid fit of the pelvis points, every joint at 0.
+    """Start pose ``(31,)``: pelvis from a rigid fit of the pelvis points, every joint at 0.
 
     Raises
     ------

@@ -38,6 +38,7 @@ from swarmcap.synth.contact import _contact_points, _noslip_steps
 from swarmcap.synth.motion_record import EXTRA, N_EXTRA, Motion
 
 FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
 
 EXERCISES: tuple[str, ...] = ("squat", "jump", "arms", "turn")
 """Names of the procedural exercises (``swarmcap synth --motion NAME``)."""
@@ -63,7 +64,7 @@ def _legs(q: FloatArray, e: FloatArray, side: str, hip: FloatArray, knee: FloatA
     e[:, EXTRA[f"ankle_{side}_flexion"]] = ankle
 
 
-def _squat(u: FloatArray, T: int, amp: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _squat(u: FloatArray, T: int, amp: float) -> tuple[FloatArray, FloatArray, BoolArray]:
     """Angles for squats; ``u`` is the phase in repetitions.  Returns ``q, e, airborne``."""
     d = amp * (0.5 - 0.5 * np.cos(2.0 * np.pi * u))       # depth 0 (standing) .. 1
     q = np.zeros((T, N_DOF))
@@ -81,7 +82,7 @@ def _squat(u: FloatArray, T: int, amp: float) -> tuple[FloatArray, FloatArray, F
     return q, e, np.zeros(T, dtype=bool)
 
 
-def _jump(u: FloatArray, T: int, amp: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _jump(u: FloatArray, T: int, amp: float) -> tuple[FloatArray, FloatArray, BoolArray]:
     """Countermovement jumps; phase ``u`` in repetitions (2.0 s each at the nominal pace)."""
     p = (u % 1.0) * 2.0                                    # seconds into the repetition
     crouch = 0.6 * amp * (_seg(p, 0.35, 0.85) - _seg(p, 0.85, 1.1)) \
@@ -105,7 +106,7 @@ def _jump(u: FloatArray, T: int, amp: float) -> tuple[FloatArray, FloatArray, Fl
     return q, e, air
 
 
-def _arms(u: FloatArray, T: int, amp: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _arms(u: FloatArray, T: int, amp: float) -> tuple[FloatArray, FloatArray, BoolArray]:
     """Arm raises (four kinds, one per repetition), the trunk turning ±15°."""
     k = np.floor(u).astype(np.int64) % 4
     r = amp * (0.5 - 0.5 * np.cos(2.0 * np.pi * u))       # 0 down .. 1 overhead
@@ -125,7 +126,7 @@ def _arms(u: FloatArray, T: int, amp: float) -> tuple[FloatArray, FloatArray, Fl
     return q, e, np.zeros(T, dtype=bool)
 
 
-def _turn(u: FloatArray, T: int, amp: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _turn(u: FloatArray, T: int, amp: float) -> tuple[FloatArray, FloatArray, BoolArray]:
     """Turning on the spot, 90° per repetition, one step of each foot per repetition."""
     q = np.zeros((T, N_DOF))
     e = np.zeros((T, N_EXTRA))

@@ -566,8 +566,8 @@ def build_motion(spec: str, frames: int, fps: float, *, height: float | None = N
     if spec.strip().lower() == "gait":
         h = height if height else 1.75
         dist = speed * (frames - 1) / fps
-        start = (CAPTURE_CENTRE[0] - dist / 2.0, CAPTURE_CENTRE[1])
-        mot = procedural_gait(frames, fps, height=h, speed=speed, turn_deg=turn, start=start,
+        origin = (CAPTURE_CENTRE[0] - dist / 2.0, CAPTURE_CENTRE[1])
+        mot = procedural_gait(frames, fps, height=h, speed=speed, turn_deg=turn, start=origin,
                               heading=0.0, rng=rng)
         if not turn:
             return mot

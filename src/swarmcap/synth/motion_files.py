@@ -68,7 +68,7 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
     if ext == ".bvh":
         from swarmcap.io.bvh import retarget_bvh
 
-        res = retarget_bvh(p, units=units, height=height, **ik_kw)
+        res = retarget_bvh(p, units=units, height=height, **{"lateral_bend": False, **ik_kw})
         poses, extra, _ = fill_ik_gaps(res.poses, res.extra, res.markers.fps, str(p))
         return Motion(poses=poses, extra=extra, fps=res.markers.fps, shape=res.shape,
                       markers=None, source=str(p))
@@ -78,7 +78,8 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
 
         data = read_markers(p, up_axis=up_axis if ext == ".c3d" else None)
         st = read_markers(static) if static is not None else None
-        res = fit_markers(data, static=st, height=height, **ik_kw)
+        # the renderer's body has no lateral trunk bend: the best fit without it
+        res = fit_markers(data, static=st, height=height, lateral_bend=False, **ik_kw)
         poses, extra = spine_bend_from_markers(data, res.poses, res.extra, res.shape)
         poses, extra, (lo, hi) = fill_ik_gaps(poses, extra, data.fps, str(p))
         if (lo, hi) != (0, data.n_frames - 1):
