@@ -17,8 +17,13 @@ Sections (each skipped, with the reason in the JSON, when its data are absent):
   estimated against the medians of Pose2Sim's hip–knee, knee–ankle, shoulder–elbow and
   elbow–wrist distances.
 - ``tpose``: the session's static T-pose trial (11 frames of a person standing still: no
-  background can come from its own footage), tracked with the balancing run's rebuilt plates
+  background can come from its own footage), tracked as it is when the person segmenter is
+  installed (``pip install 'swarmcap[segment]'``), else with the balancing run's rebuilt plates
   as clean plates (``--background-from``).
+
+Which foreground a run used (the segmenter, background passes) is in each seed's
+``foreground``; run it once in each environment (``--out bench/real_segment.json`` with the
+segmenter) to compare.
 - ``parsec``: PARSEC bodytrack sequenceB_2
   (:func:`swarmcap.evaluate.parsec_compare.parsec_benchmark`).
 """
@@ -208,6 +213,7 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]
             "keypoints_in_masks": keypoints_in_masks(run),
             "body": body_vs_pose2sim(run),
             "wall_s": float((run / "wall_s.txt").read_text()),
+            "foreground": _foreground(run),
             "run": str(run),
         }
     means = [v["mean_mm"] for v in out["seeds"].values()]
@@ -232,18 +238,30 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]
     return out
 
 
+def _foreground(run: Path) -> str:
+    """How the run found the person: ``run.toml``'s ``[background] method``, or the passes."""
+    bg = tomllib.loads((run / "run.toml").read_text()).get("background", {})
+    if "method" in bg:
+        return str(bg["method"])
+    return f"{len(bg.get('passes', []))} background passes" if bg else "clean plates"
+
+
 def bench_tpose(work: Path, balancing_run: Path, resume: bool) -> dict[str, Any]:
+    """The static trial: as it is when the person segmenter is installed (it needs no
+    background), else on the balancing run's rebuilt plates (``--background-from``)."""
+    from swarmcap.cues.segment import segmenter_available
+
     session = make_session(work)
     run = work / "tpose"
     if not (resume and (run / "run.toml").is_file()):
         if run.exists():
             shutil.rmtree(run)
-        swarmcap("track", str(session / "static_tpose_trial"), "--out", str(run),
-                 "--background-from", str(balancing_run), "--overlay-every", "1",
-                 "--no-progress", log=work / "tpose.log")
+        plates = [] if segmenter_available() else ["--background-from", str(balancing_run)]
+        swarmcap("track", str(session / "static_tpose_trial"), "--out", str(run), *plates,
+                 "--overlay-every", "1", "--save-masks", "--no-progress", log=work / "tpose.log")
     doc = tomllib.loads((run / "run.toml").read_text())
     return {"run": str(run), "frames": int(doc["timing"]["frames"]), "body": doc.get("body"),
-            "background": doc.get("background"),
+            "background": doc.get("background"), "foreground": _foreground(run),
             "body_vs_pose2sim": body_vs_pose2sim(run),
             "iou_median": _median_iou(run)}
 

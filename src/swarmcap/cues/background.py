@@ -72,7 +72,7 @@ from numpy.typing import NDArray
 from swarmcap.cues.masks import BoolImage, U8Image, bbox, fill_holes, grabcut, px_at_rows
 from swarmcap.cues.prior import PriorConfig, prior_foreground
 
-METHODS = ("plate", "median", "mog2", "knn", "prior", "given")
+METHODS = ("plate", "median", "mog2", "knn", "prior", "given", "segment")
 
 
 @dataclass(frozen=True)
@@ -81,8 +81,9 @@ class ForegroundConfig:
 
     Attributes
     ----------
-    method : {"plate", "median", "mog2", "knn", "prior", "given"}
-        Background model (see module docstring).
+    method : {"plate", "median", "mog2", "knn", "prior", "given", "segment"}
+        Background model (see module docstring); ``"segment"``: no background, a learned
+        person segmenter (:mod:`swarmcap.cues.segment`, optional MediaPipe).
     k_cand : float
         Candidate test: max over channels of |I - E| > ``k_cand * sigma`` (raised to the
         lossless ``min(k_cd, k_br) / sqrt(3)`` when lower).
@@ -129,6 +130,14 @@ class ForegroundConfig:
         History length of the MOG2/KNN baselines.
     prior : PriorConfig
         Settings of the ``"prior"`` (model-guided) method.
+    segment_threshold : float
+        ``"segment"``: person probability above which a pixel is foreground.
+    segment_complexity : {0, 1}
+        ``"segment"``: BlazePose model, 0 lite, 1 full.
+    auto_segment : bool
+        Footage without a clean plate is segmented with ``"segment"`` when the segmenter is
+        installed (:func:`swarmcap.cues.segment.segmenter_available`) instead of tracked in
+        background passes (:mod:`swarmcap.track.passes`).
     """
 
     method: str = "plate"
@@ -156,10 +165,17 @@ class ForegroundConfig:
     median_frames: int = 25
     mog_history: int = 200
     prior: PriorConfig = field(default_factory=PriorConfig)
+    segment_threshold: float = 0.5
+    segment_complexity: int = 1
+    auto_segment: bool = True
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"foreground method must be one of {METHODS}, got {self.method!r}")
+        if not 0.0 < float(self.segment_threshold) < 1.0:
+            raise ValueError(f"segment_threshold must be in (0, 1), got {self.segment_threshold}")
+        if self.segment_complexity not in (0, 1):
+            raise ValueError(f"segment_complexity must be 0 or 1, got {self.segment_complexity}")
 
 
 @dataclass

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import threading
 import time
 import warnings
 import weakref
@@ -295,6 +296,8 @@ class CueExtractor:
         self.H = int(self.sizes[:, 1].max()) if C else 0
         self.W = int(self.sizes[:, 0].max()) if C else 0
         self.cache_dir = Path(cache_dir) if cache_dir is not None else None
+        self._segmenters: dict[int, Any] = {}
+        self._segmenters_lock = threading.Lock()
         self.given: GivenForeground | None = None
         """``"given"`` models: ``callable(cam, frame) -> (H, W) bool`` (the capture's
         ``given_foreground``); set by :meth:`from_capture`."""
@@ -564,6 +567,8 @@ class CueExtractor:
             if given is None:
                 return None
             fg = given
+        elif model.method == "segment":
+            fg = self.segment_mask(c, img, roi)
         elif model.method == "prior":
             mm = self.model_mask(c, pose)
             if mm is None:
@@ -604,6 +609,19 @@ class CueExtractor:
         self.timings["parts"].append(1e3 * (t3 - t2))
         self.timings["edges"].append(1e3 * (t4 - t3))
         return {"fg": fg, "skin": skin, "parts": parts, "edges": edges, "edge_dist": dist}
+
+    def segment_mask(self, c: int, image: np.ndarray,
+                     roi: tuple[int, int, int, int] | None) -> NDArray[np.bool_]:
+        """Foreground of method ``"segment"``: the person segmenter's probability of camera
+        ``c``'s image above ``segment_threshold``, inside ``roi`` (:mod:`swarmcap.cues.segment`;
+        one segmenter per camera, made on first use)."""
+        from swarmcap.cues.segment import PersonSegmenter
+
+        with self._segmenters_lock:
+            seg = self._segmenters.get(c)
+            if seg is None:
+                seg = self._segmenters[c] = PersonSegmenter(self.config.fg.segment_complexity)
+        return seg.probability(image, roi) > float(self.config.fg.segment_threshold)
 
     def given_mask(self, c: int, frame: int) -> NDArray[np.bool_] | None:
         """The capture's given foreground of camera ``c`` in ``frame`` (method ``"given"``),
@@ -727,6 +745,10 @@ class CueExtractor:
             fin.detach()
         if pool is not None:
             pool.shutdown(wait=True)
+        with self._segmenters_lock:
+            segs, self._segmenters = list(self._segmenters.values()), {}
+        for seg in segs:
+            seg.close()
 
     def __enter__(self) -> CueExtractor:
         return self
@@ -810,6 +832,15 @@ def build_model(capture: CaptureLike, c: int, name: str, cfg: ForegroundConfig,
         frames = [f for f in frames if f.shape == common]
     method = cfg.method
     plate = None
+    if method == "segment":
+        from swarmcap.cues.segment import segmenter_available
+
+        if not segmenter_available():
+            raise InputError(f"camera {name!r}: foreground method 'segment' needs the person "
+                             "segmenter: pip install 'swarmcap[segment]' (MediaPipe)")
+        w, h = capture.rig[c].size
+        return BackgroundModel(mean=np.zeros((int(h), int(w), 3), np.uint8), sigma=0.0,
+                               method="segment")
     if method == "given":
         given: GivenForeground | None = getattr(capture, "given_foreground", None)
         if given is None or not callable(given):
@@ -909,8 +940,9 @@ def _views_at(ext: CueExtractor, capture: CaptureLike, pose: np.ndarray, frame: 
               ) -> Iterator[tuple[int, NDArray[np.uint8], NDArray[np.bool_]]]:
     """``(camera, image, foreground)`` of every readable view of ``frame``, the foreground
     segmented with the pose's prior (all ones for MOG2/KNN, whose state must not change;
-    the given mask for the ``"given"`` method).  The cue warnings of these side reads are
-    silenced: the tracking loop reports the same frames."""
+    the given mask for the ``"given"`` method, the person segmenter's for ``"segment"``).  The
+    cue warnings of these side reads are silenced: the tracking loop reports the same
+    frames."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", CueWarning)
         for c, m in enumerate(ext.models):
@@ -929,6 +961,8 @@ def _views_at(ext: CueExtractor, capture: CaptureLike, pose: np.ndarray, frame: 
                 if g is None:
                     continue
                 fg = g
+            elif m.method == "segment":
+                fg = ext.segment_mask(c, img, ext.roi(c, ext.prior(c, pose)))
             else:
                 fg, _ = extract_foreground(img, m, cfg.fg, ext.prior(c, pose),
                                            model_mask=ext.model_mask(c, pose))

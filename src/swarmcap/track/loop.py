@@ -78,9 +78,14 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
         run = RunConfig.of(config, cue_config, fitness_config)
     out = Path(out_dir)
     with numba_threads(run.tracker.threads):
-        if plates is None:  # footage without a clean plate is tracked in passes
-            from swarmcap.track.passes import needs_rebuilt_plates, track_without_plate
+        if plates is None:  # footage without a clean plate: segmented, or tracked in passes
+            from swarmcap.track.passes import (
+                needs_rebuilt_plates,
+                track_without_plate,
+                with_segmenter,
+            )
 
+            run, record = with_segmenter(capture, run, record)
             if needs_rebuilt_plates(capture, run.tracker, run.cues):
                 return track_without_plate(capture, run, out, initial_pose=initial_pose,
                                            progress=progress, resume=resume, force=force,

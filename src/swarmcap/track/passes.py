@@ -27,6 +27,7 @@ import numpy as np
 
 from swarmcap.body import BodyShape, joint_positions
 from swarmcap.errors import InputError
+from swarmcap.io.runfiles import TomlTable
 from swarmcap.track.config import RunConfig, TrackerConfig
 from swarmcap.track.protocols import TrackCapture
 from swarmcap.track.tracking_pass import OnFrame, TrackResult
@@ -37,19 +38,48 @@ if TYPE_CHECKING:
 PASS_FILES = ("poses.csv", "markers.trc", "markers.c3d", "joints.trc", "fitness.csv")
 
 
+def has_plate(capture: TrackCapture) -> bool:
+    """Whether some camera of the capture has a (readable) clean plate."""
+    for c in range(len(capture.rig)):
+        try:
+            if capture.background(c) is not None:
+                return True
+        except InputError:
+            continue  # an unreadable plate counts as none (the cue stage says so)
+    return False
+
+
+def segments_instead(capture: TrackCapture, cue_config: CueConfig | None) -> bool:
+    """No camera has a clean plate, the cue method is ``plate``, ``auto_segment`` is on and the
+    person segmenter is installed (:mod:`swarmcap.cues.segment`): the foreground comes from
+    it, in one pass."""
+    if cue_config is None or cue_config.fg.method != "plate" or not cue_config.fg.auto_segment:
+        return False
+    from swarmcap.cues.segment import segmenter_available
+
+    return not has_plate(capture) and segmenter_available()
+
+
+def with_segmenter(capture: TrackCapture, run: RunConfig, record: TomlTable | None
+                   ) -> tuple[RunConfig, TomlTable | None]:
+    """``run`` with foreground method ``"segment"`` and its ``[background]`` record when
+    :func:`segments_instead`; else both unchanged."""
+    if not segments_instead(capture, run.cues):
+        return run, record
+    from swarmcap.cues.segment import SEGMENTER_NAME
+
+    run = replace(run, cues=replace(run.cues, fg=replace(run.cues.fg, method="segment")))
+    return run, {**(record or {}), "background": {
+        "method": f"none: no clean plate, person segmentation ({SEGMENTER_NAME})"}}
+
+
 def needs_rebuilt_plates(capture: TrackCapture, config: TrackerConfig,
                          cue_config: CueConfig | None) -> bool:
     """No camera has a clean plate, the cue method is ``plate`` and passes are allowed."""
     method = cue_config.fg.method if cue_config is not None else "plate"
     if method != "plate" or config.background_passes < 2:
         return False
-    for c in range(len(capture.rig)):
-        try:
-            if capture.background(c) is not None:
-                return False
-        except InputError:
-            continue  # an unreadable plate counts as none (the cue stage says so)
-    return True
+    return not has_plate(capture)
 
 
 def pose_change_mm(a: np.ndarray, b: np.ndarray, shape: BodyShape) -> float:

@@ -1,0 +1,167 @@
+"""Foreground method "segment" (a learned person segmenter for footage without a clean plate):
+configuration, the extractor's use of it, its automatic choice in track(); the real MediaPipe
+model where it is installed (``pip install 'swarmcap[segment]'``)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tomllib
+import warnings
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+
+import swarmcap.cues.segment as segment
+from swarmcap.cues.background import ForegroundConfig
+from swarmcap.io.capture import open_capture
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
+
+
+class _FakeGraph:
+    """Stands for MediaPipe's Pose graph: the 'person' is every pixel brighter than 60 in the
+    red channel of the crop it is given (RGB), with probability 0.9."""
+
+    calls: list[tuple[int, int]] = []
+
+    def __init__(self, **kw: Any) -> None:
+        assert kw["static_image_mode"] is True and kw["enable_segmentation"] is True
+
+    def process(self, rgb: np.ndarray) -> SimpleNamespace:
+        _FakeGraph.calls.append(rgb.shape[:2])
+        return SimpleNamespace(segmentation_mask=np.where(rgb[..., 0] > 60, 0.9, 0.05)
+                               .astype(np.float32))
+
+    def close(self) -> None:
+        pass
+
+
+@pytest.fixture()
+def fake_mediapipe(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(segment, "_pose_module", lambda: SimpleNamespace(Pose=_FakeGraph))
+    _FakeGraph.calls = []
+
+
+def test_config_is_checked() -> None:
+    assert ForegroundConfig(method="segment").segment_threshold == 0.5
+    with pytest.raises(ValueError, match="segment_threshold"):
+        ForegroundConfig(method="segment", segment_threshold=1.0)
+    with pytest.raises(ValueError, match="segment_complexity"):
+        ForegroundConfig(segment_complexity=2)
+
+
+def test_without_mediapipe_a_clear_message(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(segment, "_pose_module", lambda: None)
+    assert not segment.segmenter_available()
+    with pytest.raises(RuntimeError, match=r"swarmcap\[segment\]"):
+        segment.PersonSegmenter()
+    from swarmcap.cues import CueConfig, CueExtractor
+    from swarmcap.errors import InputError
+    from swarmcap.synth.rigs import paper_rig
+
+    class _Cap:
+        rig = paper_rig((64, 36))
+        n_frames = 1
+
+        def frame(self, c: int, t: int) -> np.ndarray:
+            return np.zeros((36, 64, 3), np.uint8)
+
+        def background(self, c: int) -> None:
+            return None
+
+    with pytest.raises(InputError, match="needs the person segmenter"):
+        CueExtractor.from_capture(_Cap(), CueConfig(fg=ForegroundConfig(method="segment")))
+
+
+def test_probability_inside_the_roi_only(fake_mediapipe: None) -> None:
+    img = np.zeros((40, 60, 3), np.uint8)
+    img[10:30, 5:55, 2] = 200          # red (BGR) everywhere in that band
+    seg = segment.PersonSegmenter()
+    p = seg.probability(img, (20, 0, 40, 40))
+    assert _FakeGraph.calls[-1] == (40, 20)          # only the crop was segmented
+    assert np.all(p[:, :20] == 0) and np.all(p[:, 40:] == 0)
+    assert np.allclose(p[10:30, 20:40], 0.9) and np.allclose(p[:10, 20:40], 0.05)
+    assert seg.probability(img, (0, 0, 4, 4)).max() == 0.0   # too small a region
+    seg.close()
+    seg.close()
+
+
+@pytest.fixture(scope="module")
+def capture_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """4 frames of walking, 4 cameras at 320×180, without clean plates."""
+    from swarmcap.synth.capture_writer import write_capture
+    from swarmcap.synth.motion import build_motion
+    from swarmcap.synth.render import RenderSettings
+    from swarmcap.synth.rigs import paper_rig
+
+    out = tmp_path_factory.mktemp("seg") / "capture"
+    write_capture(out, build_motion("gait", 4, 24.0, seed=2), paper_rig((320, 180)), seed=2,
+                  settings=RenderSettings())
+    shutil.rmtree(out / "background")
+    return out
+
+
+def test_track_chooses_the_segmenter_without_a_plate(fake_mediapipe: None, capture_dir: Path,
+                                                     tmp_path: Path) -> None:
+    """No clean plate + the segmenter installed: one pass on its masks, said in run.toml; the
+    extractor's foreground is the thresholded probability (here the fake's rule)."""
+    from swarmcap.cues import CueConfig, CueExtractor
+    from swarmcap.track import TrackerConfig, track
+
+    cap = open_capture(capture_dir)
+    cfg = TrackerConfig(particles=16, iterations=2, overlay_every=0, seed=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = track(cap, cfg, tmp_path / "run", progress=False)
+    doc = tomllib.loads((tmp_path / "run" / "run.toml").read_text())
+    assert "person segmentation" in doc["background"]["method"]
+    assert "passes" not in doc["background"]
+    assert doc["cues"]["fg"]["method"] == "segment"
+    assert res.poses.shape == (4, 26) and _FakeGraph.calls
+    ext = CueExtractor.from_capture(cap, CueConfig(fg=ForegroundConfig(method="segment")))
+    img = cap.frame(0, 1)
+    cues = ext.camera_cues(0, 1, img, None)
+    want = img[..., 2] > 60
+    if cues is None:                                   # nothing red enough in this view
+        assert not want.any()
+    else:
+        assert np.array_equal(cues["fg"], want)
+    ext.close()
+    # with auto_segment off the passes run as before
+    off = TrackerConfig(particles=16, iterations=2, overlay_every=0, seed=1,
+                        background_passes=2)
+    from swarmcap.track import RunConfig
+
+    run = RunConfig.of(off, CueConfig(fg=ForegroundConfig(auto_segment=False)), None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        track(cap, run, tmp_path / "run2", progress=False)
+    doc2 = tomllib.loads((tmp_path / "run2" / "run.toml").read_text())
+    assert len(doc2["background"]["passes"]) == 2
+
+
+@pytest.mark.skipif(not segment.segmenter_available(),
+                    reason="MediaPipe not installed (pip install 'swarmcap[segment]')")
+def test_real_segmenter_on_the_pose2sim_trial() -> None:
+    """MediaPipe's mask of a real frame holds most of OpenPose's confident keypoints."""
+    import cv2
+
+    trial = SHARED / "pose2sim_demo" / "balancing_trial"
+    if not trial.is_dir():
+        pytest.skip(f"shared data not available: {trial}")
+    cap = cv2.VideoCapture(str(trial / "videos" / "cam02.mp4"))
+    ok, img = cap.read()
+    assert ok
+    seg = segment.PersonSegmenter()
+    m = seg.probability(img) > 0.5
+    kp = json.loads((trial / "pose2d_openpose_body25b" / "cam02_json" / "cam02.0000.json")
+                    .read_text())["people"][0]["pose_keypoints_2d"]
+    xy = np.array(kp).reshape(-1, 3)
+    xy = xy[xy[:, 2] > 0.3]
+    inside = m[xy[:, 1].astype(int), xy[:, 0].astype(int)]
+    assert inside.mean() > 0.8
+    assert m.mean() < 0.2          # the person, not the room
