@@ -261,8 +261,8 @@ def test_c3d_with_gaps_drives_synth(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("spec, match", [
-    ("walkk", r"--motion 'walkk': not 'gait' and not a file \(expected gait or a \.bvh, "
-              r"\.c3d or \.trc file\)"),
+    ("walkk", r"--motion 'walkk': not 'gait' or an exercise \(squat, jump, arms, turn\) and "
+              r"not a file \(expected one of those or a \.bvh, \.c3d or \.trc file\)"),
     ("nope.bvh", r"--motion 'nope.bvh': file not found"),
 ])
 def test_build_motion_unknown_spec(spec: str, match: str) -> None:
