@@ -130,6 +130,25 @@ def test_initial_swarm_halves() -> None:
     assert abs(y[:, 0].mean() - 1.0) < 0.02
 
 
+def test_initial_swarm_predicts_joints_when_asked() -> None:
+    """``predict_joints = k``: the predicted half of every DOF is centred on
+    x̂_{t−1} + k (x̂_{t−1} − x̂_{t−2}); k = 0 draws exactly what the paper's rule draws."""
+    from swarmcap.body import DOF
+
+    prev, prev2 = mid_pose(), mid_pose()
+    d = DOF["knee_l_flexion"]
+    prev[d], prev2[d] = 0.9, 0.7                       # 0.2 rad a frame
+    a = initial_swarm(prev, prev2, 201, SIG, np.random.default_rng(4), 0.5)
+    b = initial_swarm(prev, prev2, 201, SIG, np.random.default_rng(4), 0.5, predict_joints=0.0)
+    assert np.array_equal(a, b)
+    x = initial_swarm(prev, prev2, 401, SIG, np.random.default_rng(4), 0.5, predict_joints=1.0)
+    assert abs(x[:201, d].mean() - 0.9) < 0.02        # eq. (1) half: around x̂_{t−1}
+    assert abs(x[201:, d].mean() - 1.1) < 0.02        # predicted half: one step further
+    assert np.all((x >= LOWER) & (x <= UPPER))
+    with pytest.raises(ValueError, match="predict_joints"):
+        GLPSOConfig(predict_joints=1.5)
+
+
 def test_glpso_converges_on_separable_objective() -> None:
     truth, prev, prev2, obj = separable_problem(0)
     best, info = glpso_frame(obj, prev, prev2, paper_budgets(300), 20, SIG,

@@ -233,6 +233,11 @@ class GLPSOConfig(_DictMixin):
         ``predicted_sigma_scale · σ_pelvis`` around the prediction (the paper: "perturbed by
         normally distributed random motion"; the prediction has already removed the
         velocity, so less noise is needed).
+    predict_joints : float
+        Beyond the paper: the linear-motion half of the swarm (and of each local swarm) is
+        drawn around ``x̂_{t−1} + k (x̂_{t−1} − x̂_{t−2})`` for every DOF, ``k = predict_joints``
+        (0, the default: the paper's, only the pelvis position is predicted).  An optimisation
+        that stops short of the optimum is otherwise biased towards the last frame.
     linear_half_in_pso : bool
         Plain PSO also initialises half its swarm from the linear-motion prediction, as GLPSO
         stage (a) does, so that the comparison isolates the decomposition (fairness). False
@@ -245,12 +250,15 @@ class GLPSOConfig(_DictMixin):
     seed_with_current: bool = True
     recovery_seeds: bool = True
     predicted_sigma_scale: float = 0.5
+    predict_joints: float = 0.0
     linear_half_in_pso: bool = True
     pso: PSOConfig = field(default_factory=PSOConfig)
 
     def __post_init__(self) -> None:
         if self.predicted_sigma_scale < 0:
             raise ValueError("predicted_sigma_scale must be >= 0")
+        if not 0.0 <= self.predict_joints <= 1.0:
+            raise ValueError(f"predict_joints must be in [0, 1], got {self.predict_joints}")
 
 
 @dataclass(frozen=True)

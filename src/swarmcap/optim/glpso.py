@@ -146,6 +146,7 @@ def initial_swarm(
     sigma: ArrayLike,
     rng: np.random.Generator,
     predicted_sigma_scale: float = 0.5,
+    predict_joints: float = 0.0,
 ) -> NDArray[np.float64]:
     """Stage a): the first ``ceil(n/2)`` states from eq. (1), the rest with predicted pelvis.
 
@@ -161,6 +162,9 @@ def initial_swarm(
         Randomness.
     predicted_sigma_scale : float
         Pelvis position noise of the predicted half, as a fraction of σ_pelvis.
+    predict_joints : float
+        The predicted half's other DOFs are drawn around ``x̂_{t−1} + k (x̂_{t−1} − x̂_{t−2})``
+        with ``k = predict_joints`` (0: around x̂_{t−1}, the paper).
 
     Returns
     -------
@@ -177,6 +181,11 @@ def initial_swarm(
         s2[PELVIS_POSITION] *= predicted_sigma_scale
         mean2 = p.copy()
         mean2[PELVIS_POSITION] = pred[PELVIS_POSITION]
+        if predict_joints:
+            q = _vec(prev2, "prev2")
+            step = float(predict_joints) * (p - q)
+            step[PELVIS_POSITION] = 0.0
+            x[half:] = reflect_into(x[half:] + step, LOWER, UPPER)
         # redraw the pelvis position of the second half around the prediction
         k = n - half
         sub = mean2[PELVIS_POSITION] + s2[PELVIS_POSITION] * rng.standard_normal((k, 3))
@@ -194,9 +203,13 @@ def _local_swarm(
     rng: np.random.Generator,
     seed_current: bool,
     recovery: bool = False,
+    step: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
     x = np.repeat(current[None, :], n, axis=0)
     draw = rediversify(prev[group], sigma[group], n, rng, LOWER[group], UPPER[group])
+    if step is not None:  # the second half around the predicted limb (predict_joints)
+        h = (n + 1) // 2
+        draw[h:] = reflect_into(draw[h:] + step[group], LOWER[group], UPPER[group])
     x[:, group] = draw
     if seed_current:
         x[0, group] = current[group]
@@ -281,7 +294,7 @@ def pso_frame(
     s = _vec(sigma, "sigma")
     t0 = time.perf_counter()
     x0 = initial_swarm(p, prev2 if cfg.linear_half_in_pso else None, particles, s, rng,
-                       cfg.predicted_sigma_scale)
+                       cfg.predicted_sigma_scale, cfg.predict_joints)
     pso = _run_stage(objective, x0, np.ones(N_DOF, dtype=bool), iterations, "full", rng, cfg)
     valid = bool(pso.best_f > -np.inf)
     best = pso.best_x if valid else np.clip(p, LOWER, UPPER)
@@ -349,7 +362,9 @@ def glpso_frame(
     accepted: dict[str, bool] = {}
 
     t0 = time.perf_counter()
-    x0 = initial_swarm(p, prev2, n_g, s, rng, cfg.predicted_sigma_scale)
+    x0 = initial_swarm(p, prev2, n_g, s, rng, cfg.predicted_sigma_scale, cfg.predict_joints)
+    step = (cfg.predict_joints * (p - _vec(prev2, "prev2"))
+            if cfg.predict_joints and prev2 is not None else None)
     pso = _run_stage(objective, x0, np.ones(N_DOF, dtype=bool), iterations, "full", rng, cfg)
     current, f_full = pso.best_x, pso.best_f
     fit["global"] = f_full
@@ -367,7 +382,7 @@ def glpso_frame(
         mask = np.zeros(N_DOF, dtype=bool)
         mask[group] = True
         x0 = _local_swarm(current, p, group, n_loc, s, rng, cfg.seed_with_current,
-                          cfg.recovery_seeds)
+                          cfg.recovery_seeds, step)
         loc = _run_stage(objective, x0, mask, iterations, name, rng, cfg)
         evals[name] = loc.evaluations
         fit[name] = loc.best_f
