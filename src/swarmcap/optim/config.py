@@ -240,8 +240,8 @@ class GLPSOConfig(_DictMixin):
         that stops short of the optimum is otherwise biased towards the last frame (on
         Pose2Sim's balancing trial our joints match Pose2Sim's one frame earlier best).
         Measured with k = 1, GLPSO 300×20: that trial 52.3 → 51.4 mm (seed 0), but the
-        synthetic accuracy captures worse by 4-12 mm (gait 35.9/34.0/32.0 → 48.1/38.6/40.6,
-        qualisys 21.9/22.4/22.1 → 26.0/25.9/26.7 mm, seeds 0-2): velocities of noisy
+        synthetic accuracy captures worse by 3-12 mm (gait 35.9/33.3/35.6 → 48.1/38.6/40.6,
+        qualisys 22.8/22.8/22.8 → 26.0/25.9/26.7 mm, seeds 0-2): velocities of noisy
         estimates extrapolated into joint reversals; hence off.
     linear_half_in_pso : bool
         Plain PSO also initialises half its swarm from the linear-motion prediction, as GLPSO
