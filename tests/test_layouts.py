@@ -96,13 +96,7 @@ def test_pose2sim_session_read_in_place(tiny: Path, tmp_path: Path) -> None:
 
 def test_pose2sim_qca_calibration(tmp_path: Path) -> None:
     """A Qualisys .qca.txt in the session's calibration/ is converted on the fly."""
-    if not P2S.is_dir():
-        pytest.skip(f"shared data not available: {P2S}")
-    (tmp_path / "S" / "calibration").mkdir(parents=True)
-    shutil.copy(P2S / "calibration" / "Calib.qca.txt", tmp_path / "S" / "calibration")
-    trial = tmp_path / "S" / "T"
-    trial.mkdir()
-    (trial / "videos").symlink_to(P2S / "balancing_trial" / "videos")
+    trial = pose2sim_session(tmp_path, "Calib.qca.txt")
     lay = find_layout(trial)
     assert lay.kind == "pose2sim" and lay.calibration.name == "Calib.qca.txt"
     with warnings.catch_warnings(record=True) as caught:

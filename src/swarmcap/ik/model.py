@@ -67,11 +67,11 @@ IK_SEG_SIGN: FloatArray = np.vstack([SEG_SIGN, np.tile([-1.0, 0.0, 0.0], (4, 1))
 # positive to the subject's left (Rx(-angle): the top of the torso moves to +y)
 _T = IK_SEG["torso"]
 assert IK_SEG_DOF[_T, 2] < 0
-IK_SEG_DOF[_T, 2] = N_DOF + 4
+SPINE_LATERAL = IK_DOF_NAMES.index("spine_lateral_bend")
+"""IK pose index of ``spine_lateral_bend``."""
+IK_SEG_DOF[_T, 2] = SPINE_LATERAL
 IK_SEG_AXIS[_T, 2] = 0
 IK_SEG_SIGN[_T, 2] = -1.0
-SPINE_LATERAL = N_DOF + 4
-"""IK pose index of ``spine_lateral_bend``."""
 IK_LOWER: FloatArray = np.concatenate([LOWER, np.deg2rad([-40, -40, -80, -80, -40])])
 IK_UPPER: FloatArray = np.concatenate([UPPER, np.deg2rad([50, 50, 80, 80, 40])])
 """Bounds of the 31 IK DOFs: the tracker's (:data:`swarmcap.body.LOWER`/``UPPER``), then ankle

@@ -139,6 +139,17 @@ def predict_pelvis(prev: ArrayLike, prev2: ArrayLike | None) -> NDArray[np.float
     return p
 
 
+def joint_step(prev: NDArray[np.float64], prev2: ArrayLike | None,
+               k: float) -> NDArray[np.float64] | None:
+    """``k (x̂_{t−1} − x̂_{t−2})`` with the pelvis position left out (it has its own
+    prediction), or None when ``k`` is 0 or there is no ``x̂_{t−2}`` (``predict_joints``)."""
+    if not k or prev2 is None:
+        return None
+    step = float(k) * (prev - _vec(prev2, "prev2"))
+    step[PELVIS_POSITION] = 0.0
+    return step
+
+
 def initial_swarm(
     prev: ArrayLike,
     prev2: ArrayLike | None,
@@ -181,10 +192,8 @@ def initial_swarm(
         s2[PELVIS_POSITION] *= predicted_sigma_scale
         mean2 = p.copy()
         mean2[PELVIS_POSITION] = pred[PELVIS_POSITION]
-        if predict_joints:
-            q = _vec(prev2, "prev2")
-            step = float(predict_joints) * (p - q)
-            step[PELVIS_POSITION] = 0.0
+        step = joint_step(p, prev2, predict_joints)
+        if step is not None:
             x[half:] = reflect_into(x[half:] + step, LOWER, UPPER)
         # redraw the pelvis position of the second half around the prediction
         k = n - half
@@ -363,8 +372,7 @@ def glpso_frame(
 
     t0 = time.perf_counter()
     x0 = initial_swarm(p, prev2, n_g, s, rng, cfg.predicted_sigma_scale, cfg.predict_joints)
-    step = (cfg.predict_joints * (p - _vec(prev2, "prev2"))
-            if cfg.predict_joints and prev2 is not None else None)
+    step = joint_step(p, prev2, cfg.predict_joints)
     pso = _run_stage(objective, x0, np.ones(N_DOF, dtype=bool), iterations, "full", rng, cfg)
     current, f_full = pso.best_x, pso.best_f
     fit["global"] = f_full

@@ -12,7 +12,7 @@ from swarmcap.body.skeleton import SEG
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["_contact_points", "_foot_points", "_noslip_steps"]
+__all__ = ["_contact_points", "_foot_points", "_noslip_steps", "pelvis_path"]
 
 
 def _foot_points(shape: BodyShape) -> tuple[FloatArray, FloatArray]:
@@ -63,3 +63,20 @@ def _noslip_steps(pts: FloatArray) -> tuple[FloatArray, FloatArray]:
     r = np.arange(T - 1)
     d = flat[1:][r, idx, :2] - flat[:-1][r, idx, :2]
     return pelvis_z, -d
+
+
+def pelvis_path(start: tuple[float, float] | NDArray[np.float64], heading: FloatArray,
+                steps: FloatArray) -> FloatArray:
+    """Pelvis positions ``(T, 2)`` [m, world] from ``start`` and per-interval displacements
+    ``steps (T-1, 2)`` in the body frame, turned by the mean ``heading (T,)`` [rad] of each
+    interval (the walk of :func:`_noslip_steps`)."""
+    n = heading.shape[0]
+    xy = np.zeros((n, 2))
+    xy[0] = np.asarray(start, dtype=np.float64)
+    if n > 1:
+        hm = 0.5 * (heading[:-1] + heading[1:])
+        c, s = np.cos(hm), np.sin(hm)
+        dw = np.stack([c * steps[:, 0] - s * steps[:, 1], s * steps[:, 0] + c * steps[:, 1]],
+                      axis=1)
+        xy[1:] = xy[0] + np.cumsum(dw, axis=0)
+    return xy

@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from swarmcap.body import DOF, N_DOF, BodyShape, shape_from_height
 from swarmcap.errors import InputError
-from swarmcap.synth.contact import _contact_points, _noslip_steps
+from swarmcap.synth.contact import _contact_points, _noslip_steps, pelvis_path
 from swarmcap.synth.motion_record import EXTRA, N_EXTRA, Motion
 
 FloatArray = NDArray[np.float64]
@@ -205,33 +205,18 @@ def procedural_exercise(name: str, n_frames: int, fps: float, *, height: float =
     pelvis_z, dxy = _noslip_steps(pts)
     if np.any(air):
         # ballistic rise over each flight phase, from take-off to landing at the same height
-        z = np.zeros(n)
-        k = 0
-        while k < n:
-            if air[k]:
-                j = k
-                while j < n and air[j]:
-                    j += 1
-                dur = (j - k + 1) / float(fps)
-                tt = (np.arange(k, j) - k + 1) / float(fps)
-                z[k:j] = 0.5 * _G * tt * (dur - tt)
-                k = j
-            else:
-                k += 1
-        pelvis_z = pelvis_z + z
+        edges = np.flatnonzero(np.diff(np.r_[0, air.astype(np.int8), 0]))
+        for k, j in zip(edges[::2], edges[1::2], strict=True):
+            dur = (j - k + 1) / float(fps)
+            tt = np.arange(1, j - k + 1) / float(fps)
+            pelvis_z[k:j] += 0.5 * _G * tt * (dur - tt)
         dxy[air[1:] | air[:-1]] = 0.0
+    if key == "turn":
+        dxy[:] = 0.0                        # turning keeps the pelvis over the spot
     q[:, DOF["pelvis_tz"]] = pelvis_z
     yaw = q[:, DOF["pelvis_yaw"]] + float(heading)
     q[:, DOF["pelvis_yaw"]] = yaw
-    xy = np.zeros((n, 2))
-    xy[0] = np.asarray(start, dtype=np.float64)
-    if n > 1 and key != "turn":            # turning keeps the pelvis over the spot
-        hm = 0.5 * (yaw[:-1] + yaw[1:])
-        c, s = np.cos(hm), np.sin(hm)
-        dw = np.stack([c * dxy[:, 0] - s * dxy[:, 1], s * dxy[:, 0] + c * dxy[:, 1]], axis=1)
-        xy[1:] = xy[0] + np.cumsum(dw, axis=0)
-    elif n > 1:
-        xy[1:] = xy[0]
+    xy = pelvis_path(start, yaw, dxy)
     q[:, DOF["pelvis_tx"]] = xy[:, 0]
     q[:, DOF["pelvis_ty"]] = xy[:, 1]
     src = (f"procedural {key} (height {body.height:g} m, amplitude {amp:.3f}, "

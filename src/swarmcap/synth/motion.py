@@ -77,7 +77,7 @@ from swarmcap.body import (
 )
 from swarmcap.body.skeleton import SEG
 from swarmcap.errors import InputError
-from swarmcap.synth.contact import _contact_points, _noslip_steps
+from swarmcap.synth.contact import _contact_points, _noslip_steps, pelvis_path
 from swarmcap.synth.exercises import EXERCISES, procedural_exercise
 from swarmcap.synth.motion_record import EXTRA, N_EXTRA, Motion
 from swarmcap.synth.motion_record import EXTRA_DOFS as EXTRA_DOFS  # re-exported
@@ -381,13 +381,7 @@ def procedural_gait(
     u = t / t[-1] if n > 1 else np.zeros(1)
     head = float(heading) + np.deg2rad(float(turn_deg)) * (
         u - np.sin(2.0 * np.pi * u) / (2.0 * np.pi))
-    xy = np.zeros((n, 2))
-    xy[0] = np.asarray(start, dtype=np.float64)
-    if n > 1:
-        hm = 0.5 * (head[:-1] + head[1:])
-        c, s = np.cos(hm), np.sin(hm)
-        dw = np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]], axis=1)
-        xy[1:] = xy[0] + np.cumsum(dw, axis=0)
+    xy = pelvis_path(start, head, d)
     q[:, DOF["pelvis_tx"]] = xy[:, 0]
     q[:, DOF["pelvis_ty"]] = xy[:, 1]
     q[:, DOF["pelvis_yaw"]] += head

@@ -49,26 +49,20 @@ def has_plate(capture: TrackCapture) -> bool:
     return False
 
 
-def segments_instead(capture: TrackCapture, cue_config: CueConfig | None) -> bool:
-    """No camera has a clean plate, the cue method is ``plate``, ``auto_segment`` is on and the
-    person segmenter is installed (:mod:`swarmcap.cues.segment`): the foreground comes from
-    it, in one pass."""
-    if cue_config is None or cue_config.fg.method != "plate" or not cue_config.fg.auto_segment:
-        return False
-    from swarmcap.cues.segment import segmenter_available
-
-    return not has_plate(capture) and segmenter_available()
-
-
 def with_segmenter(capture: TrackCapture, run: RunConfig, record: TomlTable | None
                    ) -> tuple[RunConfig, TomlTable | None]:
-    """``run`` with foreground method ``"segment"`` and its ``[background]`` record when
-    :func:`segments_instead`; else both unchanged."""
-    if not segments_instead(capture, run.cues):
+    """``run`` with foreground method ``"segment"`` and its ``[background]`` record when no
+    camera has a clean plate, the cue method is ``plate``, ``auto_segment`` is on and the person
+    segmenter is installed (:mod:`swarmcap.cues.segment`: the foreground comes from it, in one
+    pass); else both unchanged."""
+    fg = run.cues.fg
+    if fg.method != "plate" or not fg.auto_segment:
         return run, record
-    from swarmcap.cues.segment import SEGMENTER_NAME
+    from swarmcap.cues.segment import SEGMENTER_NAME, segmenter_available
 
-    run = replace(run, cues=replace(run.cues, fg=replace(run.cues.fg, method="segment")))
+    if not segmenter_available() or has_plate(capture):  # the cheap test first
+        return run, record
+    run = replace(run, cues=replace(run.cues, fg=replace(fg, method="segment")))
     return run, {**(record or {}), "background": {
         "method": f"none: no clean plate, person segmentation ({SEGMENTER_NAME})"}}
 
