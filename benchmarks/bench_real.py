@@ -50,6 +50,13 @@ P2S = SHARED / "pose2sim_demo"
 TRC = P2S / "balancing_trial" / "pose3d_pose2sim_triangulated" / \
     "S00_P00_T01_BalancingTrial_0-100.trc"
 OPENPOSE = P2S / "balancing_trial" / "pose2d_openpose_body25b"
+REFERENCE_OFFSET = 1
+"""The videos' frame of Pose2Sim's frame 0 (its OpenPose JSON ``cam0N.0000.json`` and its TRC's
+``Frame# 1``): ``PROVENANCE.md`` says 0, but the detections are one frame out of step with the
+videos as they decode.  Measured without our tracker by ``benchmarks/reference_sync.py``
+(``bench/reference_sync.json``): MediaPipe BlazePose's joints on video frame ``k`` lie nearest
+to OpenPose's of JSON ``k - 1`` in all four cameras.  The figures are given at both offsets;
+the acceptance is judged at the measured one."""
 
 
 def swarmcap(*args: str, log: Path | None = None) -> subprocess.CompletedProcess[str]:
@@ -81,6 +88,21 @@ def make_session(work: Path) -> Path:
 
 def pose2sim_own_2d() -> dict[str, float]:
     """Median px per camera of Pose2Sim's triangulation projected onto the OpenPose detections."""
+    return {cam: float(np.median(np.linalg.norm(r, axis=1)))
+            for cam, r in _pose2sim_residuals().items()}
+
+
+def pose2sim_own_2d_bias() -> dict[str, list[float]]:
+    """Mean (du, dv) [px] per camera of OpenPose's detections minus Pose2Sim's triangulation
+    projected: a camera whose calibration (or timing) disagrees with its detections shows a
+    shift that no 3D estimate consistent with all four cameras can remove."""
+    return {cam: [round(float(v), 1) for v in np.mean(r, axis=0)]
+            for cam, r in _pose2sim_residuals().items()}
+
+
+def _pose2sim_residuals() -> dict[str, np.ndarray]:
+    """Per camera: detection − projection ``(N, 2)`` [px] of the 12 limb joints, confidence
+    > 0.3, the detected person nearest to the projection."""
     import warnings
 
     from swarmcap.evaluate.reference import KEYPOINT_MODELS, LIMB_JOINTS
@@ -93,9 +115,9 @@ def pose2sim_own_2d() -> dict[str, float]:
         rig = load_rig(P2S / "calibration" / "Calib_qualisys.toml")
     ref = read_trc(TRC)
     idx = KEYPOINT_MODELS["body25b"]
-    out = {}
+    out: dict[str, np.ndarray] = {}
     for c, cam in enumerate(rig):
-        d: list[float] = []
+        d: list[np.ndarray] = []
         for k in range(ref.n_frames):
             f = OPENPOSE / f"cam0{c + 1}_json" / f"cam0{c + 1}.{k:04d}.json"
             if not f.is_file():
@@ -108,16 +130,60 @@ def pose2sim_own_2d() -> dict[str, float]:
             for p in people:
                 kp = p[[idx[n] for n in LIMB_JOINTS]]
                 ok = kp[:, 2] > 0.3
-                dd = list(np.linalg.norm(kp[ok, :2] - uv[ok], axis=1))
-                if dd and (best is None or np.median(dd) < np.median(best)):
-                    best = dd
-            d += best or []
-        out[cam.name] = float(np.median(d))
+                r = kp[ok, :2] - uv[ok]
+                if len(r) and (best is None or np.median(np.linalg.norm(r, axis=1))
+                               < np.median(np.linalg.norm(best, axis=1))):
+                    best = r
+            if best is not None:
+                d.append(best)
+        out[cam.name] = np.concatenate(d) if d else np.zeros((0, 2))
     return out
 
 
-def keypoints_in_masks(run: Path, threshold: float = 0.3) -> dict[str, Any]:
-    """Share of OpenPose keypoints (confidence > threshold) inside the tracker's own masks."""
+def our_2d_bias(run: Path, offset: int = REFERENCE_OFFSET) -> dict[str, list[float]]:
+    """Mean (du, dv) [px] per camera of OpenPose's detections minus our projected joints
+    (confidence > 0.3; JSON ``k`` against capture frame ``k + offset``)."""
+    from swarmcap.body import JOINT_NAMES
+    from swarmcap.evaluate.reference import KEYPOINT_MODELS, LIMB_JOINTS, run_joints
+    from swarmcap.io.openpose import read_openpose_json
+
+    frames, joints, cap = run_joints(run)
+    row = {int(f): i for i, f in enumerate(frames)}
+    idx = KEYPOINT_MODELS["body25b"]
+    out = {}
+    for c, cam in enumerate(cap.rig):
+        res = []
+        for k in range(len(frames)):
+            f = OPENPOSE / f"cam0{c + 1}_json" / f"cam0{c + 1}.{k:04d}.json"
+            if k + offset not in row or not f.is_file():
+                continue
+            people = read_openpose_json(f)
+            j = joints[row[k + offset]]
+            if not people or not np.all(np.isfinite(j)):
+                continue
+            kp = max(people, key=lambda p: float(p[:, 2].sum()))[[idx[n] for n in LIMB_JOINTS]]
+            uv = cam.project(j[[JOINT_NAMES.index(n) for n in LIMB_JOINTS]])
+            ok = kp[:, 2] > 0.3
+            res.append(kp[ok, :2] - uv[ok])
+        out[cam.name] = [round(float(v), 1) for v in np.mean(np.concatenate(res), axis=0)]
+    return out
+
+
+def _at_offset_0(run: Path) -> dict[str, Any]:
+    """The figures with the references taken as ``PROVENANCE.md`` aligns them (offset 0)."""
+    from swarmcap.evaluate.reference import compare_2d, compare_3d
+
+    r3 = compare_3d(run, TRC, 0)
+    r2 = compare_2d(run, OPENPOSE, 0.3, offset=0)
+    return {"mean_mm": r3["mean_mm"], "worst_frame_mm": r3["worst_frame_mm"],
+            "per_joint_mean_mm": {k: v["mean_mm"] for k, v in r3["per_joint"].items()},
+            "median_px": {k: v["median_px"] for k, v in r2["cameras"].items()},
+            "keypoints_in_masks": keypoints_in_masks(run, offset=0)["all"]}
+
+
+def keypoints_in_masks(run: Path, threshold: float = 0.3, offset: int = 0) -> dict[str, Any]:
+    """Share of OpenPose keypoints (confidence > threshold) inside the tracker's own masks;
+    JSON ``k`` is compared with the mask of capture frame ``k + offset``."""
     import cv2
 
     from swarmcap.io.openpose import read_openpose_json
@@ -130,7 +196,7 @@ def keypoints_in_masks(run: Path, threshold: float = 0.3) -> dict[str, Any]:
     for c, name in enumerate(names):
         hit = tot = 0
         for mfile in sorted((run / "masks" / name).glob("*.png")):
-            k = int(mfile.stem)
+            k = int(mfile.stem) - offset
             f = OPENPOSE / f"cam0{c + 1}_json" / f"cam0{c + 1}.{k:04d}.json"
             if not f.is_file():
                 continue
@@ -186,7 +252,8 @@ def body_vs_pose2sim(run: Path) -> dict[str, Any]:
 def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]:
     session = make_session(work)
     out: dict[str, Any] = {"session": str(session), "seeds": {},
-                           "pose2sim_own_2d_px": pose2sim_own_2d()}
+                           "pose2sim_own_2d_px": pose2sim_own_2d(),
+                           "pose2sim_own_2d_bias_px": pose2sim_own_2d_bias()}
     for s in seeds:
         run = work / f"balancing_seed{s}"
         if not (resume and (run / "reference.json").is_file()):
@@ -199,7 +266,8 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]
                      log=work / f"balancing_seed{s}.log")
             wall = time.perf_counter() - t0
             swarmcap("evaluate", str(run), "--reference", str(TRC), "--reference-2d",
-                     str(OPENPOSE), "--confidence", "0.3")
+                     str(OPENPOSE), "--confidence", "0.3", "--reference-offset",
+                     str(REFERENCE_OFFSET))
             swarmcap("report", str(run))  # now with the comparison
             (run / "wall_s.txt").write_text(f"{wall:.1f}\n")
         ref = json.loads((run / "reference.json").read_text())
@@ -210,9 +278,14 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]
             "per_joint_mean_mm": {k: v["mean_mm"] for k, v in r3["per_joint"].items()},
             "worst_joint": r3["worst_joint"],
             "median_px": {k: v["median_px"] for k, v in r2["cameras"].items()},
-            "keypoints_in_masks": keypoints_in_masks(run),
+            "keypoints_in_masks": keypoints_in_masks(run, offset=REFERENCE_OFFSET),
+            "reference_offset": REFERENCE_OFFSET,
+            "mean_2d_residual_px": our_2d_bias(run),
+            "at_offset_0": _at_offset_0(run),
             "body": body_vs_pose2sim(run),
             "wall_s": float((run / "wall_s.txt").read_text()),
+            "floor_m": float(tomllib.loads((run / "run.toml").read_text())["tracker"]
+                             .get("floor_z", 0.0)),
             "foreground": _foreground(run),
             "run": str(run),
         }
@@ -291,6 +364,48 @@ def parsec_reports(res: dict[str, Any]) -> list[str]:
     return out
 
 
+def markdown_table(pose2sim: dict[str, Any]) -> str:
+    """The README's table of a ``pose2sim`` section (seeds as columns)."""
+    from swarmcap.evaluate.reference import LIMB_JOINTS
+
+    seeds = pose2sim["seeds"]
+    lim = pose2sim["limits_px"]
+    cams = list(lim)
+    joints = LIMB_JOINTS
+
+    def row(name: str, cells: list[str], goal: str) -> str:
+        return f"| {name} | " + " | ".join(cells) + f" | {goal} |"
+
+    cols = list(seeds)
+    lines = ["| | " + " | ".join(f"seed {s}" for s in cols) + " | goal |",
+             "|---|" + "---|" * len(cols) + "---|"]
+    v = [seeds[s] for s in cols]
+    lines.append(row("mean 3D distance to Pose2Sim [mm]", [f"{x['mean_mm']:.1f}" for x in v],
+                     "≤ 50"))
+    lines.append(row("worst frame [mm] / frames above 100 mm",
+                     [f"{x['worst_frame_mm']:.1f} / {x['frames_over_100mm']}" for x in v],
+                     "0 above 100"))
+    lines.append(row("worst joint (mean) [mm]", [
+        "{} {:.0f}".format(*max(((j, x["per_joint_mean_mm"][j]) for j in joints),
+                                key=lambda t: t[1])) for x in v], "≤ 80"))
+    lines.append(row(f"median 2D distance to OpenPose, {' / '.join(cams)} [px]",
+                     [" / ".join(f"{x['median_px'][c]:.1f}" for c in cams) for x in v],
+                     " / ".join(f"{lim[c]:.1f}" for c in cams)))
+    lines.append(row("OpenPose keypoints inside our own masks, all (worst camera)", [
+        "{:.1f} % ({:.1f} %)".format(100 * x["keypoints_in_masks"]["all"], 100 * min(
+            m["inside"] for k, m in x["keypoints_in_masks"].items() if k != "all"))
+        for x in v], "≥ 95 % (≥ 90 %)"))
+    lines.append(row("at offset 0 (as PROVENANCE.md aligns them): mean 3D [mm], cam01 2D [px], "
+                     "masks", [f"{x['at_offset_0']['mean_mm']:.1f}, "
+                               f"{x['at_offset_0']['median_px'][cams[0]]:.1f}, "
+                               f"{100 * x['at_offset_0']['keypoints_in_masks']:.1f} %"
+                               for x in v], ""))
+    lines.append(row("floor found [m] / stature found [m]", [
+        f"{x.get('floor_m', 0.0):.2f} / {x['body']['height_m']:.3f}" for x in v], ""))
+    lines.append(row("time [s]", [f"{x['wall_s']:.0f}" for x in v], ""))
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", type=Path, default=Path("bench/real.json"))
@@ -299,7 +414,12 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="one seed, no T-pose, PARSEC 1 seed")
     ap.add_argument("--resume", action="store_true", help="keep finished runs in --work")
     ap.add_argument("--sections", nargs="+", default=["pose2sim", "tpose", "parsec"])
+    ap.add_argument("--table", type=Path, default=None,
+                    help="only print the README table of this JSON's pose2sim section")
     args = ap.parse_args()
+    if args.table is not None:
+        print(markdown_table(json.loads(args.table.read_text())["pose2sim"]))
+        return
     seeds = args.seeds[:1] if args.quick else args.seeds
     args.work.mkdir(parents=True, exist_ok=True)
     doc: dict[str, Any] = {"machine": machine(), "command": " ".join(sys.argv)}

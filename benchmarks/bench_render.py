@@ -47,7 +47,7 @@ def paper_rig(size: tuple[int, int] = (960, 540), f: float = 1000.0) -> Rig:
 
 
 def walking_poses(n: int, height: float = 1.75) -> tuple[np.ndarray, np.ndarray]:
-    """A simple walking-like sequence (n, 26) and extra angles (n, 6) across the room."""
+    """A simple walking-like sequence (n, 26) and extra angles (n, 7) across the room."""
     shape = shape_from_height(height)
     q = np.tile(zero_pose(shape.standing_pelvis_height()), (n, 1))
     ph = np.linspace(0, 4 * np.pi, n, endpoint=False)

@@ -11,7 +11,8 @@ Inputs (nothing is computed here, only gathered):
 - ``--command``: the exact command that made the experiment, for the record.
 
 Run: ``python benchmarks/results_doc.py --experiment EXP --accuracy bench/accuracy.json
---command "..." --out docs/results.md``.
+--command "..." --out docs/results.md``; ``python benchmarks/results_doc.py --update-walking``
+rewrites only the walking tables of an existing page from a new ``bench/accuracy.json``.
 """
 
 from __future__ import annotations
@@ -188,8 +189,36 @@ def table3(exp: Path, acc: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _replace_table(md: list[str], heading: str, table: list[str]) -> list[str]:
+    """``md`` with the first Markdown table after ``heading`` replaced by ``table``."""
+    i = md.index(heading)
+    start = next(k for k in range(i + 1, len(md)) if md[k].startswith("|"))
+    stop = next((k for k in range(start, len(md)) if not md[k].startswith("|")), len(md))
+    return [*md[:start], *table, *md[stop:]]
+
+
+def update_walking(page: Path, acc: dict[str, Any]) -> None:
+    """Rewrite the walking rows of an existing page (Table 1 and Table 2, walking) from a new
+    ``bench/accuracy.json``, the rest kept: the walking benchmark re-run without the
+    experiment beyond walking."""
+    md = page.read_text().split("\n")
+    md = _replace_table(md, "## Table 1 — whole body, walking, beside the paper",
+                        table1_walking(acc))
+    md = _replace_table(md, "## Table 2 — the right knee and tibia markers",
+                        table2_walking(acc))
+    page.write_text("\n".join(md))
+    print(f"updated the walking tables of {page}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    if "--update-walking" in sys.argv:
+        ap.add_argument("--update-walking", action="store_true")
+        ap.add_argument("--accuracy", type=Path, default=Path("bench/accuracy.json"))
+        ap.add_argument("--out", type=Path, default=Path("docs/results.md"))
+        a = ap.parse_args()
+        update_walking(a.out, json.loads(a.accuracy.read_text()))
+        return
     ap.add_argument("--experiment", type=Path, required=True)
     ap.add_argument("--accuracy", type=Path, default=Path("bench/accuracy.json"))
     ap.add_argument("--command", required=True)

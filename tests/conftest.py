@@ -23,3 +23,15 @@ def pose2sim_session(root: Path, calibration: str = "Calib_qualisys.toml") -> Pa
     trial.mkdir()
     (trial / "videos").symlink_to(P2S / "balancing_trial" / "videos")
     return trial
+
+
+def gait_capture(out: Path, frames: int, size: tuple[int, int], seed: int) -> Path:
+    """A rendered walking capture (paper-like rig, truth masks, clean plates) at ``out``."""
+    from swarmcap.synth.capture_writer import write_capture
+    from swarmcap.synth.motion import build_motion
+    from swarmcap.synth.render import RenderSettings
+    from swarmcap.synth.rigs import paper_rig
+
+    write_capture(out, build_motion("gait", frames, 24.0, seed=seed), paper_rig(size), seed=seed,
+                  settings=RenderSettings())
+    return out

@@ -69,7 +69,7 @@ def test_shared_bvh_retarget() -> None:
     short = BvhData(b.names, b.parents, b.offsets, b.channels, b.motion[:60], b.frame_time,
                     b.source)
     res = retarget_bvh(short, n_key=12, n_alt=4)
-    assert res.poses.shape == (60, 26) and res.extra.shape == (60, 6)
+    assert res.poses.shape == (60, 26) and res.extra.shape == (60, 7)
     assert res.valid.all()
     assert res.report["rms_mm"] < 20.0
     assert np.all(np.abs(res.extra[:, :4]) < np.deg2rad(60))

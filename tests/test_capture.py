@@ -55,7 +55,7 @@ def test_round_trip(tiny: Path) -> None:
     mk = cap.truth_markers()
     assert mk is not None and mk.xyz.shape == (3, 39, 3)
     ex = cap.truth_extra()
-    assert np.all(np.isfinite(mk.xyz)) and ex is not None and ex.shape == (3, 6)
+    assert np.all(np.isfinite(mk.xyz)) and ex is not None and ex.shape == (3, 7)
     vis = cap.truth_visibility()
     assert vis is not None and vis.shape == (3, 3)
     assert cap.shape.height == 1.75
@@ -71,6 +71,19 @@ def test_deterministic_bytes(tiny: Path, tmp_path: Path) -> None:
     assert a.keys() == b.keys()
     diff = [k for k in a if a[k] != b[k]]
     assert diff == []
+
+
+def test_truth_extra_of_a_six_column_capture(tiny: Path, tmp_path: Path) -> None:
+    """Captures written before ``spine_lateral_bend`` (six extra columns) still read: it is 0."""
+    old = tmp_path / "old"
+    shutil.copytree(tiny, old)
+    p = old / "truth" / "poses.csv"
+    rows = [r.split(",") for r in p.read_text().splitlines()]
+    assert rows[0][-1] == "extra_spine_lateral_bend"
+    p.write_text("".join(",".join(r[:-1]) + "\n" for r in rows))
+    new, ex = open_capture(tiny).truth_extra(), open_capture(old).truth_extra()
+    assert new is not None and ex is not None and ex.shape == (3, 7)
+    assert np.array_equal(ex[:, :6], new[:, :6]) and not ex[:, 6].any()
 
 
 def test_reader_without_truth(tiny: Path, tmp_path: Path) -> None:

@@ -23,7 +23,7 @@ def _lowest(m) -> np.ndarray:  # type: ignore[no-untyped-def]
 def test_exercise_limits_feet_and_determinism(name: str) -> None:
     m = procedural_exercise(name, 90, 30.0, rng=np.random.default_rng(3))
     q = m.poses
-    assert q.shape == (90, 26) and m.extra.shape == (90, 6)
+    assert q.shape == (90, 26) and m.extra.shape == (90, 7)
     assert np.all((q >= LOWER) & (q <= UPPER))
     z = _lowest(m)
     if name == "jump":

@@ -191,7 +191,7 @@ def test_fill_ik_gaps_cuts_ends_and_bridges_short_gaps() -> None:
 
     T = 30
     q = np.zeros((T, 26)) + np.arange(T)[:, None] * 0.01
-    e = np.zeros((T, 6))
+    e = np.zeros((T, 7))
     q[:3] = np.nan
     e[:3] = np.nan
     q[10:13] = np.nan      # 3 frames = 0.03 s at 100 Hz: bridged
@@ -216,7 +216,7 @@ def test_fill_ik_gaps_yaw_takes_the_short_way() -> None:
     q[2, DOF["pelvis_yaw"]] = -math.pi + 0.1
     q[1] = np.nan
     with pytest.warns(UserWarning, match="frames 1 "):
-        q2, _, _ = fill_ik_gaps(q, np.zeros((3, 6)), 100.0)
+        q2, _, _ = fill_ik_gaps(q, np.zeros((3, 7)), 100.0)
     assert abs(q2[1, DOF["pelvis_yaw"]] - math.pi) < 1e-9
 
 
@@ -226,9 +226,9 @@ def test_fill_ik_gaps_refuses_long_gaps() -> None:
     q = np.zeros((100, 26))
     q[20:50] = np.nan  # 0.3 s at 100 Hz
     with pytest.raises(InputError, match=r"frames 20-49 \(0-based; 0.30 s\).*longer than 0.25 s"):
-        fill_ik_gaps(q, np.zeros((100, 6)), 100.0, "x.trc")
+        fill_ik_gaps(q, np.zeros((100, 7)), 100.0, "x.trc")
     with pytest.raises(InputError, match="solved none"):
-        fill_ik_gaps(np.full((5, 26), np.nan), np.zeros((5, 6)), 100.0)
+        fill_ik_gaps(np.full((5, 26), np.nan), np.zeros((5, 7)), 100.0)
 
 
 def test_marker_file_with_gaps_gives_a_finite_motion(tmp_path: Path) -> None:
@@ -407,3 +407,27 @@ def test_initial_pose_unknown_table_and_bad_files(tmp_path: Path) -> None:
         read_initial_pose(p)
     with pytest.raises(InputError, match="cannot read"):
         read_initial_pose(tmp_path)
+
+
+def test_side_bend_of_a_marker_trial_is_rendered(tmp_path: Path) -> None:
+    """A trial whose trunk bends sideways: the IK's lateral bend reaches the renderer's
+    ``spine_lateral_bend`` (and a fit without it leaves the renderer's at 0)."""
+    from swarmcap.body import MARKER_NAMES
+    from swarmcap.synth.motion import procedural_gait
+    from swarmcap.synth.motion_files import load_motion_file
+    from swarmcap.synth.motion_record import EXTRA
+    from swarmcap.synth.surface import surface_markers
+
+    gait = procedural_gait(24, 60.0)
+    k = EXTRA["spine_lateral_bend"]
+    extra = gait.extra.copy()
+    extra[:, k] = 0.35 * np.sin(np.linspace(0.0, np.pi, 24))
+    xyz = np.stack([surface_markers(gait.shape, q, e) for q, e in zip(gait.poses, extra,
+                                                                        strict=True)])
+    write_trc(tmp_path / "bend.trc", MARKER_NAMES, xyz, 60.0)
+    mot = load_motion_file(tmp_path / "bend.trc", n_key=8, n_alt=2)
+    assert mot.extra.shape == (24, 7)
+    err = np.rad2deg(np.abs(mot.extra[:, k] - extra[:, k]))
+    assert np.median(err) < 3.0 and err.max() < 6.0, err
+    flat = load_motion_file(tmp_path / "bend.trc", n_key=8, n_alt=2, lateral_bend=False)
+    assert not flat.extra[:, k].any()

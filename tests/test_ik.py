@@ -186,7 +186,7 @@ def test_spine_bend_from_markers() -> None:
     data = MarkerData(("C7", "T10", "SACR"), xyz, 100.0)
     shape = shape_from_height(1.75)
     poses = np.tile(zero_pose(0.93), (T, 1))
-    extra = np.zeros((T, 6))
+    extra = np.zeros((T, 7))
     p2, e2 = spine_bend_from_markers(data, poses, extra, shape)
     np.testing.assert_allclose(e2[:, 4], b - np.median(b), atol=1e-9)
     np.testing.assert_allclose(p2[:, DOF["torso_flexion"]], -_BEND_AT_C7 * (b - np.median(b)),

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import pose2sim_session
+from conftest import gait_capture, pose2sim_session
 from swarmcap.body import JOINT_NAMES, joint_positions
 from swarmcap.io.capture import open_capture
 
@@ -22,15 +22,7 @@ SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
 @pytest.fixture(scope="module")
 def capture_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """6 frames of walking, 4 cameras at 320×180, with truth (and clean plates)."""
-    from swarmcap.synth.capture_writer import write_capture
-    from swarmcap.synth.motion import build_motion
-    from swarmcap.synth.render import RenderSettings
-    from swarmcap.synth.rigs import paper_rig
-
-    out = tmp_path_factory.mktemp("real") / "capture"
-    write_capture(out, build_motion("gait", 6, 24.0, seed=5), paper_rig((320, 180)), seed=5,
-                  settings=RenderSettings())
-    return out
+    return gait_capture(tmp_path_factory.mktemp("real") / "capture", 6, (320, 180), 5)
 
 
 def _no_plates(capture_dir: Path, dst: Path) -> Path:
@@ -208,6 +200,45 @@ def test_evaluate_against_keypoints(capture_dir: Path, tmp_path: Path) -> None:
     _trc_of_joints(tmp_path / "self.trc", oj, cap.info.fps)
     assert main(["evaluate", str(run), "--reference", str(tmp_path / "self.trc")]) == 0
     assert json.loads((run / "reference.json").read_text())["3d"]["mean_mm"] < 0.01
+    # references one frame out of step (their frame k is capture frame k + 1): --reference-offset
+    _trc_of_joints(tmp_path / "late.trc", oj[1:], cap.info.fps)
+    late2d = tmp_path / "late2d"
+    for cam in cap.rig:
+        d = late2d / f"{cam.name}_json"
+        d.mkdir(parents=True)
+        for k in range(5):
+            kp = np.zeros((25, 3))
+            uv = cam.project(oj[k + 1])
+            for n, i in idx.items():
+                if n in JOINT_NAMES:
+                    kp[i] = (*uv[JOINT_NAMES.index(n)], 0.9)
+            (d / f"{cam.name}_{k:012d}_keypoints.json").write_text(json.dumps(
+                {"people": [{"pose_keypoints_2d": kp.ravel().tolist()}]}))
+    for off, zero in ((0, False), (1, True)):
+        assert main(["evaluate", str(run), "--reference", str(tmp_path / "late.trc"),
+                     "--reference-2d", str(late2d), "--keypoints", "body25",
+                     "--reference-offset", str(off)]) == 0
+        doc = json.loads((run / "reference.json").read_text())
+        assert doc["3d"]["offset"] == doc["2d"]["offset"] == off
+        assert doc["3d"]["frames_compared"] == 5
+        assert (doc["3d"]["mean_mm"] < 0.01) == zero
+        assert all((v["median_px"] < 0.01) == zero for v in doc["2d"]["cameras"].values())
+
+
+@pytest.mark.skipif(not (SHARED / "pose2sim_demo" / "balancing_trial").is_dir(),
+                    reason="needs ../shared/data/pose2sim_demo")
+def test_pose2sim_detections_are_one_frame_behind_the_videos() -> None:
+    """Pose2Sim's OpenPose JSON k shows the balancing trial's video frame k + 1 (PROVENANCE.md
+    says k): an independent detector (MediaPipe BlazePose) agrees best at that lag."""
+    pytest.importorskip("mediapipe", reason="needs the [segment] extra (MediaPipe)")
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from reference_sync import measure
+
+    res = measure(cameras=["cam01", "cam03"])
+    assert res["best_lag"] == -1, res["median_px_by_lag"]
+    assert all(c["best_lag"] == -1 for c in res["cameras"].values())
 
 
 def test_pose2sim_trial_from_its_folder_reaches_the_tracker(tmp_path: Path) -> None:

@@ -122,15 +122,24 @@ def test_track_chooses_the_segmenter_without_a_plate(fake_mediapipe: None, captu
     assert "passes" not in doc["background"]
     assert doc["cues"]["fg"]["method"] == "segment"
     assert res.poses.shape == (4, 26) and _FakeGraph.calls
-    ext = CueExtractor.from_capture(cap, CueConfig(fg=ForegroundConfig(method="segment")))
+    import cv2
+
     img = cap.frame(0, 1)
-    cues = ext.camera_cues(0, 1, img, None)
-    want = img[..., 2] > 60
-    if cues is None:                                   # nothing red enough in this view
-        assert not want.any()
-    else:
-        assert np.array_equal(cues["fg"], want)
-    ext.close()
+    for grow in (0, 1, 2):
+        ext = CueExtractor.from_capture(cap, CueConfig(fg=ForegroundConfig(
+            method="segment", segment_dilate_px=grow)))
+        cues = ext.camera_cues(0, 1, img, None)
+        want = img[..., 2] > 60
+        if grow:                                       # grown by a 3×3 square per pixel
+            want = cv2.dilate(want.view(np.uint8), np.ones((3, 3), np.uint8),
+                              iterations=grow) > 0
+        if cues is None:                               # nothing red enough in this view
+            assert not want.any()
+        else:
+            assert np.array_equal(cues["fg"], want)
+        ext.close()
+    with pytest.raises(ValueError, match="segment_dilate_px"):
+        ForegroundConfig(segment_dilate_px=-1)
     # with auto_segment off the passes run as before
     off = TrackerConfig(particles=16, iterations=2, overlay_every=0, seed=1,
                         background_passes=2)

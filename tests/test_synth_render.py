@@ -79,7 +79,7 @@ def plates(rig: Rig, colour=GREEN) -> list[np.ndarray]:
 # --------------------------------------------------------------------------- surface
 def test_extra_dofs_and_surface_shapes():
     assert EXTRA_DOFS == ("ankle_l_flexion", "ankle_r_flexion", "wrist_l_flexion",
-                          "wrist_r_flexion", "spine_bend", "neck_bend")
+                          "wrist_r_flexion", "spine_bend", "neck_bend", "spine_lateral_bend")
     q, e = walking_pose(0.3)
     s = build_surface(SHAPE, q, e, APPEAR)
     n = len(s)
@@ -97,12 +97,13 @@ def test_extra_dofs_and_surface_shapes():
 
 def test_extra_dofs_bend_the_right_pieces():
     q = zero_pose(SHAPE.standing_pelvis_height())
-    base = piece_frames(SHAPE, q, np.zeros(6))
+    base = piece_frames(SHAPE, q, np.zeros(7))
     for name, piece, moves_toward in (("ankle_l_flexion", "foot_l", 2),      # toes up
                                       ("wrist_r_flexion", "hand_r", 0),      # fingers forward
                                       ("neck_bend", "head", 0),              # head forward
-                                      ("spine_bend", "torso_up", 0)):        # chest forward
-        e = np.zeros(6)
+                                      ("spine_bend", "torso_up", 0),         # chest forward
+                                      ("spine_lateral_bend", "head", 1)):    # to the left
+        e = np.zeros(7)
         e[EXTRA[name]] = 0.4
         F = piece_frames(SHAPE, q, e)
         tip = {"foot_l": (0.2, 0, 0), "hand_r": (0, 0, -0.1), "head": (0, 0, 0.2),
@@ -113,6 +114,27 @@ def test_extra_dofs_bend_the_right_pieces():
         # the tracker's own segments below the joint do not move
         assert np.allclose(F["pelvis"], base["pelvis"])
         assert np.allclose(F["thigh_r"], base["thigh_r"])
+
+
+def test_lateral_bend_is_the_ik_bodys():
+    """The renderer's trunk side bend is the IK's ``spine_lateral_bend``: same frames."""
+    from swarmcap.body import N_DOF
+    from swarmcap.ik.markersets import IK_SEG
+    from swarmcap.ik.model import N_Q, SPINE_LATERAL, ik_fk, lengths_of
+
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        q = np.zeros(N_Q)
+        q[:N_DOF] = rng.uniform(-0.4, 0.4, N_DOF)
+        q[SPINE_LATERAL] = rng.uniform(-0.6, 0.6)
+        fk = ik_fk(q[None], lengths_of(SHAPE))
+        e = np.zeros(len(EXTRA_DOFS))
+        e[EXTRA["spine_lateral_bend"]] = q[SPINE_LATERAL]
+        F = piece_frames(SHAPE, q[:N_DOF], e)
+        for seg, piece in (("torso", "torso_low"), ("head", "head"), ("upper_arm_l", "upper_arm_l"),
+                           ("hand_r", "hand_r"), ("shin_l", "shin_l")):
+            assert np.allclose(fk.R[0, IK_SEG[seg]], F[piece][:3, :3], atol=1e-12), seg
+            assert np.allclose(fk.pos[0, IK_SEG[seg]], F[piece][:3, 3], atol=1e-12), seg
 
 
 def test_random_appearance_is_plausible_and_seeded():
@@ -128,7 +150,7 @@ def test_random_appearance_is_plausible_and_seeded():
 
 def test_surface_markers_sit_where_plug_in_gait_puts_them():
     q = zero_pose(SHAPE.standing_pelvis_height())
-    m = surface_markers(SHAPE, q, np.zeros(6))
+    m = surface_markers(SHAPE, q, np.zeros(7))
     assert m.shape == (len(MARKER_NAMES), 3)
     M = {n: m[i] for i, n in enumerate(MARKER_NAMES)}
     for s in "LR":
@@ -140,9 +162,9 @@ def test_surface_markers_sit_where_plug_in_gait_puts_them():
     assert M["STRN"][0] > M["T10"][0] + 0.1
     # markers lie on the surface: the ray that placed them stops on it, so each marker is at
     # distance ~0 from the first hit of a ray shot at it along its own direction
-    s = build_surface(SHAPE, q, np.zeros(6), APPEAR)
+    s = build_surface(SHAPE, q, np.zeros(7), APPEAR)
     prm = s.packed()
-    F = piece_frames(SHAPE, q, np.zeros(6))
+    F = piece_frames(SHAPE, q, np.zeros(7))
     for k, (_, frame, _, direction, pieces) in enumerate(_marker_specs(SHAPE)):
         d = F[frame][:3, :3] @ direction
         ts = [intersect_primitive(prm[s.index(p)], m[k] + 0.3 * d, -d)[0] for p in pieces]
@@ -254,7 +276,7 @@ def test_markers_on_unoccluded_parts_project_inside_the_mask():
     inside = total = 0
     poses = [walking_pose(ph, yaw) for ph, yaw in ((0.0, 0.0), (1.3, 0.8), (2.5, -1.2),
                                                    (4.0, 2.5), (5.2, 0.3))]
-    poses.append((zero_pose(SHAPE.standing_pelvis_height()), np.zeros(6)))
+    poses.append((zero_pose(SHAPE.standing_pelvis_height()), np.zeros(7)))
     for q, e in poses:
         s = build_surface(SHAPE, q, e, APPEAR)
         m = surface_markers(SHAPE, q, e)

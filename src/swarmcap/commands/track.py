@@ -96,8 +96,14 @@ def register(app: typer.Typer) -> None:
                                            "settings replace the defaults, and only the options "
                                            "given on the command line replace its settings."),
         floor_z: float | None = typer.Option(None, "--floor-z", help="Height [m] of the floor "
-                                             "the subject stands on (default 0: the "
-                                             "calibration's; e.g. a treadmill belt)."),
+                                             "the subject stands on (default: the "
+                                             "calibration's 0, or what the silhouettes show "
+                                             "when that is 3 cm or more above it, e.g. a treadmill "
+                                             "belt)."),
+        estimate_floor: bool | None = typer.Option(None, "--estimate-floor/--no-estimate-floor",
+                                                   help="Without --floor-z: estimate the "
+                                                   "support height from the silhouettes "
+                                                   "(default on; run.toml [floor])."),
         overlay_videos: bool | None = typer.Option(None, "--overlay-videos/--no-overlay-videos",
                                                    help="With overlays, also write "
                                                    "overlays/<cam>.mp4 of every frame "
@@ -133,7 +139,7 @@ def register(app: typer.Typer) -> None:
                                 apf_layers=apf_layers, seed=seed, threads=threads,
                                 overlay_every=overlay_every, work_scale=work_scale,
                                 save_masks=save_masks, overlay_videos=overlay_videos,
-                                floor_z=floor_z,
+                                floor_z=floor_z, estimate_floor=estimate_floor,
                                 start=start, stop=stop)
         cap = open_capture(capture, calibration)
         truth = cap.truth_markers()  # read (and checked) before the work
@@ -177,8 +183,9 @@ def register(app: typer.Typer) -> None:
                                          "confidence at or below this are left out."),
         keypoints: str = typer.Option("auto", help="--reference-2d keypoint model: auto, "
                                       "body25b, body25, halpe26 or coco17."),
-        reference_offset: int = typer.Option(0, help="--reference: capture frame of the "
-                                             "TRC's Frame# 1 (default 0)."),
+        reference_offset: int = typer.Option(0, help="Capture frame of the references' first "
+                                             "frame: the TRC's Frame# 1 and the JSON files' "
+                                             "frame 0 (default 0)."),
         json_out: Path | None = typer.Option(None, "--json", help="Also write the JSON here."),
     ) -> None:
         """Errors of a run in mm: against marker truth (paper eq. 2 and 3; evaluation.json,
@@ -205,7 +212,8 @@ def register(app: typer.Typer) -> None:
         if reference is not None:
             doc["3d"] = compare_3d(run, reference, reference_offset)
         if reference_2d is not None:
-            doc["2d"] = compare_2d(run, reference_2d, confidence, keypoints)
+            doc["2d"] = compare_2d(run, reference_2d, confidence, keypoints,
+                                   offset=reference_offset)
         text = json_text(doc)
         atomic_write_bytes(run / "reference.json", text.encode())
         if json_out is not None:

@@ -134,6 +134,11 @@ class ForegroundConfig:
         ``"segment"``: person probability above which a pixel is foreground.
     segment_complexity : {0, 1}
         ``"segment"``: BlazePose model, 0 lite, 1 full.
+    segment_dilate_px : int
+        ``"segment"``: the mask grown by this many pixels (a 3×3 square each).  The
+        segmenter's outline runs just inside thin extremities (toes, heels, fingers, the top
+        of the head): on Pose2Sim's balancing trial at half resolution 92 % of OpenPose's
+        keypoints (confidence > 0.3) lie inside the 0.5 mask, 95 % after 1 px, 97 % after 2.
     auto_segment : bool
         Footage without a clean plate is segmented with ``"segment"`` when the segmenter is
         installed (:func:`swarmcap.cues.segment.segmenter_available`) instead of tracked in
@@ -167,6 +172,7 @@ class ForegroundConfig:
     prior: PriorConfig = field(default_factory=PriorConfig)
     segment_threshold: float = 0.5
     segment_complexity: int = 1
+    segment_dilate_px: int = 1
     auto_segment: bool = True
 
     def __post_init__(self) -> None:
@@ -176,6 +182,10 @@ class ForegroundConfig:
             raise ValueError(f"segment_threshold must be in (0, 1), got {self.segment_threshold}")
         if self.segment_complexity not in (0, 1):
             raise ValueError(f"segment_complexity must be 0 or 1, got {self.segment_complexity}")
+        if isinstance(self.segment_dilate_px, bool) or not isinstance(
+                self.segment_dilate_px, int) or not 0 <= self.segment_dilate_px <= 16:
+            raise ValueError(f"segment_dilate_px must be a whole number 0..16, got "
+                             f"{self.segment_dilate_px!r}")
 
 
 @dataclass

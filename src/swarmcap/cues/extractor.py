@@ -613,15 +613,20 @@ class CueExtractor:
     def segment_mask(self, c: int, image: np.ndarray,
                      roi: tuple[int, int, int, int] | None) -> NDArray[np.bool_]:
         """Foreground of method ``"segment"``: the person segmenter's probability of camera
-        ``c``'s image above ``segment_threshold``, inside ``roi`` (:mod:`swarmcap.cues.segment`;
-        one segmenter per camera, made on first use)."""
+        ``c``'s image above ``segment_threshold``, inside ``roi``, grown by
+        ``segment_dilate_px`` (:mod:`swarmcap.cues.segment`; one segmenter per camera, made on
+        first use)."""
         from swarmcap.cues.segment import PersonSegmenter
 
         with self._segmenters_lock:
             seg = self._segmenters.get(c)
             if seg is None:
                 seg = self._segmenters[c] = PersonSegmenter(self.config.fg.segment_complexity)
-        return seg.probability(image, roi) > float(self.config.fg.segment_threshold)
+        fg = seg.probability(image, roi) > float(self.config.fg.segment_threshold)
+        k = int(self.config.fg.segment_dilate_px)
+        if k > 0 and fg.any():
+            fg = cv2.dilate(fg.view(np.uint8), np.ones((3, 3), np.uint8), iterations=k) > 0
+        return np.asarray(fg, bool)
 
     def given_mask(self, c: int, frame: int) -> NDArray[np.bool_] | None:
         """The capture's given foreground of camera ``c`` in ``frame`` (method ``"given"``),

@@ -18,9 +18,12 @@ tracking.
 Frames
 ------
 TRC rows: ``Frame#`` is 1-based as OpenSim and Pose2Sim write it, so row ``Frame# = k + 1`` is
-capture frame ``k`` (shifted by ``offset`` when a reference starts elsewhere).  OpenPose JSON:
-the frame is the last number in the file name (``cam01.0012.json``,
-``video_000000000012_keypoints.json`` → 12).
+capture frame ``k + offset``.  OpenPose JSON: the frame is the last number in the file name
+(``cam01.0012.json``, ``video_000000000012_keypoints.json`` → 12), file ``k`` is capture frame
+``k + offset``.  ``offset`` is 0 unless the reference was made from footage that starts
+elsewhere, or is out of step with the videos: Pose2Sim's balancing trial is (its OpenPose
+detections, and so its triangulation, of frame ``k`` match the videos' frame ``k + 1``:
+``benchmarks/reference_sync.py``).
 """
 
 from __future__ import annotations
@@ -149,6 +152,7 @@ def compare_3d(run_dir: Path, reference: Path, offset: int = 0,
         "worst_joint": max(joints, key=lambda n: per[n]["mean_mm"] or 0.0),
         "joints": list(joints),
         "reference": str(reference),
+        "offset": int(offset),
         "frames_compared": int(np.sum(np.isfinite(fm))),
     }
 
@@ -188,7 +192,8 @@ def guess_keypoint_model(people: list[FloatArray]) -> str:
 
 
 def compare_2d(run_dir: Path, detections: Path, threshold: float = 0.3,
-               model: str = "auto", joints: Sequence[str] = LIMB_JOINTS) -> dict[str, Any]:
+               model: str = "auto", joints: Sequence[str] = LIMB_JOINTS,
+               offset: int = 0) -> dict[str, Any]:
     """Image distances of our projected joint centres to 2D detections, per camera.
 
     Parameters
@@ -202,6 +207,8 @@ def compare_2d(run_dir: Path, detections: Path, threshold: float = 0.3,
         Detections with a confidence at or below it are left out.
     model : {"auto", "body25b", "body25", "halpe26", "coco17"}
     joints : sequence of str
+    offset : int
+        Capture frame of the JSON files' frame 0 (see the module docstring).
 
     Returns
     -------
@@ -232,9 +239,9 @@ def compare_2d(run_dir: Path, detections: Path, threshold: float = 0.3,
         files = [(f, _frame_number(f)) for f in sorted(folder.glob("*.json"))]
         d_cam: list[float] = []
         for f, k in files:
-            if k is None or k not in frame_idx:
+            if k is None or k + offset not in frame_idx:
                 continue
-            j = ours[frame_idx[k]]
+            j = ours[frame_idx[k + offset]]
             if not np.all(np.isfinite(j)):
                 continue
             n_kp = _N_KEYPOINTS.get(chosen, 25)
@@ -264,6 +271,7 @@ def compare_2d(run_dir: Path, detections: Path, threshold: float = 0.3,
     out["model"] = chosen
     out["joints"] = list(joints)
     out["detections"] = str(detections)
+    out["offset"] = int(offset)
     return out
 
 

@@ -87,13 +87,12 @@ from swarmcap.ik.model import (
 )
 from swarmcap.ik.solve import _fit_cold, _pelvis_points, solve_frame
 from swarmcap.io.markers import MarkerData
+from swarmcap.synth.motion_record import EXTRA, EXTRA_DOFS, N_EXTRA
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 Progress = Callable[[str, int, int], None]
 
-_EXTRA_ORDER = ("ankle_l_flexion", "ankle_r_flexion", "wrist_l_flexion", "wrist_r_flexion",
-                "spine_bend", "neck_bend")
 
 
 @dataclass(frozen=True)
@@ -106,8 +105,10 @@ class IKResult:
         IK poses (26 tracker DOFs, then ankle/wrist flexion) [m, rad]; NaN rows = invalid.
     poses : ndarray, shape (T, 26)
         Tracker DOFs (NaN rows = invalid frames).
-    extra : ndarray, shape (T, 6)
-        ``EXTRA_DOFS`` [rad]: ankle/wrist flexion where markers allow, else 0; spine/neck bend 0.
+    extra : ndarray, shape (T, 7)
+        :data:`swarmcap.synth.motion_record.EXTRA_DOFS` [rad]: ankle/wrist flexion where
+        markers allow, else 0; spine/neck bend 0; ``spine_lateral_bend`` as fitted (0 when
+        not fitted).
     valid : ndarray of bool, shape (T,)
     residual : ndarray, shape (T, M)
         3D distance fitted − recorded per marker [m] (NaN where missing / invalid).
@@ -559,8 +560,9 @@ def fit_markers(data: MarkerData, static: MarkerData | None = None, height: floa
     res[:, ~cb.use] = np.nan
     fitted_shape, h_fit, observed_len = _fitted_shape(model, height)
     poses = q[:, :N_DOF].copy()
-    extra = np.zeros((T, len(_EXTRA_ORDER)))
+    extra = np.zeros((T, N_EXTRA))
     extra[:, :4] = np.nan_to_num(q[:, N_DOF:N_DOF + 4], nan=0.0)  # ankles, wrists
+    extra[:, EXTRA["spine_lateral_bend"]] = np.nan_to_num(q[:, SPINE_LATERAL], nan=0.0)
     extra[~valid] = np.nan
     report = _report(data, static, names, mp, cb, res, valid, h_fit, observed_len,
                      pri.harrington, key)
@@ -579,7 +581,6 @@ def write_ik_outputs(result: IKResult, out_dir: str | os.PathLike[str]) -> tuple
     out.mkdir(parents=True, exist_ok=True)
     p_csv = out / "poses.csv"
     p_json = out / "ik.json"
-    extra = np.concatenate([result.extra, result.q[:, SPINE_LATERAL:SPINE_LATERAL + 1]], axis=1)
-    write_poses_csv(p_csv, result.poses, extra, (*_EXTRA_ORDER, "spine_lateral_bend"))
+    write_poses_csv(p_csv, result.poses, result.extra, EXTRA_DOFS)
     atomic_write_bytes(p_json, (json.dumps(result.report, indent=2) + "\n").encode("utf-8"))
     return p_csv, p_json

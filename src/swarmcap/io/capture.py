@@ -350,9 +350,23 @@ class Capture:
         return read_poses_csv(p)[1] if p.is_file() else None
 
     def truth_extra(self) -> FloatArray | None:
-        """The ``extra_*`` columns of ``truth/poses.csv`` → (T, 6) (rad), or None."""
+        """The renderer's extra freedoms from ``truth/poses.csv`` → (T, 7) (rad), or None.
+
+        Columns in the order of :data:`swarmcap.synth.motion_record.EXTRA_DOFS`, found by
+        name; one a file lacks is 0 (captures written before ``spine_lateral_bend`` existed
+        carry six).
+        """
+        from swarmcap.synth.motion_record import EXTRA_DOFS
+
         p = self.root / "truth" / "poses.csv"
-        return read_poses_csv(p)[2] if p.is_file() else None
+        if not p.is_file():
+            return None
+        _, poses, extra, names = read_poses_csv(p)
+        out = np.zeros((poses.shape[0], len(EXTRA_DOFS)))
+        for j, n in enumerate(names):
+            if n in EXTRA_DOFS and extra is not None:
+                out[:, EXTRA_DOFS.index(n)] = extra[:, j]
+        return out
 
     def truth_markers(self) -> MarkerData | None:
         """The 39 Plug-in Gait virtual markers on the true body (``truth/markers.trc``)."""

@@ -182,7 +182,7 @@ def write_capture(
     out : path
         Capture folder (created; must be empty unless ``overwrite``).
     motion : Motion
-        Poses (T, 26), extra (T, 6) and the subject's shape.
+        Poses (T, 26), extra (T, 7) and the subject's shape.
     rig : Rig
     seed : int
         Seeds the appearance, backgrounds, clean-plate noise and every frame's sensor noise.

@@ -177,7 +177,7 @@ def procedural_exercise(name: str, n_frames: int, fps: float, *, height: float =
     Returns
     -------
     Motion
-        ``poses (T, 26)``, ``extra (T, 6)`` (ankle flexion; the rest 0), standing at frame 0.
+        ``poses (T, 26)``, ``extra (T, 7)`` (ankle flexion; the rest 0), standing at frame 0.
     """
     from swarmcap.body import LOWER, UPPER
 

@@ -177,7 +177,7 @@ _TRUNK_LEAN = 3.0
 
 def _gait_angles(pR: FloatArray, hip_scale: float, amp: dict[str, float], arm_swing: float,
                  ) -> tuple[FloatArray, FloatArray]:
-    """Poses ``(T, 26)`` (pelvis at the origin, yaw = oscillation only) and extra ``(T, 6)``."""
+    """Poses ``(T, 26)`` (pelvis at the origin, yaw = oscillation only) and extra ``(T, 7)``."""
     n = pR.shape[0]
     pL = pR + 0.5
     q = np.zeros((n, N_DOF))
@@ -313,7 +313,7 @@ def procedural_gait(
     Returns
     -------
     Motion
-        ``poses`` (T, 26), ``extra`` (T, 6) with the ankle dorsiflexion curves; right heel
+        ``poses`` (T, 26), ``extra`` (T, 7) with the ankle dorsiflexion curves; right heel
         strike at frame 0.
     """
     n = int(n_frames)

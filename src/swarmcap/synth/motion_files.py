@@ -49,10 +49,11 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
     Returns
     -------
     Motion
-        ``poses (T, 26)``, ``extra (T, 6)`` (ankle/wrist flexion from the data; spine bend
-        from C7/T8/sacrum markers where present, see :func:`spine_bend_from_markers`; neck
-        bend 0, as head flexion carries it), ``fps`` of the file, ``shape`` = the cuboid body
-        with the fitted lengths,
+        ``poses (T, 26)``, ``extra (T, 7)`` (ankle/wrist flexion and the trunk's lateral bend
+        as the IK fitted them, pass ``lateral_bend=False`` for a trunk that cannot bend
+        sideways; spine bend from C7/T8/sacrum markers where present, see
+        :func:`spine_bend_from_markers`; neck bend 0, as head flexion carries it), ``fps`` of
+        the file, ``shape`` = the cuboid body with the fitted lengths,
         ``markers`` = the recorded markers (c3d/trc) or None (bvh), ``source`` = the path.
 
     Raises
@@ -68,7 +69,7 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
     if ext == ".bvh":
         from swarmcap.io.bvh import retarget_bvh
 
-        res = retarget_bvh(p, units=units, height=height, **{"lateral_bend": False, **ik_kw})
+        res = retarget_bvh(p, units=units, height=height, **ik_kw)
         poses, extra, _ = fill_ik_gaps(res.poses, res.extra, res.markers.fps, str(p))
         return Motion(poses=poses, extra=extra, fps=res.markers.fps, shape=res.shape,
                       markers=None, source=str(p))
@@ -78,8 +79,7 @@ def load_motion_file(path: str | os.PathLike[str], *, static: str | os.PathLike[
 
         data = read_markers(p, up_axis=up_axis if ext == ".c3d" else None)
         st = read_markers(static) if static is not None else None
-        # the renderer's body has no lateral trunk bend: the best fit without it
-        res = fit_markers(data, static=st, height=height, lateral_bend=False, **ik_kw)
+        res = fit_markers(data, static=st, height=height, **ik_kw)
         poses, extra = spine_bend_from_markers(data, res.poses, res.extra, res.shape)
         poses, extra, (lo, hi) = fill_ik_gaps(poses, extra, data.fps, str(p))
         if (lo, hi) != (0, data.n_frames - 1):
@@ -115,7 +115,7 @@ def fill_ik_gaps(poses: np.ndarray, extra: np.ndarray, fps: float, source: str =
     ----------
     poses : ndarray, shape (T, 26)
         [m, rad]; NaN rows = unsolved.
-    extra : ndarray, shape (T, 6)
+    extra : ndarray, shape (T, 7)
         [rad]; NaN rows = unsolved.
     fps : float
         Frame rate [Hz].
@@ -127,7 +127,7 @@ def fill_ik_gaps(poses: np.ndarray, extra: np.ndarray, fps: float, source: str =
     Returns
     -------
     poses : ndarray, shape (T', 26)
-    extra : ndarray, shape (T', 6)
+    extra : ndarray, shape (T', 7)
     (first, last) : tuple of int
         The kept frames ``first..last`` (0-based, inclusive) of the input.
 
@@ -141,7 +141,7 @@ def fill_ik_gaps(poses: np.ndarray, extra: np.ndarray, fps: float, source: str =
     q = np.array(poses, dtype=np.float64)
     e = np.array(extra, dtype=np.float64)
     if q.ndim != 2 or e.ndim != 2 or q.shape[0] != e.shape[0]:
-        raise ValueError(f"poses (T, 26) and extra (T, 6) must have the same T, got {q.shape} "
+        raise ValueError(f"poses (T, 26) and extra (T, 7) must have the same T, got {q.shape} "
                          f"and {e.shape}")
     T = q.shape[0]
     where = source or "motion"
@@ -210,7 +210,8 @@ def spine_bend_from_markers(data: MarkerData, poses: np.ndarray, extra: np.ndarr
     """The recorded trunk bend, where a marker set has C7, a mid-back (T8/T10) and a sacral
     (or both PSIS) marker.
 
-    The bend is the sagittal angle (in the fitted torso frame, positive = forward) between
+    The bend is the sagittal angle (in the fitted torso frame, its lateral bend included,
+    positive = forward) between
     sacrum → mid-back and mid-back → C7, minus its median over the trial (the markers' static
     offsets).  It goes to ``extra[:, spine_bend]``; the fitted ``torso_flexion`` is reduced by
     the share of the bend that turns the renderer's C7 (:data:`_BEND_AT_C7`), so the rendered
@@ -222,7 +223,7 @@ def spine_bend_from_markers(data: MarkerData, poses: np.ndarray, extra: np.ndarr
     data : MarkerData
         Recorded markers (T, M, 3), world Z-up [m].
     poses : ndarray, shape (T, 26)
-    extra : ndarray, shape (T, 6)
+    extra : ndarray, shape (T, 7)
     shape : BodyShape
 
     Returns
@@ -230,7 +231,8 @@ def spine_bend_from_markers(data: MarkerData, poses: np.ndarray, extra: np.ndarr
     poses, extra : new arrays (unchanged copies when the markers are missing).
     """
     from swarmcap.body import DOF, SEG, forward_kinematics
-    from swarmcap.synth.surface import EXTRA_DOFS
+    from swarmcap.rotations import axis_rotation
+    from swarmcap.synth.motion_record import EXTRA
 
     poses, extra = poses.copy(), extra.copy()
     c7, mid = _find(data, _C7), _find(data, _MIDBACK)
@@ -245,6 +247,8 @@ def spine_bend_from_markers(data: MarkerData, poses: np.ndarray, extra: np.ndarr
         return poses, extra
     ok = np.all(np.isfinite(poses), axis=1)
     T = forward_kinematics(np.where(ok[:, None], poses, 0.0), shape)[:, SEG["torso"], :3, :3]
+    lat = np.nan_to_num(extra[:, EXTRA["spine_lateral_bend"]], nan=0.0)
+    T = T @ axis_rotation(0, -lat)  # the renderer's torso frame (T, 3, 3)
     lower = np.einsum("tji,tj->ti", T, mid - sac)  # in the torso frame
     upper = np.einsum("tji,tj->ti", T, c7 - mid)
     bend = np.arctan2(upper[:, 0], upper[:, 2]) - np.arctan2(lower[:, 0], lower[:, 2])
@@ -252,7 +256,7 @@ def spine_bend_from_markers(data: MarkerData, poses: np.ndarray, extra: np.ndarr
     if not np.any(np.isfinite(bend)):
         return poses, extra
     bend = np.nan_to_num(bend - np.nanmedian(bend), nan=0.0)
-    k = EXTRA_DOFS.index("spine_bend")
+    k = EXTRA["spine_bend"]
     extra[:, k] = np.where(ok, bend, extra[:, k])
     poses[ok, DOF["torso_flexion"]] -= _BEND_AT_C7 * bend[ok]
     return poses, extra

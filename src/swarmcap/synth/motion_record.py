@@ -25,9 +25,11 @@ FloatArray = NDArray[np.float64]
 
 EXTRA_DOFS: tuple[str, ...] = (
     "ankle_l_flexion", "ankle_r_flexion", "wrist_l_flexion", "wrist_r_flexion",
-    "spine_bend", "neck_bend",
+    "spine_bend", "neck_bend", "spine_lateral_bend",
 )
-"""Freedoms the renderer's body has and the tracker lacks (rad)."""
+"""Freedoms the renderer's body has and the tracker lacks (rad); see
+:mod:`swarmcap.synth.surface` for their conventions.  ``spine_lateral_bend`` is the IK's
+(:mod:`swarmcap.ik.model`): the torso's third rotation at the lumbar joint."""
 EXTRA = {n: i for i, n in enumerate(EXTRA_DOFS)}
 N_EXTRA = len(EXTRA_DOFS)
 
@@ -41,7 +43,7 @@ class Motion:
     ----------
     poses : ndarray, shape (T, 26)
         Tracker DOFs per frame (m, rad), order of :data:`swarmcap.body.DOF_NAMES`.
-    extra : ndarray, shape (T, 6)
+    extra : ndarray, shape (T, 7)
         :data:`EXTRA_DOFS` per frame (rad), 0 where the source has none.
     fps : float
         Frame rate [Hz].

@@ -5,8 +5,8 @@ is made of smooth primitives with its own radii, and it has more freedom than th
 
 - the 26 tracker DOF drive the base skeleton through :func:`swarmcap.body.forward_kinematics`
   (same segment lengths, from the subject's :class:`~swarmcap.body.BodyShape`);
-- six extra angles :data:`EXTRA_DOFS` (radians) bend the ankles, wrists, spine and neck on top
-  of that skeleton.
+- seven extra angles :data:`EXTRA_DOFS` (radians) bend the ankles, wrists, spine (forward and
+  sideways) and neck on top of that skeleton.
 
 Primitives
 ----------
@@ -36,6 +36,10 @@ Extra DOF conventions (radians, positive as named)
 - ``spine_bend``: extra trunk flexion (about +y), half at the lumbar joint and half at the
   lower/upper torso split; the head and arms ride on the upper torso.
 - ``neck_bend``: extra head flexion (about +y) at the neck joint (C7, the head's origin).
+- ``spine_lateral_bend``: the trunk's side bend, positive to the subject's left, exactly as the
+  IK body has it (:mod:`swarmcap.ik.model`): the torso's third rotation ``Rx(-angle)`` at the
+  lumbar joint, after flexion and twist and before ``spine_bend``; the 26-DOF trunk cannot bend
+  sideways, marker trials that do are rendered with it.
 
 All positions are world metres (Z up, floor z = 0).
 """
@@ -59,20 +63,14 @@ from swarmcap.body import (
 )
 from swarmcap.body.labels import PartLabel
 from swarmcap.synth.intersect import intersect_primitive
+from swarmcap.synth.motion_record import EXTRA, EXTRA_DOFS, N_EXTRA
+
+__all__ = ["EXTRA", "EXTRA_DOFS", "KIND_CONE", "KIND_ELLIPSOID", "N_EXTRA", "Appearance",
+           "Surface", "build_surface",
+           "piece_frames", "random_appearance", "surface_markers"]
 
 FloatArray = NDArray[np.float64]
 
-EXTRA_DOFS: tuple[str, ...] = (
-    "ankle_l_flexion",
-    "ankle_r_flexion",
-    "wrist_l_flexion",
-    "wrist_r_flexion",
-    "spine_bend",
-    "neck_bend",
-)
-"""The six freedoms the synthetic body has and the tracker lacks (radians)."""
-N_EXTRA = len(EXTRA_DOFS)
-EXTRA = {name: i for i, name in enumerate(EXTRA_DOFS)}
 
 KIND_CONE = 0
 KIND_ELLIPSOID = 1
@@ -277,6 +275,13 @@ def _ry(angle: float) -> FloatArray:
     return homogeneous(axis_rotation(1, angle))
 
 
+def _rx(angle: float) -> FloatArray:
+    """4×4 rotation about +x (positive turns +y toward +z)."""
+    from swarmcap.rotations import axis_rotation, homogeneous
+
+    return homogeneous(axis_rotation(0, angle))
+
+
 def _tr(x: float, y: float, z: float) -> FloatArray:
     M = np.eye(4)
     M[:3, 3] = (x, y, z)
@@ -307,7 +312,7 @@ def piece_frames(shape: BodyShape, pose: FloatArray,
     shape : BodyShape
     pose : ndarray, shape (26,)
         Tracker DOF (m, rad).
-    extra : ndarray, shape (6,), optional
+    extra : ndarray, shape (7,), optional
         :data:`EXTRA_DOFS` (rad); zeros when omitted.
 
     Returns
@@ -322,10 +327,11 @@ def piece_frames(shape: BodyShape, pose: FloatArray,
     L = shape.lengths
     z_s = _SPLIT * L["torso"]
     bend = e[EXTRA["spine_bend"]]
-    torso = T[SEG["torso"]]
+    torso = T[SEG["torso"]] @ _rx(-e[EXTRA["spine_lateral_bend"]])
     low = torso @ _ry(0.5 * bend)
     up = low @ _tr(0.0, 0.0, z_s) @ _ry(0.5 * bend)
-    delta = up @ np.linalg.inv(torso @ _tr(0.0, 0.0, z_s))  # moves everything above the split
+    # moves everything above the split from the tracker's torso to the bent one
+    delta = up @ np.linalg.inv(T[SEG["torso"]] @ _tr(0.0, 0.0, z_s))
     F: dict[str, FloatArray] = {"pelvis": T[SEG["pelvis"]], "torso_low": low, "torso_up": up}
     F["head"] = delta @ T[SEG["head"]] @ _ry(e[EXTRA["neck_bend"]])
     for s in ("l", "r"):
@@ -430,7 +436,7 @@ def build_surface(shape: BodyShape, pose: FloatArray, extra: FloatArray | None,
         The subject (segment lengths; girth follows the shape's thickness).
     pose : ndarray, shape (26,)
         Tracker DOF (m, rad).
-    extra : ndarray, shape (6,) or None
+    extra : ndarray, shape (7,) or None
         :data:`EXTRA_DOFS` (rad); ``None`` = zeros.
     appearance : Appearance
 
@@ -583,7 +589,7 @@ def surface_markers(shape: BodyShape, pose: FloatArray,
     shape : BodyShape
     pose : ndarray, shape (26,)
         Tracker DOF (m, rad).
-    extra : ndarray, shape (6,), optional
+    extra : ndarray, shape (7,), optional
         :data:`EXTRA_DOFS` (rad).
 
     Returns

@@ -67,6 +67,10 @@ class TrackerConfig(_DictMixin):
         Height [m] of the floor the subject stands on, in the calibration's world (z up):
         0 for a lab floor at the calibration's origin; a treadmill belt or a stage above it
         needs its height (the fitness's floor prior and the cast-shadow check use it).
+    estimate_floor : bool
+        With ``floor_z`` 0 (none stated): estimate the height of what the subject stands on
+        from the silhouettes' visual hull (:mod:`swarmcap.track.support`) and use it when it
+        is 3 cm or more above 0 (a treadmill belt, a stage); ``run.toml`` ``[floor]``.
     recover_lost : bool
         Detect a lost person (fitness collapse, or both feet high above the floor while the
         silhouettes reach it) and re-initialise from the visual hull
@@ -110,6 +114,7 @@ class TrackerConfig(_DictMixin):
     save_masks: bool = False
     overlay_videos: bool = True
     floor_z: float = 0.0
+    estimate_floor: bool = True
     recover_lost: bool = True
     estimate_body: bool = True
     learn_skin: bool = False
@@ -201,7 +206,7 @@ def _at_least(name: str, value: OptionValue, lo: int, hi: int) -> None:
 
 
 RUN_RECORD_TABLES = ("swarmcap", "capture", "seed", "timing", "versions", "body",
-                     "body_estimate", "background")
+                     "body_estimate", "background", "floor")
 """Tables of ``run.toml`` that record a run rather than set it (ignored when a run.toml is
 read as a configuration)."""
 

@@ -79,22 +79,31 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
     out = Path(out_dir)
     with numba_threads(run.tracker.threads):
         if plates is None:  # footage without a clean plate: segmented, or tracked in passes
-            from swarmcap.track.passes import (
-                needs_rebuilt_plates,
-                track_without_plate,
-                with_segmenter,
-            )
+            from swarmcap.track import passes
 
-            run, record = with_segmenter(capture, run, record)
-            if needs_rebuilt_plates(capture, run.tracker, run.cues):
-                return track_without_plate(capture, run, out, initial_pose=initial_pose,
-                                           progress=progress, resume=resume, force=force,
-                                           on_frame=on_frame)
+            run, record = passes.with_segmenter(capture, run, record)
+            if passes.needs_rebuilt_plates(capture, run.tracker, run.cues):
+                return passes.track_without_plate(capture, run, out, initial_pose=initial_pose,
+                                                  progress=progress, resume=resume, force=force,
+                                                  on_frame=on_frame)
         setup = open_pass(capture, run, out, initial_pose=initial_pose, resume=resume,
                           force=force, plates=plates)
+        record = _floor(setup, record)
         if run.tracker.estimate_body and setup.capture.info.height_source == "default":
             record = {**(record or {}), **_estimate_body(setup, progress)}
         return run_pass(setup, progress=progress, on_frame=on_frame, record=record)
+
+
+def _floor(setup: PassSetup, record: TomlTable | None) -> TomlTable | None:
+    """The support height from the footage the pass will see, once the folder and settings
+    are checked (:func:`swarmcap.track.support.with_estimated_floor`): ``setup.run`` gets it,
+    the returned ``record`` gains ``[floor]``."""
+    if not setup.run.tracker.estimate_floor or setup.run.tracker.floor_z != 0.0:
+        return record
+    from swarmcap.track.support import with_estimated_floor
+
+    setup.run, floor = with_estimated_floor(setup.capture, setup.run, setup.start, setup.stop)
+    return {**(record or {}), "floor": floor} if floor is not None else record
 
 
 def _estimate_body(setup: PassSetup, progress: bool) -> TomlTable:

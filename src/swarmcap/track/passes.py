@@ -138,6 +138,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     loaded: list[np.ndarray] | None = None
     shape = work.shape
     body_report: dict[str, Any] | None = None
+    floor_table: dict[str, Any] | None = None
     for k in range(1, config.background_passes + 1):
         pdir = out / "passes" / str(k)
         cap_k = work
@@ -152,6 +153,16 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                                                                          strict=True)}
                 _save_plates(bg_dir, names, plates)
                 loaded = [p for p, _ in plates]
+            if k == 2 and inner.tracker.estimate_floor and inner.tracker.floor_z == 0.0:
+                # the support height, on the first rebuilt plates (the median plate of pass 1
+                # swallows a standing foot)
+                from swarmcap.io.frames import resolve_range
+                from swarmcap.track.support import with_estimated_floor
+
+                span = resolve_range(config.start, config.stop, int(work.n_frames),
+                                     f"capture {work.root}")
+                inner, floor_table = with_estimated_floor(PlateCapture(work, loaded), inner,
+                                                          span.start, span.stop)
             if k == 2 and config.estimate_body and work.info.height_source == "default":
                 # the stature the tracker fits best, on the first rebuilt plates
                 from swarmcap.body import shape_from_height
@@ -201,8 +212,11 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
         extra["body_estimate"] = {"method": "stature re-tracked over the first frames, best "
                                   "mean fitness (de Leva proportions)",
                                   "height_m": float(shape.height), **body_report}
+    if floor_table is not None:
+        extra["floor"] = {**floor_table, "passes": "2 and later (on the rebuilt plates)"}
     extra["background"] = {"passes": history, "final_pass": int(history[-1]["pass"]),
                            "method": "rebuilt from the tracked poses (no clean plate)"}
+    run = run.with_tracker(replace(run.tracker, floor_z=inner.tracker.floor_z))
     write_run_toml(out, PlateCapture(work, None, shape), run, timing, extra)
     res = TrackResult(list(result.frames), np.asarray(result.poses), [], timing, out,
                       {"passes": history})
