@@ -70,9 +70,10 @@ def test_no_feet_in_the_searched_slices(capture_dir: Path) -> None:
 
 @pytest.mark.parametrize("dz", [0.0, 0.08, -0.08])
 def test_tracker_uses_the_support_it_sees(capture_dir: Path, tmp_path: Path, dz: float) -> None:
-    """``swarmcap track`` with no stated floor: on a floor 8 cm above the calibration's origin
-    the estimate is used (``run.toml`` ``[floor]`` and ``[tracker] floor_z``), at 0 it is not,
-    nor below it; ``--no-estimate-floor`` leaves it at 0."""
+    """``swarmcap track`` with no stated floor and no clean plate of the capture's own: on a
+    floor 8 cm above the calibration's origin the estimate is used (``run.toml`` ``[floor]``
+    and ``[tracker] floor_z``), at 0 it is not, nor below it; ``--no-estimate-floor`` leaves
+    it at 0; with the capture's own plate it is not estimated."""
     import shutil
     import tomllib
 
@@ -84,6 +85,12 @@ def test_tracker_uses_the_support_it_sees(capture_dir: Path, tmp_path: Path, dz:
     write_toml(_raised(open_capture(capture_dir).rig, dz), cap_dir / "calibration.toml")
     args = ["track", str(cap_dir), "--particles", "20", "--iterations", "2", "--no-progress",
             "--overlay-every", "0"]
+    # with the capture's own clean plate nothing is estimated
+    assert main([*args, "--out", str(tmp_path / "own")]) == 0
+    assert "floor" not in tomllib.loads((tmp_path / "own" / "run.toml").read_text())
+    # plates from elsewhere (as a static trial takes another trial's): estimated
+    shutil.move(str(cap_dir / "background"), str(tmp_path / "plates"))
+    args += ["--background-from", str(tmp_path / "plates")]
     assert main([*args, "--out", str(tmp_path / "run")]) == 0
     doc = tomllib.loads((tmp_path / "run" / "run.toml").read_text())
     est = doc["floor"]["estimate_m"]

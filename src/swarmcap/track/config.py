@@ -68,9 +68,11 @@ class TrackerConfig(_DictMixin):
         0 for a lab floor at the calibration's origin; a treadmill belt or a stage above it
         needs its height (the fitness's floor prior and the cast-shadow check use it).
     estimate_floor : bool
-        With ``floor_z`` 0 (none stated): estimate the height of what the subject stands on
-        from the silhouettes' visual hull (:mod:`swarmcap.track.support`) and use it when it
-        is 3 cm or more above 0 (a treadmill belt, a stage); ``run.toml`` ``[floor]``.
+        With ``floor_z`` 0 (none stated) and no clean plate of the capture's own (segmented
+        footage, rebuilt plates, ``--background-from``): estimate the height of what the
+        subject stands on from the silhouettes' visual hull (:mod:`swarmcap.track.support`)
+        and use it when it is 3 cm or more above 0 (a treadmill belt, a stage); ``run.toml``
+        ``[floor]``.
     recover_lost : bool
         Detect a lost person (fitness collapse, or both feet high above the floor while the
         silhouettes reach it) and re-initialise from the visual hull

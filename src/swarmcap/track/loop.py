@@ -88,7 +88,8 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
                                                   on_frame=on_frame)
         setup = open_pass(capture, run, out, initial_pose=initial_pose, resume=resume,
                           force=force, plates=plates)
-        record = _floor(setup, record)
+        if plates is not None or run.cues.fg.method != "plate":  # no clean plate of its own
+            record = _floor(setup, record)
         if run.tracker.estimate_body and setup.capture.info.height_source == "default":
             record = {**(record or {}), **_estimate_body(setup, progress)}
         return run_pass(setup, progress=progress, on_frame=on_frame, record=record)
@@ -97,7 +98,9 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
 def _floor(setup: PassSetup, record: TomlTable | None) -> TomlTable | None:
     """The support height from the footage the pass will see, once the folder and settings
     are checked (:func:`swarmcap.track.support.with_estimated_floor`): ``setup.run`` gets it,
-    the returned ``record`` gains ``[floor]``."""
+    the returned ``record`` gains ``[floor]``.  Footage without a clean plate of its own only:
+    with one, the cast-shadow test trims dark soles near the floor from the silhouettes and
+    lifts the hull's bottom (a synthetic squat at 320×180: 6 cm)."""
     if not setup.run.tracker.estimate_floor or setup.run.tracker.floor_z != 0.0:
         return record
     from swarmcap.track.support import with_estimated_floor

@@ -18,8 +18,10 @@ over a few frames spread over it (:func:`support_of_capture`); the tracker uses 
 is ``min_shift`` (3 cm) or more above the calibration's floor (a lab floor at the origin is
 taken as it is; an estimate below it is not trusted).
 
-Measured (``tests/test_support.py``, ``benchmarks/bench_real.py``): synthetic captures whose
-floor is at 0 give 0-1 cm; the balancing trial gives 6-7 cm (its belt).
+Measured (``tests/test_support.py``, ``benchmarks/bench_real.py``): truth masks of synthetic
+captures whose floor is at 0 give 0-1 cm; the balancing trial gives 4 cm on the tracker's
+segmenter masks, 3 cm on rebuilt plates (its belt).  The tracker estimates it only for footage
+without a clean plate of its own (:func:`swarmcap.track.loop.track`).
 """
 
 from __future__ import annotations
