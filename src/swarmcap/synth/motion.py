@@ -1,6 +1,6 @@
 """Motions that drive synthetic captures: the :class:`Motion` record, procedural gait, resampling.
 
-A :class:`Motion` is a sequence of 26-DOF tracker poses plus six extra freedoms the renderer's
+A :class:`Motion` is a sequence of 26-DOF tracker poses plus seven extra freedoms the renderer's
 body has and the tracker's cuboids lack (:data:`EXTRA_DOFS`), for a subject of a given
 :class:`~swarmcap.body.BodyShape`.  Sources:
 
