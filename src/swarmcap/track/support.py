@@ -171,7 +171,8 @@ def support_height(zs: FloatArray, counts: NDArray[np.int64],
 def estimate_support(rig: Rig, frames: Sequence[tuple[Sequence[BoolImage | None], FloatArray]],
                      config: SupportConfig = SupportConfig()) -> tuple[float | None,
                                                                       list[float | None]]:
-    """The median support height over frames, and each frame's.
+    """The support height over frames (the lower quartile of the frames', see
+    :func:`support_of_capture`), and each frame's.
 
     Parameters
     ----------
@@ -181,13 +182,13 @@ def estimate_support(rig: Rig, frames: Sequence[tuple[Sequence[BoolImage | None]
 
     Returns
     -------
-    median : float or None
+    estimate : float or None
         [m]; None when no frame gave one.
     per_frame : list of float or None
     """
     each = [support_height(*hull_profile(rig, m, ctr, config), config) for m, ctr in frames]
     got = [v for v in each if v is not None]
-    return (float(np.median(got)) if got else None), each
+    return (float(np.percentile(got, 25)) if got else None), each
 
 
 def support_of_capture(capture: CaptureLike, cues: CueConfig, start: int, stop: int,
@@ -212,23 +213,20 @@ def support_of_capture(capture: CaptureLike, cues: CueConfig, start: int, stop: 
     n = max(1, min(config.frames, stop - start))
     frames = sorted({int(round(v)) for v in np.linspace(start, stop - 1, n)})
     extractor = CueExtractor.from_capture(capture, cues)
-    per: list[float | None] = []
+    views: list[tuple[Sequence[BoolImage | None], FloatArray]] = []
     try:
         for t in frames:
             fc = extractor(t, extractor.read_images(capture, t))
-            masks = [np.asarray(fc.fg[c]) if fc.valid[c] else None
-                     for c in range(len(capture.rig))]
             try:
                 centre, _ = visual_hull_centre(capture.rig, fc)
-            except InputError:
-                per.append(None)
+            except InputError:  # no hull: the frame gives no estimate
+                views.append(([None] * len(capture.rig), np.zeros(2)))
                 continue
-            per.append(support_height(*hull_profile(capture.rig, masks, centre, config),
-                                      config))
+            views.append(([np.asarray(fc.fg[c]) if fc.valid[c] else None
+                           for c in range(len(capture.rig))], centre))
     finally:
         extractor.close()
-    got = [v for v in per if v is not None]
-    est = float(np.percentile(got, 25)) if got else None
+    est, per = estimate_support(capture.rig, views, config)
     return {"estimate_m": est, "per_frame_m": per, "frames": frames}
 
 
