@@ -259,6 +259,8 @@ def main() -> None:
         "cameras of the paper-like rig at 960×540, shadows and sensor noise on): "
         f"`{acc.get('command', ACCURACY_COMMAND)}`"
         f" ({acc['seeds']} seeds, `bench/accuracy.json`, the same grid and scoring).",
+        *(f"  - `{r['capture']}` re-run {r['date']}: `{r['command']}` ({r['why']})."
+          for r in acc.get("reruns", [])),
         f"- Beyond walking ({n_seeds} seeds):",
         "",
         "```bash",

@@ -11,17 +11,18 @@ SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
 P2S = SHARED / "pose2sim_demo"
 
 
-def pose2sim_session(root: Path, calibration: str = "Calib_qualisys.toml") -> Path:
+def pose2sim_session(root: Path, calibration: str = "Calib_qualisys.toml",
+                     trial_name: str = "balancing_trial") -> Path:
     """``root/Session`` made of the demo's ``calibration/<calibration>`` and
-    ``balancing_trial/videos`` exactly as Pose2Sim lays them out (the videos linked, not
+    ``<trial_name>/videos`` exactly as Pose2Sim lays them out (the videos linked, not
     copied); returns the trial folder.  Skips the test when ``../shared/data`` is absent."""
     if not P2S.is_dir():
         pytest.skip(f"shared data not available: {P2S}")
     (root / "Session" / "calibration").mkdir(parents=True)
     shutil.copy(P2S / "calibration" / calibration, root / "Session" / "calibration")
-    trial = root / "Session" / "balancing_trial"
+    trial = root / "Session" / trial_name
     trial.mkdir()
-    (trial / "videos").symlink_to(P2S / "balancing_trial" / "videos")
+    (trial / "videos").symlink_to(P2S / trial_name / "videos")
     return trial
 
 

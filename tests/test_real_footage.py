@@ -305,6 +305,37 @@ def test_pose2sim_trial_tracked_at_reduced_size(tmp_path: Path) -> None:
     assert np.median(np.linalg.norm(mid_ref - mid_ours, axis=1)) < 0.15, hips
 
 
+def test_static_tpose_trial_is_tracked_with_the_arms_out(tmp_path: Path) -> None:
+    """Pose2Sim's static T-pose trial through `swarmcap track` as it is (the person segmenter
+    picked for footage without a plate): the automatic initial pose finds the arms held out
+    (they were fitted hanging before the arms were searched over their whole range)."""
+    pytest.importorskip("mediapipe", reason="needs the [segment] extra (MediaPipe)")
+    import csv
+    import subprocess
+    import sys
+
+    from swarmcap.body import shape_from_height
+    from swarmcap.io.poses import read_poses_csv
+
+    trial = pose2sim_session(tmp_path, trial_name="static_tpose_trial")
+    cfg = tmp_path / "quick.toml"  # the stature search is tested on a synthetic capture
+    cfg.write_text("[tracker]\nestimate_body = false\n")
+    run = tmp_path / "run"
+    p = subprocess.run([str(Path(sys.executable).parent / "swarmcap"), "track", str(trial),
+                        "--frames", "5:6", "--no-progress", "--config", str(cfg),
+                        "--overlay-every", "0", "--out", str(run)], capture_output=True,
+                       text=True)
+    assert p.returncode == 0, p.stderr
+    row = next(csv.DictReader((run / "fitness.csv").open()))
+    assert float(row["auto_init_arms_moved"]) == 1.0
+    pose = read_poses_csv(run / "poses.csv")[1][:1]
+    doc = tomllib.loads((run / "run.toml").read_text())
+    joints = joint_positions(pose, shape_from_height(float(doc["body"]["height"])))[0]
+    span = np.linalg.norm(joints[JOINT_NAMES.index("LWrist")]
+                          - joints[JOINT_NAMES.index("RWrist")])
+    assert span > 1.1, span  # hanging arms put the wrists about 0.5 m apart
+
+
 def test_stature_search_by_tracking(capture_dir: Path, tmp_path: Path) -> None:
     """Re-tracking the first frames with each candidate stature: the subject's wins."""
     from swarmcap.track import TrackerConfig

@@ -9,6 +9,11 @@
    the person walks (hull centres of a frame 0.25 s later), the best headings facing the
    direction of travel.
 3. The survivors are refined with several GLPSO steps each; the fittest is the initial pose.
+4. The arms anywhere (:func:`search_arms`): stages 2-3 start the arms hanging and move them
+   by a few tens of degrees, so arms held out (a static T-pose, a raised arm) would stay at the
+   side; a PSO over the arms' whole range, refined, replaces them when the result is clearly
+   fitter (``ARM_MARGIN``).  It draws from a stream of its own, so when it changes nothing
+   the tracker's random path is what it was without it.
 """
 
 from __future__ import annotations
@@ -91,6 +96,7 @@ def find_initial_pose(objective: Objective, rig: Rig, shape: BodyShape, cues: Fr
                       rng: np.random.Generator, headings: int = 12, keep: int = 2,
                       particles: int = 300, iterations: int = 20,
                       refine_steps: int = 4, walk_direction: float | None = None,
+                      arm_search: bool = True,
                       ) -> tuple[FloatArray, dict[str, Any]]:
     """Initial pose (26,) for a frame whose cues are loaded in the objective's engine.
 
@@ -105,12 +111,15 @@ def find_initial_pose(objective: Objective, rig: Rig, shape: BodyShape, cues: Fr
         Direction of travel [rad] (:func:`walking_direction`): when given, only headings
         facing within 90° of it are refined (people walk forwards; a silhouette alone looks
         much the same from the front and from the back).
+    arm_search : bool
+        Finish with :func:`search_arms` (the arms over their whole range).
 
     Returns
     -------
     pose : ndarray, shape (26,)
     info : dict
-        ``fitness``, ``hull_points``, ``heading_scores`` (rad → fitness).
+        ``fitness``, ``hull_points``, ``heading_scores`` (rad → fitness), ``arms``
+        (:func:`search_arms`' report, when run).
     """
     centre, n_hull = visual_hull_centre(rig, cues)
     base = zero_pose(shape.standing_pelvis_height())
@@ -183,9 +192,124 @@ def find_initial_pose(objective: Objective, rig: Rig, shape: BodyShape, cues: Fr
             if other > feet + FOOT_GAIN:
                 best_f, best_x, feet, flipped = f, x, other, True
             break
-    return best_x, {"fitness": best_f, "hull_points": n_hull, "walk_direction": walk_direction,
-                    "heading_scores": {f"{s[2]:.3f}": s[0] for s in scores},
-                    "foot_support": feet, "flipped_by_feet": flipped}
+    out: dict[str, Any] = {"hull_points": n_hull, "walk_direction": walk_direction,
+                           "heading_scores": {f"{s[2]:.3f}": s[0] for s in scores},
+                           "foot_support": feet, "flipped_by_feet": flipped}
+    if arm_search:
+        best_x, best_f, out["arms"] = search_arms(objective, best_x, best_f,
+                                                  side_stream(rng, "arms"), particles,
+                                                  iterations, sigma)
+    out["fitness"] = best_f
+    return best_x, out
+
+
+ARM_DOFS = tuple(DOF[f"{j}_{side}_{d}"] for side in ("l", "r")
+                 for j, d in (("shoulder", "flexion"), ("shoulder", "abduction"),
+                              ("shoulder", "rotation"), ("elbow", "flexion")))
+"""The arms' eight DOF (shoulder flexion, abduction, rotation and elbow of each side)."""
+ARM_MARGIN = 0.02
+"""Share of the fitness by which the arms found anywhere must beat the arms at the side: the
+search spends more evaluations than the refinement it competes with, and should win on a
+different pose, not on the extra effort."""
+
+
+def side_stream(rng: np.random.Generator, key: str) -> np.random.Generator:
+    """A generator derived from ``rng``'s state and ``key`` without drawing from ``rng``.
+
+    Same state and key give the same stream; ``rng`` goes on as if this had not been called,
+    so an optional step that changes nothing leaves every later draw as it was.
+    """
+    state = rng.bit_generator.state
+    words: list[int] = []
+
+    def collect(v: Any) -> None:
+        if isinstance(v, dict):
+            for k in sorted(v):
+                collect(v[k])
+        elif isinstance(v, (int, np.integer)):
+            words.append(int(v) % (1 << 128))
+        elif isinstance(v, np.ndarray):
+            words.extend(int(x) for x in v.ravel())
+
+    collect(state)
+    words.extend(key.encode())
+    return np.random.default_rng(np.random.SeedSequence(words))
+
+
+def arm_postures(pose: FloatArray, side: tuple[int, ...]) -> FloatArray:
+    """Poses (K, 26): ``pose`` with one arm (``side``: its four ``ARM_DOFS``) straight and
+    held sideways at 45°, 90° and 135°, forwards at 90°, and overhead: the held postures of
+    static trials and exercises, as starting particles of :func:`search_arms`."""
+    flex, abd, rot, elbow = side
+    out = []
+    for f, a in ((0, 45), (0, 90), (0, 135), (90, 0), (170, 0), (90, 90)):
+        x = np.asarray(pose, np.float64).copy()
+        x[flex], x[abd], x[rot], x[elbow] = np.deg2rad(f), np.deg2rad(a), 0.0, 0.0
+        out.append(x)
+    return np.array(out)
+
+
+def search_arms(objective: Objective, pose: FloatArray, fitness: float,
+                rng: np.random.Generator, particles: int = 300, iterations: int = 20,
+                sigma: FloatArray | None = None, refine_steps: int = 2,
+                margin: float = ARM_MARGIN) -> tuple[FloatArray, float, dict[str, Any]]:
+    """The arms over their whole range, everything else as in ``pose``.
+
+    One arm after the other, a PSO (half of ``particles``) over its four DOF (``ARM_DOFS``)
+    whose particles start uniformly over the joint limits and at the held postures of
+    :func:`arm_postures` (not at ``pose``: the arms at the side would draw the swarm back),
+    then ``refine_steps`` GLPSO steps from the result (all DOF, to settle the trunk under the
+    arms); the result replaces ``pose`` when its
+    fitness exceeds ``fitness`` by ``margin · |fitness|``.
+
+    Parameters
+    ----------
+    objective : callable
+        ``objective(poses (P, 26), mode) -> (P,)``, set to the frame.
+    pose : ndarray, shape (26,)
+        The initial pose so far; ``fitness`` its score.
+    rng : numpy.random.Generator
+        The search's own stream (:func:`side_stream`).
+    sigma : ndarray, shape (26,), optional
+        Σ per DOF for the GLPSO steps (default: 24 fps).
+
+    Returns
+    -------
+    pose : ndarray, shape (26,)
+        ``pose`` or the one found.
+    fitness : float
+    report : dict
+        ``fitness_found``, ``adopted``, the arm DOF found [deg].
+    """
+    lo, hi = np.array(LOWER), np.array(UPPER)
+    n = max(20, int(particles) // 2)
+    best_x = np.asarray(pose, np.float64).copy()
+    for side in (ARM_DOFS[:4], ARM_DOFS[4:]):  # one arm at a time: four DOF each
+        dofs = list(side)
+        free = np.zeros(N_DOF, bool)
+        free[dofs] = True
+        x0 = np.repeat(best_x[None], n, axis=0)
+        x0[:, dofs] = lo[dofs] + rng.random((n, len(dofs))) * (hi[dofs] - lo[dofs])
+        seeds = arm_postures(best_x, side)
+        x0[:len(seeds)] = seeds[:n]
+        pso = PSO(np.clip(x0, lo, hi), lo, hi, mask=free, rng=rng)
+        pso.run(objective, max(5, int(iterations)), mode="arms")
+        best_x = pso.best_x
+    best_f = float(objective(best_x[None], "full")[0])
+    sig = SigmaConfig().vector(24.0) if sigma is None else np.asarray(sigma, np.float64)
+    prev = best_x
+    for _ in range(refine_steps):
+        prev, step = glpso_frame(objective, prev, None, paper_budgets(int(particles)),
+                                 int(iterations), sig, rng)
+        f = float(step["fitness"]["final"])
+        if f > best_f:
+            best_f, best_x = f, prev
+    adopted = bool(best_f > fitness + margin * abs(fitness))
+    report = {"fitness_found": best_f, "adopted": adopted,
+              "arms_deg": [round(float(np.rad2deg(best_x[i])), 1) for i in ARM_DOFS]}
+    if adopted:
+        return best_x, best_f, report
+    return np.asarray(pose, np.float64), float(fitness), report
 
 
 FLIP_MARGIN = 0.02

@@ -5,8 +5,9 @@ A frame is *lost* when its fitness collapses (below ``collapse`` × the median o
 implausible: both soles more than ``float_m`` above the floor while the silhouettes reach
 down to it (grid points just above the floor around the pelvis lie inside every valid
 silhouette), i.e. the model floats above a person who stands.  A lost frame is re-initialised
-from the visual hull (:func:`swarmcap.track.init.find_initial_pose`, a reduced budget), and
-the new pose replaces the tracked one when it fits better.  Both are marked in
+from the visual hull (:func:`swarmcap.track.init.find_initial_pose`, a reduced budget, without
+its search of the arms over their whole range: a lost track is most often a leg or the
+pelvis), and the new pose replaces the tracked one when it fits better.  Both are marked in
 ``fitness.csv``: ``lost`` (1 when detected) and ``recovered`` (1 when the new pose was taken).
 """
 
@@ -81,7 +82,8 @@ def check_and_recover(pose: FloatArray, fitness: float, recent: Sequence[float],
 
     try:
         new, info = find_initial_pose(objective, rig, shape, cues, rng, headings=8, keep=2,
-                                      particles=200, iterations=10, refine_steps=2)
+                                      particles=200, iterations=10, refine_steps=2,
+                                      arm_search=False)
     except InputError:  # nobody in view: nothing to recover from
         return pose, {"lost": 1.0, "recovered": 0.0}
     f_new = float(info["fitness"])

@@ -223,6 +223,8 @@ def _prepare(setup: PassSetup) -> tuple[_Frame, float, float]:
                                                     objective, s.start, s.stop, state.rng)
         t_init = time.perf_counter() - t0
         rows_info["auto_init_fitness"] = float(init_info["fitness"])
+        if "arms" in init_info:  # the arms found anywhere replaced those at the side
+            rows_info["auto_init_arms_moved"] = float(init_info["arms"]["adopted"])
     if tr.learn_skin and (state.resumed or auto):  # the subject's own skin colour
         objective = _skin_setup(setup, extractor, objective, pose, rows_info)
     x0 = np.zeros(N_DOF) if pose is None else np.clip(
