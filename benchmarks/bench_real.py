@@ -169,6 +169,58 @@ def our_2d_bias(run: Path, offset: int = REFERENCE_OFFSET) -> dict[str, list[flo
     return out
 
 
+def silhouette_shift(run: Path, every: int = 5, reach: int = 30) -> dict[str, Any]:
+    """Per camera: the image shift (du, dv) [px of the footage] that best aligns our tracked
+    body's silhouette with the run's own masks (``--save-masks``), median over every
+    ``every``-th frame, with the IoU at that shift and unshifted.  Nothing of Pose2Sim's or
+    OpenPose's is used: a camera whose shift is far from 0 in every frame is one where no body
+    consistent with all cameras lies on the person (a calibration that disagrees with the
+    others), the same sign as the keypoints' residual there tells that both see it."""
+    import cv2
+
+    from swarmcap.evaluate.run_eval import _run_capture, run_shape
+    from swarmcap.fitness.reference import project_hulls, rasterise_hull
+    from swarmcap.io.poses import read_poses_csv
+    from swarmcap.io.scaled import working_capture
+
+    doc = tomllib.loads((run / "run.toml").read_text())
+    full = _run_capture(run)
+    cap = working_capture(full, float(doc["capture"].get("work_scale", 1.0)))
+    shape = run_shape(run, full)
+    frames, poses, _, _ = read_poses_csv(run / "poses.csv")
+    step = 2 if cap.scale < 1 else 1
+    out: dict[str, Any] = {}
+    for c, cam in enumerate(cap.rig):
+        rows = []
+        for k in range(0, len(frames), every):
+            f = run / "masks" / cam.name / f"{int(frames[k]):06d}.png"
+            if not f.is_file() or not np.all(np.isfinite(poses[k])):
+                continue
+            mask = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE) > 127
+            model = np.zeros(mask.shape, bool)
+            for hull in project_hulls(poses[k], cap.rig, shape, 0.05)[c]:
+                if hull is not None:
+                    model[:cam.height, :cam.width] |= rasterise_hull(hull, (cam.width, cam.height))
+            best = (-1.0, 0, 0)
+            iou0 = 0.0
+            for du in range(-reach, reach + 1, step):
+                for dv in range(-reach, reach + 1, step):
+                    m = np.roll(model, (dv, du), axis=(0, 1))
+                    iou = float((m & mask).sum() / max(1, (m | mask).sum()))
+                    best = max(best, (iou, du, dv))
+                    if du == 0 and dv == 0:
+                        iou0 = iou
+            rows.append((best[1], best[2], best[0], iou0))
+        if rows:
+            r = np.array(rows)
+            out[cam.name] = {"shift_px": [round(float(v) / cap.scale, 1)
+                                          for v in np.median(r[:, :2], axis=0)],
+                             "iou_shifted": round(float(np.median(r[:, 2])), 3),
+                             "iou_unshifted": round(float(np.median(r[:, 3])), 3),
+                             "frames": len(rows)}
+    return out
+
+
 def _at_offset_0(run: Path) -> dict[str, Any]:
     """The figures with the references taken as ``PROVENANCE.md`` aligns them (offset 0)."""
     from swarmcap.evaluate.reference import compare_2d, compare_3d
@@ -281,6 +333,7 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]
             "keypoints_in_masks": keypoints_in_masks(run, offset=REFERENCE_OFFSET),
             "reference_offset": REFERENCE_OFFSET,
             "mean_2d_residual_px": our_2d_bias(run),
+            "silhouette_shift": silhouette_shift(run),
             "at_offset_0": _at_offset_0(run),
             "body": body_vs_pose2sim(run),
             "wall_s": float((run / "wall_s.txt").read_text()),
