@@ -219,19 +219,16 @@ def side_stream(rng: np.random.Generator, key: str) -> np.random.Generator:
     Same state and key give the same stream; ``rng`` goes on as if this had not been called,
     so an optional step that changes nothing leaves every later draw as it was.
     """
-    state = rng.bit_generator.state
     words: list[int] = []
-
-    def collect(v: Any) -> None:
+    stack: list[Any] = [rng.bit_generator.state]
+    while stack:  # the state's numbers, dict keys in sorted order, depth first
+        v = stack.pop()
         if isinstance(v, dict):
-            for k in sorted(v):
-                collect(v[k])
+            stack.extend(v[k] for k in sorted(v, reverse=True))
         elif isinstance(v, (int, np.integer)):
             words.append(int(v) % (1 << 128))
         elif isinstance(v, np.ndarray):
             words.extend(int(x) for x in v.ravel())
-
-    collect(state)
     words.extend(key.encode())
     return np.random.default_rng(np.random.SeedSequence(words))
 
