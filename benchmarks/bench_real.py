@@ -178,8 +178,9 @@ def silhouette_shift(run: Path, every: int = 5, reach: int = 30) -> dict[str, An
     others), the same sign as the keypoints' residual there tells that both see it."""
     import cv2
 
+    from swarmcap.body import SEGMENTS
+    from swarmcap.cues.skin import segment_masks
     from swarmcap.evaluate.run_eval import _run_capture, run_shape
-    from swarmcap.fitness.reference import project_hulls, rasterise_hull
     from swarmcap.io.poses import read_poses_csv
     from swarmcap.io.scaled import working_capture
 
@@ -190,7 +191,7 @@ def silhouette_shift(run: Path, every: int = 5, reach: int = 30) -> dict[str, An
     frames, poses, _, _ = read_poses_csv(run / "poses.csv")
     step = 2 if cap.scale < 1 else 1
     out: dict[str, Any] = {}
-    for c, cam in enumerate(cap.rig):
+    for cam in cap.rig:
         rows = []
         for k in range(0, len(frames), every):
             f = run / "masks" / cam.name / f"{int(frames[k]):06d}.png"
@@ -198,9 +199,7 @@ def silhouette_shift(run: Path, every: int = 5, reach: int = 30) -> dict[str, An
                 continue
             mask = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE) > 127
             model = np.zeros(mask.shape, bool)
-            for hull in project_hulls(poses[k], cap.rig, shape, 0.05)[c]:
-                if hull is not None:
-                    model[:cam.height, :cam.width] |= rasterise_hull(hull, (cam.width, cam.height))
+            model[:cam.height, :cam.width] = segment_masks(cam, poses[k], shape, SEGMENTS)
             best = (-1.0, 0, 0)
             iou0 = 0.0
             for du in range(-reach, reach + 1, step):

@@ -165,18 +165,8 @@ def find_initial_pose(objective: Objective, rig: Rig, shape: BodyShape, cues: Fr
                 if j not in picked:
                     picked.append(j)
     budgets = paper_budgets(particles)
-    refined: list[tuple[float, FloatArray]] = []
-    for _, x, _ in (scores[i] for i in picked):
-        prev = x
-        best = (-np.inf, x)
-        for _ in range(refine_steps):
-            # a GLPSO step re-spreads its swarm around the last estimate and need not improve
-            # on it: the fittest pose of all steps counts
-            prev, info = glpso_frame(objective, prev, None, budgets, iterations, sigma, rng)
-            f = float(info["fitness"]["final"])
-            if f > best[0]:
-                best = (f, prev)
-        refined.append(best)
+    refined = [fittest_of_steps(objective, x, -np.inf, refine_steps, budgets, iterations,
+                                sigma, rng) for _, x, _ in (scores[i] for i in picked)]
     refined.sort(key=lambda r: -r[0])
     best_f, best_x = refined[0]
     feet = foot_support(rig, shape, cues, best_x)
@@ -288,25 +278,34 @@ def search_arms(objective: Objective, pose: FloatArray, fitness: float,
         x0 = np.repeat(best_x[None], n, axis=0)
         x0[:, dofs] = lo[dofs] + rng.random((n, len(dofs))) * (hi[dofs] - lo[dofs])
         seeds = arm_postures(best_x, side)
-        x0[:len(seeds)] = seeds[:n]
+        x0[:len(seeds)] = seeds
         pso = PSO(np.clip(x0, lo, hi), lo, hi, mask=free, rng=rng)
-        pso.run(objective, max(5, int(iterations)), mode="arms")
+        pso.run(objective, max(5, int(iterations)), mode="arms")  # "arms" scores as "full"
         best_x = pso.best_x
-    best_f = float(objective(best_x[None], "full")[0])
     sig = SigmaConfig().vector(24.0) if sigma is None else np.asarray(sigma, np.float64)
-    prev = best_x
-    for _ in range(refine_steps):
-        prev, step = glpso_frame(objective, prev, None, paper_budgets(int(particles)),
-                                 int(iterations), sig, rng)
-        f = float(step["fitness"]["final"])
-        if f > best_f:
-            best_f, best_x = f, prev
+    best_f, best_x = fittest_of_steps(objective, best_x, float(pso.best_f), refine_steps,
+                                      paper_budgets(int(particles)), int(iterations), sig, rng)
     adopted = bool(best_f > fitness + margin * abs(fitness))
     report = {"fitness_found": best_f, "adopted": adopted,
               "arms_deg": [round(float(np.rad2deg(best_x[i])), 1) for i in ARM_DOFS]}
     if adopted:
         return best_x, best_f, report
     return np.asarray(pose, np.float64), float(fitness), report
+
+
+def fittest_of_steps(objective: Objective, x: FloatArray, fitness: float, steps: int,
+                     budgets: tuple[int, int, int], iterations: int, sigma: FloatArray,
+                     rng: np.random.Generator) -> tuple[float, FloatArray]:
+    """``steps`` GLPSO steps from ``x`` (fitness ``fitness``, -inf when not scored); a step
+    re-spreads its swarm around the last estimate and need not improve on it, so the fittest
+    of ``x`` and all steps is returned as ``(fitness, pose)``."""
+    best, prev = (float(fitness), x), x
+    for _ in range(steps):
+        prev, info = glpso_frame(objective, prev, None, budgets, iterations, sigma, rng)
+        f = float(info["fitness"]["final"])
+        if f > best[0]:
+            best = (f, prev)
+    return best
 
 
 FLIP_MARGIN = 0.02
