@@ -50,6 +50,9 @@ def main() -> None:
     ap.add_argument("--budgets", nargs="*", default=None, help="e.g. 300x20 100x10")
     ap.add_argument("--holdout-seeds", type=int, nargs="*", default=[7, 8, 9],
                     help="extra 48-frame walks of other subjects, GLPSO and PSO 300×20, seed 0")
+    ap.add_argument("--methods", nargs="*", default=METHODS)
+    ap.add_argument("--coarse-fraction", type=float, default=0.0,
+                    help="share of every stage's first iterations at half resolution")
     ap.add_argument("--resume", action="store_true",
                     help="(kept for old scripts) finished runs in --work are always reused")
     args = ap.parse_args()
@@ -77,14 +80,16 @@ def main() -> None:
     jobs_threads = 1 if args.jobs > 1 else 2
     exp = work / "experiment"
     specs = grid(list(caps.values()), exp, seeds=seeds, particles=[], iterations=[],
-                 budgets=budgets, threads=[jobs_threads])
+                 methods=args.methods, budgets=budgets, threads=[jobs_threads],
+                 coarse_fraction=args.coarse_fraction)
     # hold-out subjects (clothes, skin, room and gait from other seeds; straight walk): a check
     # that the defaults, chosen on the two captures above, carry over; reported apart
     holdouts = [make_capture(work / f"holdout_{hs}", "gait", 48, (960, 540), hs)
                 for hs in args.holdout_seeds]
     if holdouts:
         specs += grid(holdouts, exp, seeds=1, particles=[], iterations=[],
-                      budgets=[(300, 20)], threads=[jobs_threads])
+                      methods=args.methods, budgets=[(300, 20)], threads=[jobs_threads],
+                      coarse_fraction=args.coarse_fraction)
     rows: list[dict[str, Any]] = []
     elapsed_before = 0.0
     t0 = time.perf_counter()

@@ -107,19 +107,25 @@ def bench_speed(synth: Path | None, repeats: int) -> dict:
         tp = cap.truth_poses()
         pose = None if tp is None else tp[i]
     out["with_pose_prior"] = pose is not None
-    for threads in (1, 2):
-        ext.threads = threads
-        ext(0, images, pose)                               # warm-up (numba compile, pools)
-        ext.timings.clear()
-        for _ in range(repeats):
-            ext(0, images, pose)
-        stages = {}
-        for k, v in ext.timings.items():
-            per = 1.0 if k in ("total", "floor") else len(images)  # others: per camera
-            arr = np.asarray(v).reshape(repeats, -1).sum(axis=1) if per > 1 else np.asarray(v)
-            stages[k] = {"median_ms": round(float(np.median(arr)), 2),
-                         "min_ms": round(float(np.min(arr)), 2)}
-        out[f"threads_{threads}"] = {"ms_per_frame_4_views": stages}
+    for crop in (True, False):  # False: every stage on the whole image (the reference path)
+        ext.crop = crop
+        for threads in (1, 2):
+            ext.threads = threads
+            ext(0, images, pose)                               # warm-up (numba, pools)
+            ext.timings.clear()
+            for _ in range(repeats):
+                ext(0, images, pose)
+            stages = {}
+            for k, v in ext.timings.items():
+                per = 1.0 if k in ("total", "floor") else len(images)  # others: per camera
+                a = np.asarray(v)
+                arr = a.reshape(repeats, -1).sum(axis=1) if per > 1 and a.size % repeats == 0 \
+                    else a
+                stages[k] = {"median_ms": round(float(np.median(arr)), 2),
+                             "min_ms": round(float(np.min(arr)), 2)}
+            key = f"threads_{threads}" + ("" if crop else "_whole_image")
+            out[key] = {"ms_per_frame_4_views": stages}
+    ext.crop = True
     return out
 
 
@@ -419,11 +425,24 @@ def main() -> None:
                     help="Extra 24-frame procedural captures (other subjects, clothes, rooms) "
                          "made in --work to show the spread over appearances.")
     ap.add_argument("--work", type=Path, default=Path("/tmp/bench_cues_work"))
+    ap.add_argument("--speed-only", type=Path, nargs="*", default=None,
+                    help="Only the speed section, on each of these captures (e.g. the 480x270 "
+                         "and 960x540 captures of bench_track.py's --work), interleaved "
+                         "with the whole-image path.")
     args = ap.parse_args()
     t0 = time.perf_counter()
     res: dict = {"machine": {"platform": platform.platform(), "processor": platform.processor(),
                              "cpus": os.cpu_count(), "opencv": cv2.__version__,
                              "load_avg": os.getloadavg()}}
+    if args.speed_only is not None:
+        res["speed"] = {}
+        for p in args.speed_only:
+            got = bench_speed(p, 5 if args.quick else 20)
+            res["speed"][got["size"]] = got
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(res, indent=1))
+        print(json.dumps(res, indent=1))
+        return
     caps = [p for p in args.synth if (p / "capture.toml").exists()]
     synth = caps[0] if caps else None
     res["speed"] = bench_speed(synth, 5 if args.quick else 20)

@@ -59,13 +59,18 @@ def worst_frames(doc: dict[str, Any], label: str = "glpso-300x20") -> str:
 
 
 def track_table(doc: dict[str, Any]) -> str:
-    """Seconds per frame of each setting, PNG level 1 and uncompressed footage."""
-    lines = ["| setting | PNG footage | uncompressed footage | without cues (PNG) |",
-             "|---|---|---|---|"]
-    p1, p0 = doc["png1"], doc["png0"]
-    for label, s in p1["s_per_frame"].items():
-        lines.append(f"| {label} | {s:.3f} s | {p0['s_per_frame'][label]:.3f} s "
-                     f"| {p1['s_per_frame_no_cues'][label]:.3f} s |")
+    """Frames per second and seconds per frame of each setting and footage (cues and decoding
+    included), with the fitness and cue shares."""
+    lines = ["| size | setting | footage | s/frame | frames/s | fitness | cues |",
+             "|---|---|---|---|---|---|---|"]
+    for size in ("480x270", "960x540"):
+        for tag, sec in doc.get(size, {}).items():
+            for label, v in sec.items():
+                if not isinstance(v, dict):
+                    continue
+                lines.append(f"| {size} | {label} | {tag} | {v['wall_s_per_frame']:.3f} s "
+                             f"| {v['fps']:.1f} | {v['fitness_ms']:.0f} ms "
+                             f"| {v['cues_ms']:.1f} ms |")
     return "\n".join(lines)
 
 

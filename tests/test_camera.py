@@ -212,3 +212,19 @@ def test_camera_accepts_and_freezes() -> None:
     assert cam.dist.shape == (5,) and cam.dist[4] == 0
     with pytest.raises(ValueError):
         cam.K[0, 0] = 1.0  # read-only arrays
+
+
+def test_binned_camera_maps_pixel_centres_onto_the_binned_grid() -> None:
+    """A world point seen at ``(u, v)`` by a camera is seen at ``((u + 0.5)/2 − 0.5, …)`` by
+    the camera binned 2 × 2; the size is floor-divided."""
+    from swarmcap.camera import look_at
+
+    cam = look_at("c", np.array([3.0, -2.0, 1.5]), np.array([0.0, 0.0, 1.0]), (961, 541),
+                  900.0, dist=np.array([-0.1, 0.03, 0.0, 0.0, 0.0]))
+    half = cam.binned(2)
+    assert half.size == (480, 270)
+    pts = np.random.default_rng(0).uniform([-0.5, -0.5, 0.2], [0.5, 0.5, 1.8], (50, 3))
+    full, bin2 = cam.project(pts), half.project(pts)
+    np.testing.assert_allclose(bin2, (full + 0.5) / 2 - 0.5, atol=1e-9)
+    with pytest.raises(ValueError):
+        cam.binned(0)

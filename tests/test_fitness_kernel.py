@@ -61,3 +61,22 @@ def test_hull_kernel_matches_reference_hull() -> None:
             a, b = ref[i], ref[(i + 1) % n]
             cross = (b[0] - a[0]) * (pts[:, 1] - a[1]) - (b[1] - a[1]) * (pts[:, 0] - a[0])
             assert np.all(cross >= -1e-9 * np.abs(pts).max() ** 2)
+
+
+def test_cue_packing_kernel_equals_the_numpy_packing() -> None:
+    """``pack_cues`` (numba) against ``cue_masks`` + ``pack_rows``: cameras of other sizes
+    (padding), widths not a multiple of 64, labels outside the foreground ignored."""
+    from types import SimpleNamespace
+
+    from swarmcap.fitness.engine import pack_cues, pack_cues_reference
+
+    rng = np.random.default_rng(4)
+    for C, H, W in ((1, 5, 64), (3, 17, 130), (2, 40, 200)):
+        fg = rng.random((C, H + 2, W + 3)) < 0.4
+        parts = rng.integers(0, 4, (C, H + 2, W + 3)).astype(np.uint8)
+        sizes = np.array([[W - 7 * c, H - c] for c in range(C)], dtype=np.int64)
+        cues = SimpleNamespace(fg=fg, parts=parts, sizes=sizes)
+        nw = (W + 63) // 64 + 1
+        a, b = pack_cues(cues, H, W, nw), pack_cues_reference(cues, H, W, nw)
+        np.testing.assert_array_equal(a[0], b[0])
+        np.testing.assert_array_equal(a[1], b[1])

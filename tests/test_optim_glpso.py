@@ -233,3 +233,40 @@ def test_all_invalid_returns_previous() -> None:
     for best, info in runs:
         np.testing.assert_array_equal(best, prev)
         assert info["valid"] is False
+
+
+def test_coarse_to_fine_stages_score_the_first_iterations_on_the_coarse_objective() -> None:
+    """``coarse_fraction``: the first floor(f × iterations) iterations of every stage go to the
+    coarse objective, the personal bests are re-scored on the full one, the rest run there;
+    the accept checks and the final fitness are full."""
+    truth, prev, prev2, obj = separable_problem(2)
+    calls: dict[str, int] = {"fine": 0, "coarse": 0}
+
+    def counted(name: str, f: Obj) -> Obj:
+        def g(x: np.ndarray, mode: str) -> np.ndarray:
+            calls[name] += x.shape[0]
+            return f(x, mode)
+        return g
+
+    def blurred(x: np.ndarray, mode: str) -> np.ndarray:  # a coarser, biased landscape
+        return obj(np.round(x, 3), mode) - 0.5
+
+    cfg = GLPSOConfig(coarse_fraction=0.6)
+    assert cfg.coarse_iterations(10) == 6 and cfg.coarse_iterations(1) == 0
+    best, info = glpso_frame(counted("fine", obj), prev, prev2, (60, 20, 20), 10, SIG,
+                             np.random.default_rng(0), cfg, counted("coarse", blurred))
+    assert calls["coarse"] == 100 * 6
+    assert calls["fine"] == 100 * (10 - 6 + 1) + 2 == info["evaluations"]
+    assert info["fitness"]["final"] == obj(best[None], "full")[0]
+    for g in ("torso", "arms", "legs"):
+        assert rms(best, truth, g) < 0.5
+    # no coarse objective, or a fraction of 0: the paper's schedule, bit for bit
+    a, _ = glpso_frame(obj, prev, prev2, (60, 20, 20), 10, SIG, np.random.default_rng(0))
+    b, _ = glpso_frame(obj, prev, prev2, (60, 20, 20), 10, SIG, np.random.default_rng(0),
+                       GLPSOConfig(coarse_fraction=0.6), None)
+    np.testing.assert_array_equal(a, b)
+    p, ip = pso_frame(counted("fine", obj), prev, prev2, 50, 10, SIG, np.random.default_rng(0),
+                      cfg, blurred)
+    assert ip["evaluations"] == 50 * 5
+    with pytest.raises(ValueError, match="coarse_fraction"):
+        GLPSOConfig(coarse_fraction=1.0)

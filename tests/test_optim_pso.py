@@ -170,3 +170,50 @@ def test_reflect_into() -> None:
     x = np.array([[1.25, -1.5, 5.0], [-0.25, 3.5, 2.0], [0.5, 0.0, -3.0]])
     np.testing.assert_allclose(reflect_into(x, lo, hi),
                                [[0.75, -0.5, 2.0], [0.25, -0.5, 2.0], [0.5, 0.0, 2.0]])
+
+
+def test_numba_update_is_bit_identical_to_the_numpy_statement() -> None:
+    """``PSO._step`` (numba) against ``_step_reference`` (numpy): positions, velocities and
+    the signs of zero velocities equal over random problems, every rule and topology, with
+    frozen DOFs, degenerate bounds and invalid personal bests."""
+    meta = np.random.default_rng(1)
+    for trial in range(120):
+        P, D = int(meta.integers(1, 30)), int(meta.integers(1, 10))
+        lo = meta.uniform(-2, 0, D)
+        hi = lo + meta.uniform(0, 3, D)
+        if meta.random() < 0.2:
+            hi[0] = lo[0]
+        mask = meta.random(D) < 0.8
+        mask[0] = True
+        cfg = PSOConfig(coefficients=str(meta.choice(["constriction", "inertia"])),
+                        topology=str(meta.choice(["global", "ring"])),
+                        bounds=str(meta.choice(["reflect", "clamp"])),
+                        init_velocity=str(meta.choice(["zero", "uniform"])))
+        x0 = meta.uniform(-3, 3, (P, D))
+        fast = PSO(x0, lo, hi, mask, np.random.default_rng(trial), cfg, max_iterations=6)
+        ref = PSO(x0, lo, hi, mask, np.random.default_rng(trial), cfg, max_iterations=6)
+        ref._step = ref._step_reference  # type: ignore[method-assign]
+        for _ in range(6):
+            xa, xb = fast.ask(), ref.ask()
+            np.testing.assert_array_equal(xa, xb)
+            np.testing.assert_array_equal(fast.v, ref.v)
+            np.testing.assert_array_equal(np.signbit(fast.v), np.signbit(ref.v))
+            f = -np.sum(xa ** 2, axis=1)
+            f[meta.random(P) < 0.2] = -np.inf
+            fast.tell(f)
+            ref.tell(f)
+
+
+def test_rescore_replaces_the_personal_bests_fitness() -> None:
+    x0 = np.array([[0.0], [1.0], [2.0]])
+    pso = PSO(x0, [-5.0], [5.0], rng=np.random.default_rng(0))
+    with pytest.raises(RuntimeError):
+        pso.rescore([0.0, 0.0, 0.0])
+    pso.ask()
+    pso.tell(np.array([3.0, 2.0, 1.0]))
+    assert pso.best_f == 3.0 and pso.best_x[0] == 0.0
+    pso.rescore([1.0, np.nan, 5.0])
+    assert pso.best_f == 5.0 and pso.best_x[0] == 2.0
+    np.testing.assert_array_equal(pso.pbest_f, [1.0, -np.inf, 5.0])
+    with pytest.raises(ValueError):
+        pso.rescore([1.0])

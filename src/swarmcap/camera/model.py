@@ -210,6 +210,23 @@ class Camera:
         K[1, 2] = (K[1, 2] + 0.5) * sy - 0.5
         return Camera(self.name, size, K, self.dist, self.R, self.t)
 
+    def binned(self, factor: int = 2) -> Camera:
+        """The camera of the image binned ``factor`` × ``factor`` (pixel ``(u, v)`` of the
+        binned image covers pixels ``factor·u … factor·u + factor − 1`` of this one; size
+        floor-divided, a last odd row or column dropped; K scaled by exactly ``1/factor``
+        with pixel centres kept: ``u' + 0.5 = (u + 0.5) / factor``)."""
+        f = int(factor)
+        if f < 1:
+            raise ValueError(f"binning factor must be >= 1, got {factor}")
+        K = self.K.copy()
+        K[0, 0] /= f
+        K[0, 1] /= f
+        K[1, 1] /= f
+        K[0, 2] = (K[0, 2] + 0.5) / f - 0.5
+        K[1, 2] = (K[1, 2] + 0.5) / f - 0.5
+        return Camera(self.name, (self.width // f, self.height // f), K, self.dist, self.R,
+                      self.t)
+
 
 @dataclass(frozen=True, eq=False)
 class Rig:
@@ -273,6 +290,10 @@ class Rig:
     def with_size(self, size: tuple[int, int]) -> Rig:
         """Every camera rescaled to ``size`` (width, height)."""
         return Rig(tuple(c.with_size(size) for c in self.cameras), self.source)
+
+    def binned(self, factor: int = 2) -> Rig:
+        """Every camera binned ``factor`` × ``factor`` (:meth:`Camera.binned`)."""
+        return Rig(tuple(c.binned(factor) for c in self.cameras), self.source)
 
     def packed(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.int64]]:
         """Arrays for numba kernels: K (C,3,3), dist (C,5), R (C,3,3), t (C,3), size (C,2)."""

@@ -116,6 +116,19 @@ def register(app: typer.Typer) -> None:
         save_masks: bool | None = typer.Option(None, "--save-masks", help="Also write the "
                                                "foreground masks the tracker used "
                                                "(RUN/masks/<cam>/)."),
+        realtime: bool = typer.Option(False, "--realtime", help="Settings for live use "
+                                      "(24 frames/s at 480x270 on 2 cores): GLPSO 100x10, "
+                                      "working resolution at most 480 px a side, the first "
+                                      "iterations at half resolution, no overlays; options "
+                                      "given replace them (README: real time)."),
+        coarse_fraction: float | None = typer.Option(None, "--coarse-fraction", help="Score "
+                                                     "this share of every PSO stage's first "
+                                                     "iterations on the cues binned 2x2 "
+                                                     "(0-0.9; default 0, the paper's; "
+                                                     "--realtime: 0.5)."),
+        live: int | None = typer.Option(None, "--live", help="Serve a live view of the "
+                                        "tracking on http://127.0.0.1:PORT/ (MJPEG: a "
+                                        "browser, VLC or ffplay shows it)."),
         out: Path = typer.Option(..., help="Run folder to write (new or empty; see --force, "
                                  "--resume)."),
         resume: bool = typer.Option(False, help="Continue from the run folder's checkpoint."),
@@ -133,6 +146,13 @@ def register(app: typer.Typer) -> None:
         check_writable(out, folder=True, what="--out")
         base = RunConfig.from_file(config) if config is not None else RunConfig()
         start, stop = parse_range(frames)
+        cap = open_capture(capture, calibration)
+        if realtime:
+            from swarmcap.track.config import realtime_config
+
+            base = realtime_config(base, [c.size for c in cap.rig])
+        if coarse_fraction is not None:
+            base = base.with_coarse_fraction(coarse_fraction)
         cfg = base.with_options(method=method, particles=particles, iterations=iterations,
                                 global_particles=global_particles,
                                 legs_particles=legs_particles, arms_particles=arms_particles,
@@ -141,7 +161,6 @@ def register(app: typer.Typer) -> None:
                                 save_masks=save_masks, overlay_videos=overlay_videos,
                                 floor_z=floor_z, estimate_floor=estimate_floor,
                                 start=start, stop=stop)
-        cap = open_capture(capture, calibration)
         truth = cap.truth_markers()  # read (and checked) before the work
         if truth is not None and truth.n_frames < cap.n_frames:
             raise InputError(f"{truth.source}: has {truth.n_frames} frames, the capture "
@@ -154,8 +173,18 @@ def register(app: typer.Typer) -> None:
             plates, rep = plates_from_other_run(
                 working_capture(cap, cfg.tracker.work_scale or "auto"), background_from)
             record = {"background": {"method": "plates of another run, aligned", **rep}}
-        res = track(cap, cfg, out, progress=progress, resume=resume, force=force,
-                    plates=plates, record=record)
+        view = None
+        if live is not None:
+            from swarmcap.report.live import LiveView
+
+            view = LiveView(port=live)
+            typer.echo(f"live view: {view.url}")
+        try:
+            res = track(cap, cfg, out, progress=progress, resume=resume, force=force,
+                        plates=plates, record=record, live=view)
+        finally:
+            if view is not None:
+                view.close()
         typer.echo(f"wrote {out}: {len(res.frames)} frames, "
                    f"{res.timing['s_per_frame']:.3f} s/frame")
         from swarmcap.report.html import write_run_report

@@ -458,24 +458,50 @@ def classify(image: np.ndarray, model: BackgroundModel,
 
 
 def classify_levels(image: np.ndarray, model: BackgroundModel, cfg: ForegroundConfig,
-                    roi: tuple[int, int, int, int] | None = None) -> tuple[U8Image, U8Image]:
+                    roi: tuple[int, int, int, int] | None = None, crop: bool = False
+                    ) -> tuple[U8Image, U8Image]:
     """Raw foreground (0/1) and shadow levels (0 none, 1 shallow, 2 deep), uint8 (H, W).
 
     *Deep* shadow pixels have a brightness ratio below ``cfg.shadow_deep``; the MOG2/KNN
     baselines mark all their shadows shallow.  With ``roi = (x0, y0, x1, y1)`` only that box
-    is tested (plate/median; 0 elsewhere).
+    is tested (plate/median; 0 elsewhere), and with ``crop`` only that box is returned
+    (``(y1 - y0, x1 - x0)``, the box clipped to the image; plate/median only).
     """
     img = as_bgr(image)
     H, W = img.shape[:2]
     if model.subtractor is not None:
+        if crop:
+            raise ValueError("classify_levels: crop needs a plate/median model")
         out = np.asarray(model.subtractor.apply(img))
         return (out == 255).view(np.uint8), (out == 127).view(np.uint8)
     inv_n2, inv_n = model.norms()
-    fg = np.zeros((H, W), np.uint8)
-    sh = np.zeros((H, W), np.uint8)
-    _horprasert(img, model.mean, inv_n2, inv_n, *_thresholds(model, cfg), fg, sh,
-                *_rows_cols(roi, H, W))
+    y0, y1, x0, x1 = _rows_cols(roi, H, W)
+    oy, ox = (y0, x0) if crop else (0, 0)
+    shape = (max(0, y1 - y0), max(0, x1 - x0)) if crop else (H, W)
+    fg = np.zeros(shape, np.uint8)
+    sh = np.zeros(shape, np.uint8)
+    th = _thresholds(model, cfg)
+    cand = _candidates(img, model.mean, th[0], y0, y1, x0, x1)
+    if cand.size:
+        _horprasert(img, model.mean, inv_n2, inv_n, *th, fg, sh, cand, y0, x0, x1 - x0,
+                    oy, ox)
     return fg, sh
+
+
+def _candidates(img: U8Image, mean: U8Image, thr: F32, y0: int, y1: int, x0: int, x1: int
+                ) -> NDArray[np.intp]:
+    """Flat indices into the box ``y0:y1, x0:x1`` (row-major, box width) of the pixels that
+    pass the candidate pre-test: ``max_c |I_c - E_c| > thr``.
+
+    The channel differences are integers, so the test is ``max |I - E| > floor(thr)`` in
+    8-bit arithmetic (OpenCV, vectorised), exactly what the float test decides.
+    """
+    if y1 <= y0 or x1 <= x0 or not thr < 255:
+        return np.zeros(0, np.intp)
+    d = cv2.absdiff(img[y0:y1, x0:x1], mean[y0:y1, x0:x1])
+    c0, c1, c2 = cv2.split(d)
+    dmax = cv2.max(cv2.max(c0, c1), c2)
+    return np.flatnonzero(dmax > np.uint8(int(np.floor(thr))))
 
 
 F32 = np.float32
@@ -544,33 +570,40 @@ def classify_levels_reference(image: np.ndarray, model: BackgroundModel, cfg: Fo
 def _horprasert(img: np.ndarray, mean: np.ndarray, inv_n2: np.ndarray, inv_n: np.ndarray,
                 thr: F32, cd_abs: F32, tan_cd: F32, br_abs: F32, bright_tol: F32,
                 shadow_lo: F32, shadow_deep: F32, fg: np.ndarray, sh: np.ndarray,
-                y0: int, y1: int, x0: int, x1: int) -> None:
-    """Numba kernel of :func:`classify` over rows ``y0:y1``, columns ``x0:x1`` (one pass;
-    releases the GIL, so cameras can run in threads).  Reference:
-    :func:`classify_levels_reference`."""
-    for y in range(y0, y1):
-        for x in range(x0, x1):
-            i0 = np.float32(img[y, x, 0])
-            i1 = np.float32(img[y, x, 1])
-            i2 = np.float32(img[y, x, 2])
-            e0 = np.float32(mean[y, x, 0])
-            e1 = np.float32(mean[y, x, 1])
-            e2 = np.float32(mean[y, x, 2])
-            d = max(abs(i0 - e0), abs(i1 - e1), abs(i2 - e2))
-            if d <= thr:
-                continue
-            alpha = (i0 * e0 + i1 * e1 + i2 * e2) * inv_n2[y, x]
-            r0 = i0 - alpha * e0
-            r1 = i1 - alpha * e1
-            r2 = i2 - alpha * e2
-            cd = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-            enorm = np.float32(1.0) / inv_n[y, x]
-            rel = br_abs * inv_n[y, x]
-            if (cd > cd_abs + tan_cd * abs(alpha) * enorm or alpha < shadow_lo
-                    or alpha > np.float32(1.0) + rel + bright_tol):
-                fg[y, x] = 1
-            elif alpha < np.float32(1.0) - rel:
-                sh[y, x] = 2 if alpha < shadow_deep else 1
+                cand: np.ndarray, y0: int, x0: int, w: int, oy: int, ox: int) -> None:
+    """Numba kernel of :func:`classify` at the candidate pixels ``cand`` (flat indices into
+    the box of width ``w`` at ``(x0, y0)``, :func:`_candidates`; releases the GIL, so cameras
+    can run in threads); pixel ``(y, x)`` of the image is written to ``fg[y - oy, x - ox]``
+    (and ``sh``).  Reference: :func:`classify_levels_reference`."""
+    row = 0
+    start = 0                            # flat index of the box row ``row``
+    for k in range(cand.shape[0]):
+        while cand[k] >= start + w:      # (the indices ascend: walk the rows)
+            row += 1
+            start += w
+        y = y0 + row
+        x = x0 + (cand[k] - start)
+        i0 = np.float32(img[y, x, 0])
+        i1 = np.float32(img[y, x, 1])
+        i2 = np.float32(img[y, x, 2])
+        e0 = np.float32(mean[y, x, 0])
+        e1 = np.float32(mean[y, x, 1])
+        e2 = np.float32(mean[y, x, 2])
+        d = max(abs(i0 - e0), abs(i1 - e1), abs(i2 - e2))
+        if d <= thr:  # (never: the candidates passed this test)
+            continue
+        alpha = (i0 * e0 + i1 * e1 + i2 * e2) * inv_n2[y, x]
+        r0 = i0 - alpha * e0
+        r1 = i1 - alpha * e1
+        r2 = i2 - alpha * e2
+        cd = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        enorm = np.float32(1.0) / inv_n[y, x]
+        rel = br_abs * inv_n[y, x]
+        if (cd > cd_abs + tan_cd * abs(alpha) * enorm or alpha < shadow_lo
+                or alpha > np.float32(1.0) + rel + bright_tol):
+            fg[y - oy, x - ox] = 1
+        elif alpha < np.float32(1.0) - rel:
+            sh[y - oy, x - ox] = 2 if alpha < shadow_deep else 1
 
 
 def _kernel(px: int, rows: int) -> np.ndarray | None:

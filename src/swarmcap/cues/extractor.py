@@ -12,6 +12,14 @@ called per frame with the camera images.  Per camera it runs
 3. part labels (:mod:`swarmcap.cues.parts`);
 4. Canny edges + truncated distance map (:mod:`swarmcap.cues.edges`).
 
+With a pose and a plate/median model (the tracker's case) every stage runs on boxes around
+the person only (:attr:`CueExtractor.crop`): the foreground on the region of interest
+(:meth:`CueExtractor.roi`), skin and parts inside it, edges on the person's box grown by the
+edge dilation and the distances on that grown by the cap; the priors are drawn on their own
+boxes.  The cues are bit for bit those of the whole-image computation (``crop = False``, the
+reference ``tests/test_cues_crop.py`` holds the boxes to), at a cost that follows the
+person's size in pixels rather than the image's.
+
 Bad input never raises: a missing camera model, a missing image, an image of the wrong
 size, a black or overexposed frame, or a frame without a person gives a :class:`CueWarning`
 naming the camera and the frame, and an empty cue for that camera (``valid`` False, all
@@ -51,6 +59,7 @@ from swarmcap.cues.background import (
     ForegroundConfig,
     as_bgr,
     classify_levels,
+    clean_mask,
     extract_foreground,
     finish_foreground,
     given_model,
@@ -59,16 +68,18 @@ from swarmcap.cues.background import (
     prior_model,
     subtractor_model,
 )
-from swarmcap.cues.edges import CAP, dilate_disk, edge_distance
+from swarmcap.cues.edges import CAP, dilate_disk, dilate_disk_box, edge_box, edge_distance_box
 from swarmcap.cues.floor import FloorMaps, confirm_floor_shadows
-from swarmcap.cues.masks import bbox, px_at_rows
+from swarmcap.cues.masks import Box, bbox, crop_of, px_at_rows
 from swarmcap.cues.parts import below_knees, label_parts, leg_mask
 from swarmcap.cues.skin import (
     SKIN_REGION_SEGMENTS,
     SkinModel,
     default_skin_model,
+    hull_points,
     project_cuboids,
     segment_masks,
+    segment_masks_box,
     skin_samples_from_pose,
 )
 from swarmcap.errors import InputError
@@ -80,6 +91,37 @@ _R = TypeVar("_R")
 
 class CueWarning(UserWarning):
     """A camera's cue for a frame is empty (bad or missing input); names camera and frame."""
+
+
+Crop = tuple[Box, NDArray[np.bool_]]
+"""A mask known on a box of a camera image: ``((x0, y0, x1, y1), mask (y1 - y0, x1 - x0))``,
+False beyond the box."""
+
+
+@dataclass
+class _CameraCues:
+    """One camera's cues on the boxes they occupy (:meth:`CueExtractor._camera`): ``fg``,
+    ``skin``, ``parts`` on ``box``; ``edges`` on ``ebox`` and ``dist`` on ``dbox`` (None: no
+    edge pixel, the distance is the cap everywhere)."""
+
+    box: Box
+    fg: NDArray[np.bool_]
+    skin: NDArray[np.bool_]
+    parts: NDArray[np.uint8]
+    ebox: Box = (0, 0, 0, 0)
+    edges: NDArray[np.bool_] | None = None
+    dbox: Box = (0, 0, 0, 0)
+    dist: NDArray[np.uint8] = field(default_factory=lambda: np.zeros((0, 0), np.uint8))
+
+
+PARALLEL_MIN_PX = 250_000
+"""Default :attr:`CueExtractor.parallel_min_px`: on two cores, four 960×540 regions of
+interest (≈ 0.5 Mpx) gain from two threads, four 480×270 ones (≈ 0.13 Mpx) do not."""
+
+
+def _sl(box: Box) -> tuple[slice, slice]:
+    """Row and column slices of a box ``(x0, y0, x1, y1)``."""
+    return slice(box[1], box[3]), slice(box[0], box[2])
 
 
 @dataclass(frozen=True)
@@ -254,7 +296,9 @@ class CueExtractor:
         Where :meth:`cached` keeps frames.
     threads : int
         Cameras processed concurrently (OpenCV and the numba kernels release the GIL);
-        results do not depend on it.
+        results do not depend on it.  A frame with a pose whose cameras hold fewer than
+        :attr:`parallel_min_px` pixels of work is processed in turn all the same (see
+        :meth:`_map`).
     """
 
     def __init__(self, models: Sequence[BackgroundModel | None],
@@ -271,6 +315,7 @@ class CueExtractor:
         self._floor: FloorMaps | None = None
         self._knees: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self._proj: tuple[NDArray[np.float64], list[NDArray[np.float64] | None]] | None = None
+        self._hulls: dict[int, tuple[NDArray[np.float64], dict[str, NDArray[np.int32]]]] = {}
         self.config = config or CueConfig()
         self.skin = skin if skin is not None else default_skin_model()
         self.skin.threshold = self.config.skin_threshold
@@ -304,6 +349,17 @@ class CueExtractor:
         self.timings: dict[str, list[float]] = defaultdict(list)
         self._unreadable: dict[tuple[int, int], str] = {}
         self.skin_region_segments: tuple[str, ...] = tuple(SKIN_REGION_SEGMENTS)
+        self.crop = True
+        """With a pose (a region of interest) and a plate/median model, compute every stage
+        on the boxes around the person only (:meth:`cropped`); the cues are the same as with
+        False (every stage after the ROI-restricted foreground on the whole image, the
+        reference ``tests/test_cues_crop.py`` holds the boxes to)."""
+        self.parallel_min_px = PARALLEL_MIN_PX
+        """Fewest pixels of work in a frame with a pose (the cameras' regions of interest,
+        whole images where there is none) for the cameras to run in the pool: below it the
+        threads cost more (the GIL taken by many small NumPy calls) than they save.  Frames
+        without a pose always use the pool (when ``threads`` > 1)."""
+        self._parallel = True  # this frame's choice (set in __call__)
 
     # ------------------------------------------------------------------ building
     @classmethod
@@ -420,7 +476,7 @@ class CueExtractor:
             self._warn(c, frame, f"image is {img.shape[1]}x{img.shape[0]}, expected "
                        f"{m.shape[1]}x{m.shape[0]}")
             return None
-        sub = img[::8, ::8]
+        sub = np.ascontiguousarray(img[::8, ::8])  # (sums of integers: exact in any order)
         if float(sub.mean()) < self.config.black_level:
             self._warn(c, frame, f"black frame (mean {float(sub.mean()):.1f})")
             return None
@@ -458,6 +514,17 @@ class CueExtractor:
             cached[1][c] = got
         return got
 
+    def _hull_points(self, c: int, pose: np.ndarray) -> dict[str, NDArray[np.int32]]:
+        """:func:`~swarmcap.cues.skin.hull_points` of every cuboid of ``pose`` in camera
+        ``c`` (kept with :meth:`projected`'s cache: the prior and the skin region both ask)."""
+        proj = self.projected(c, pose)
+        got = self._hulls.get(c)
+        if got is None or got[0] is not proj:
+            size = (int(self.sizes[c, 0]), int(self.sizes[c, 1]))
+            got = (proj, hull_points(proj, SEGMENTS, size))
+            self._hulls[c] = got
+        return got[1]
+
     def knees(self, pose: np.ndarray | None) -> NDArray[np.float64] | None:
         """World knee centres ``(2, 3)`` [m] of a pose (None without pose or body shape;
         cached for the last pose, since every camera asks)."""
@@ -476,6 +543,11 @@ class CueExtractor:
         """Projected pose (all cuboids), dilated by ``prior_px``; None without pose/rig/shape."""
         return self._dilated(c, self.model_mask(c, pose))
 
+    def prior_box(self, c: int, pose: np.ndarray | None) -> Crop | None:
+        """:meth:`prior` on the box it covers: ``(box, mask)`` (:data:`Crop`; an empty box
+        when the prior misses the image); None without pose/rig/shape."""
+        return self._region_box(c, pose, SEGMENTS)
+
     def skin_region(self, c: int, pose: np.ndarray | None) -> NDArray[np.bool_] | None:
         """Where skin can be: the projected head, upper arms and forearms of ``pose``
         (:attr:`skin_region_segments`; the torso too for a bare-chested subject), dilated by
@@ -485,6 +557,20 @@ class CueExtractor:
         return self._dilated(c, segment_masks(self.rig[c], pose, self.shape,
                                               self.skin_region_segments,
                                               self.projected(c, pose)))
+
+    def _region_box(self, c: int, pose: np.ndarray | None, segments: Sequence[str]
+                    ) -> Crop | None:
+        """The named cuboids of ``pose`` projected and dilated by ``prior_px``
+        (:meth:`_dilated`) on the box they cover; None without pose/rig/shape."""
+        if pose is None or self.rig is None or self.shape is None:
+            return None
+        got = segment_masks_box(self.rig[c], self.shape, segments, self.projected(c, pose),
+                                self._hull_points(c, pose))
+        if got is not None:
+            size = (int(self.sizes[c, 0]), int(self.sizes[c, 1]))
+            got = dilate_disk_box(got[1], got[0][:2], size,
+                                  px_at_rows(self.config.prior_px, size[1]))
+        return got if got is not None else ((0, 0, 0, 0), np.zeros((0, 0), bool))
 
     def _dilated(self, c: int, m: NDArray[np.bool_] | None) -> NDArray[np.bool_] | None:
         if m is None:
@@ -505,7 +591,19 @@ class CueExtractor:
         ``roi_pad < 0`` or there is no prior)."""
         if prior is None or self.config.roi_pad < 0:
             return None
-        box = bbox(prior)
+        return self._roi_around(c, bbox(prior))
+
+    def roi_box(self, c: int, prior: Crop | None) -> tuple[int, int, int, int] | None:
+        """:meth:`roi` of a prior given as :meth:`prior_box`."""
+        if prior is None or self.config.roi_pad < 0:
+            return None
+        b = bbox(prior[1])
+        x0, y0 = prior[0][:2]
+        return self._roi_around(c, None if b is None else
+                                (b[0] + x0, b[1] + y0, b[2] + x0, b[3] + y0))
+
+    def _roi_around(self, c: int, box: tuple[int, int, int, int] | None
+                    ) -> tuple[int, int, int, int] | None:
         if box is None:
             return None
         x0, y0, x1, y1 = box
@@ -513,12 +611,18 @@ class CueExtractor:
         w, h = int(self.sizes[c, 0]), int(self.sizes[c, 1])
         return max(0, x0 - pad), max(0, y0 - pad), min(w, x1 + pad), min(h, y1 + pad)
 
+    def cropped(self, c: int, roi: tuple[int, int, int, int] | None) -> bool:
+        """Whether camera ``c``'s cues are computed on boxes around the person (see
+        :attr:`crop`): a ``roi``, a plate/median model, no grabCut."""
+        return bool(self.crop and roi is not None and self._raw_capable(c)
+                    and not self.config.fg.grabcut)
+
     def raw_foreground(self, c: int, frame: int, image: np.ndarray | None,
-                       roi: tuple[int, int, int, int] | None = None
+                       roi: tuple[int, int, int, int] | None = None, crop: bool = False
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Checked BGR image, raw foreground (uint8 0/1) and shadow levels (0/1/2) of one
-        camera (plate/median models; only inside ``roi`` when given), or None (unusable
-        image: a warning was issued, or another method)."""
+        camera (plate/median models; only inside ``roi`` when given, and only that box with
+        ``crop``), or None (unusable image: a warning was issued, or another method)."""
         model = self.models[c]
         if model is None or model.method not in ("plate", "median"):
             return None
@@ -526,7 +630,7 @@ class CueExtractor:
         if img is None:
             return None
         t0 = time.perf_counter()
-        fg, sh = classify_levels(img, model, self.config.fg, roi)
+        fg, sh = classify_levels(img, model, self.config.fg, roi, crop=crop and roi is not None)
         self.timings["classify"].append(1e3 * (time.perf_counter() - t0))
         return img, fg, sh
 
@@ -538,16 +642,43 @@ class CueExtractor:
         """Cues of one camera: dict of ``fg, skin, parts, edges, edge_dist`` (H_c, W_c), or
         None for an empty cue (a :class:`CueWarning` was issued).
 
-        ``raw`` is this camera's :meth:`raw_foreground` (possibly after the floor-shadow
-        check); without it the image is classified here.  ``prior`` is :meth:`prior` of
-        ``pose`` when already computed."""
+        ``raw`` is this camera's :meth:`raw_foreground` of the whole image (possibly after the
+        floor-shadow check); without it the image is classified here.  ``prior`` is
+        :meth:`prior` of ``pose`` when already computed."""
+        W, H = int(self.sizes[c, 0]), int(self.sizes[c, 1])
+        full = (0, 0, W, H)
+        pc = (full, prior) if prior is not None else self.prior_box(c, pose)
+        res = self._camera(c, frame, image, pose, raw, pc,
+                           crop=raw is None and self.cropped(c, self.roi_box(c, pc)))
+        if res is None:
+            return None
+        cap = int(min(max(self.config.edge_cap_px, 1), CAP))
+        edges = np.zeros((H, W), bool)
+        dist = np.full((H, W), cap, np.uint8)
+        if res.edges is not None:
+            edges[_sl(res.ebox)] = res.edges
+            dist[_sl(res.dbox)] = res.dist
+        return {"fg": crop_of(res.fg, res.box, full), "skin": crop_of(res.skin, res.box, full),
+                "parts": crop_of(res.parts, res.box, full), "edges": edges, "edge_dist": dist}
+
+    def _camera(self, c: int, frame: int, image: np.ndarray | None, pose: np.ndarray | None,
+                raw: tuple[np.ndarray, np.ndarray, np.ndarray] | None, prior: Crop | None,
+                crop: bool) -> _CameraCues | None:
+        """Cues of one camera on the boxes they occupy (None: empty cue, after a warning).
+
+        With ``crop`` (:meth:`cropped`) the foreground is classified and cleaned on the
+        region of interest only (``raw``, if given, holds that box: :meth:`raw_foreground`
+        with ``crop``), and every later stage runs on that box or on the boxes around the
+        person it needs (edges: the person's box grown by the edge dilation; distances: that
+        grown by the cap), with the same pixels as on the whole image.  Without it, today's
+        whole-image computation (``raw`` of the whole image); its later stages are the same
+        code on the box of the whole image."""
         cfg = self.config
         model = self.models[c]
-        if prior is None:
-            prior = self.prior(c, pose)
-        roi = self.roi(c, prior)
+        W, H = int(self.sizes[c, 0]), int(self.sizes[c, 1])
+        roi = self.roi_box(c, prior)
         if raw is None and self._raw_capable(c):
-            raw = self.raw_foreground(c, frame, image, roi)
+            raw = self.raw_foreground(c, frame, image, roi, crop=crop)
             if raw is None:
                 return None
         t0 = time.perf_counter()
@@ -559,56 +690,81 @@ class CueExtractor:
                 return None
             img = checked
         assert model is not None
-        H, W = model.shape
-        if raw is not None:
-            fg = finish_foreground(img, raw[1].view(bool), cfg.fg, prior, roi)
-        elif model.method == "given":
-            given = self.given_mask(c, frame)
-            if given is None:
-                return None
-            fg = given
-        elif model.method == "segment":
-            fg = self.segment_mask(c, img, roi)
-        elif model.method == "prior":
-            mm = self.model_mask(c, pose)
-            if mm is None:
-                self._warn(c, frame, "foreground method 'prior' needs a pose (and a rig and "
-                           "body shape)")
-                return None
-            fg, _ = extract_foreground(img, model, cfg.fg, model_mask=mm)
+        win = (0, 0, W, H)
+        if crop:
+            assert raw is not None and roi is not None and prior is not None
+            # finish_foreground's cleaning of the ROI (no grabCut here: see cropped())
+            win = roi
+            fg = clean_mask(raw[1].view(bool), cfg.fg, crop_of(prior[1], prior[0], roi),
+                            rows=H)
         else:
-            fg, _ = extract_foreground(img, model, cfg.fg, prior)
+            pfull = None if prior is None else crop_of(prior[1], prior[0], win)
+            whole = self._whole_image_foreground(c, frame, img, pose, raw, pfull, roi)
+            if whole is None:
+                return None
+            fg = whole
         box = bbox(fg)
         t1 = time.perf_counter()
         self.timings["foreground"].append(1e3 * (t1 - t0))
         if box is None or int(np.count_nonzero(fg)) < cfg.fg.min_area_frac * H * W:
             self._warn(c, frame, "no person in view (foreground empty)")
             return None
-        skin = self.skin.detect(img, fg, box)
+        org = win[:2]
+        X0, Y0, X1, Y1 = win
+        img_w = img[Y0:Y1, X0:X1]
+        skin = self.skin.detect(img_w, fg, box)
         cam = self.rig[c] if self.rig is not None else None
         if cfg.skin_above_knees and skin.any():
-            skin &= ~below_knees(fg, cam, self.knees(pose), cfg.knee_frac, box)
+            skin &= ~below_knees(fg, cam, self.knees(pose), cfg.knee_frac, box, org)
         if cfg.skin_near_model and skin.any():
-            region = self.skin_region(c, pose)
+            region = self._region_box(c, pose, self.skin_region_segments)
             if region is not None:
-                skin &= region
+                skin &= crop_of(region[1], region[0], win)
         t2 = time.perf_counter()
-        legs = leg_mask(fg, cam, pose, cfg.leg_frac, cfg.hip_offset, box)
+        legs = leg_mask(fg, cam, pose, cfg.leg_frac, cfg.hip_offset, box, org)
         parts = label_parts(fg, skin, legs, box)
         t3 = time.perf_counter()
-        x0, y0, x1, y1 = box
-        pad = px_at_rows(cfg.edge_dilate_px, H) + 2
-        gx0, gy0, gx1, gy1 = max(0, x0 - pad), max(0, y0 - pad), min(W, x1 + pad), min(H, y1 + pad)
-        gray = np.zeros((H, W), np.uint8)
-        gray[gy0:gy1, gx0:gx1] = cv2.cvtColor(np.ascontiguousarray(img[gy0:gy1, gx0:gx1]),
-                                              cv2.COLOR_BGR2GRAY)
-        edges, dist = edge_distance(gray, fg, box, cfg.canny_low, cfg.canny_high,
-                                    px_at_rows(cfg.edge_dilate_px, H), cfg.edge_cap_px)
+        dpx = px_at_rows(cfg.edge_dilate_px, H)
+        gx0, gy0, gx1, gy1 = gbox = edge_box((box[0] + X0, box[1] + Y0, box[2] + X0,
+                                              box[3] + Y0), (W, H), dpx)
+        gray = cv2.cvtColor(np.ascontiguousarray(img[gy0:gy1, gx0:gx1]), cv2.COLOR_BGR2GRAY)
+        got = edge_distance_box(np.ascontiguousarray(gray), crop_of(fg, win, gbox), gbox,
+                                (W, H), cfg.canny_low, cfg.canny_high, dpx,
+                                int(min(max(cfg.edge_cap_px, 1), CAP)))
         t4 = time.perf_counter()
         self.timings["skin"].append(1e3 * (t2 - t1))
         self.timings["parts"].append(1e3 * (t3 - t2))
         self.timings["edges"].append(1e3 * (t4 - t3))
-        return {"fg": fg, "skin": skin, "parts": parts, "edges": edges, "edge_dist": dist}
+        res = _CameraCues(win, fg, skin, parts)
+        if got is not None:
+            res.ebox, res.edges = gbox, got[0]
+            res.dbox, res.dist = got[1], got[2]
+        return res
+
+    def _whole_image_foreground(self, c: int, frame: int, img: np.ndarray,
+                                pose: np.ndarray | None,
+                                raw: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+                                prior: NDArray[np.bool_] | None,
+                                roi: tuple[int, int, int, int] | None
+                                ) -> NDArray[np.bool_] | None:
+        """Foreground ``(H_c, W_c)`` of one camera by its model's method (None: empty cue,
+        after a warning)."""
+        cfg, model = self.config, self.models[c]
+        assert model is not None
+        if raw is not None:
+            return finish_foreground(img, raw[1].view(bool), cfg.fg, prior, roi)
+        if model.method == "given":
+            return self.given_mask(c, frame)
+        if model.method == "segment":
+            return self.segment_mask(c, img, roi)
+        if model.method == "prior":
+            mm = self.model_mask(c, pose)
+            if mm is None:
+                self._warn(c, frame, "foreground method 'prior' needs a pose (and a rig and "
+                           "body shape)")
+                return None
+            return extract_foreground(img, model, cfg.fg, model_mask=mm)[0]
+        return extract_foreground(img, model, cfg.fg, prior)[0]
 
     def segment_mask(self, c: int, image: np.ndarray,
                      roi: tuple[int, int, int, int] | None) -> NDArray[np.bool_]:
@@ -655,16 +811,18 @@ class CueExtractor:
             m = cv2.resize(m.view(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST) > 0
         return np.ascontiguousarray(m)
 
-    def empty(self, frame: int = -1) -> FrameCues:
-        """All-empty cues (every camera invalid)."""
+    def empty(self, frame: int = -1, fill_dist: bool = True) -> FrameCues:
+        """All-empty cues (every camera invalid); ``fill_dist`` False leaves ``edge_dist``
+        unset (the caller fills it)."""
         C = len(self.models)
-        return FrameCues(fg=np.zeros((C, self.H, self.W), bool),
-                         parts=np.zeros((C, self.H, self.W), np.uint8),
-                         edge_dist=np.full((C, self.H, self.W), CAP, np.uint8),
+        shape = (C, self.H, self.W)
+        return FrameCues(fg=np.zeros(shape, bool), parts=np.zeros(shape, np.uint8),
+                         edge_dist=(np.full(shape, CAP, np.uint8) if fill_dist
+                                    else np.empty(shape, np.uint8)),
                          sizes=self.sizes.copy(), valid=np.zeros(C, bool),
-                         skin=np.zeros((C, self.H, self.W), bool),
-                         edges=np.zeros((C, self.H, self.W), bool) if self.config.keep_edges
-                         else None, frame=frame)
+                         skin=np.zeros(shape, bool),
+                         edges=np.zeros(shape, bool) if self.config.keep_edges else None,
+                         frame=frame)
 
     def __call__(self, frame_index: int, images: Sequence[np.ndarray | None],
                  pose: np.ndarray | None = None) -> FrameCues:
@@ -685,7 +843,7 @@ class CueExtractor:
         FrameCues
         """
         t0 = time.perf_counter()
-        out = self.empty(frame_index)
+        out = self.empty(frame_index, fill_dist=False)
         imgs = list(images)
         if len(imgs) != len(self.models):
             warnings.warn(CueWarning(f"frame {frame_index}: {len(imgs)} images for "
@@ -693,41 +851,54 @@ class CueExtractor:
                           stacklevel=2)
             imgs = (imgs + [None] * len(self.models))[:len(self.models)]
         C = len(imgs)
-        priors = [self.prior(c, pose) for c in range(C)]
-        rois = [self.roi(c, priors[c]) for c in range(C)]
+        priors = [self.prior_box(c, pose) for c in range(C)]
+        rois = [self.roi_box(c, priors[c]) for c in range(C)]
+        crops = [self.cropped(c, rois[c]) for c in range(C)]
+        work = sum((r[2] - r[0]) * (r[3] - r[1]) if r is not None
+                   else int(self.sizes[c, 0] * self.sizes[c, 1]) for c, r in enumerate(rois))
+        # without any ROI (no pose) the whole images are worked on, in the pool as ever
+        self._parallel = all(r is None for r in rois) or work >= self.parallel_min_px
         raws: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * C
         floor = self.uses_floor_check()
         if floor and self.rig is not None:          # (uses_floor_check implies a rig)
             raws = self._map(lambda ci: self.raw_foreground(ci[0], frame_index, ci[1],
-                                                            rois[ci[0]]),
+                                                            rois[ci[0]], crops[ci[0]]),
                              list(enumerate(imgs)))
             t1 = time.perf_counter()
             usable = [r is not None for r in raws]
             if sum(usable) >= 2:
                 if self._floor is None:
                     self._floor = FloorMaps(self.rig, self.config.fg.floor_z)
-                confirm_floor_shadows(self._floor, [r[1] if r is not None else None
-                                                    for r in raws],
-                                      [r[2] if r is not None else None for r in raws],
-                                      px_at_rows(self.config.fg.floor_open_px, self.H), rois)
+                # a cropped camera's masks hold its ROI; the others' (no ROI) the whole image
+                fgs = [r[1] if r is not None else None for r in raws]
+                shs = [r[2] if r is not None else None for r in raws]
+                confirm_floor_shadows(self._floor, fgs, shs,
+                                      px_at_rows(self.config.fg.floor_open_px, self.H), rois,
+                                      cropped=any(crops), map_fn=self._map)
             self.timings["floor"].append(1e3 * (time.perf_counter() - t1))
         results = self._map(
             lambda ci: (None if floor and raws[ci[0]] is None
                         and self._raw_capable(ci[0])
-                        else self.camera_cues(ci[0], frame_index, ci[1], pose,
-                                              raws[ci[0]], priors[ci[0]])),
+                        else self._camera(ci[0], frame_index, ci[1], pose, raws[ci[0]],
+                                          priors[ci[0]], crops[ci[0]])),
             list(enumerate(imgs)))
+        assert out.skin is not None
+        cap = int(min(max(self.config.edge_cap_px, 1), CAP))
         for c, res in enumerate(results):
+            h, w = int(self.sizes[c, 1]), int(self.sizes[c, 0])
+            if res is None or (h, w) != (self.H, self.W):
+                out.edge_dist[c] = CAP
             if res is None:
                 continue
-            h, w = res["fg"].shape
-            out.fg[c, :h, :w] = res["fg"]
-            out.parts[c, :h, :w] = res["parts"]
-            out.edge_dist[c, :h, :w] = res["edge_dist"]
-            assert out.skin is not None
-            out.skin[c, :h, :w] = res["skin"]
-            if out.edges is not None:
-                out.edges[c, :h, :w] = res["edges"]
+            sl = (c, *_sl(res.box))
+            out.fg[sl] = res.fg
+            out.parts[sl] = res.parts
+            out.skin[sl] = res.skin
+            out.edge_dist[c, :h, :w] = cap
+            if res.edges is not None:
+                out.edge_dist[(c, *_sl(res.dbox))] = res.dist
+                if out.edges is not None:
+                    out.edges[(c, *_sl(res.ebox))] = res.edges
             out.valid[c] = True
         self.timings["total"].append(1e3 * (time.perf_counter() - t0))
         return out
@@ -774,9 +945,12 @@ class CueExtractor:
         return self._pool
 
     def _map(self, fn: Callable[[_T], _R], items: list[_T]) -> list[_R]:
-        """``fn`` over ``items``, in ``threads`` threads (CueWarnings re-issued here)."""
-        if self.threads > 1 and len(items) > 1:
+        """``fn`` over ``items``, in ``threads`` threads (CueWarnings re-issued here), or in
+        turn for a frame with little work (:attr:`parallel_min_px`)."""
+        if self.threads > 1 and len(items) > 1 and self._parallel:
             pool = self._executor()
+            # (OpenCV's own thread count is left alone: cv2.setNumThreads restarts its
+            # workers, which costs more per frame than the oversubscription it avoids)
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", CueWarning)
                 results = list(pool.map(fn, items))

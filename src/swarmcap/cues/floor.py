@@ -35,7 +35,7 @@ the plane ``z = floor_z``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import cv2
@@ -133,11 +133,18 @@ def floor_points(cam: Camera, pixels: NDArray[np.float64], floor_z: float = 0.0
     return out
 
 
+Votes = tuple[int, NDArray[np.uint8] | None]
+"""One camera's outcome in :func:`confirm_floor_shadows`: the camera and its opened pixels
+to turn into foreground (None: none)."""
+
+
 def confirm_floor_shadows(maps: FloorMaps, fg: Sequence[NDArray[np.uint8] | None],
                           shadow: Sequence[NDArray[np.uint8] | None],
                           open_px: int = 3,
-                          rois: Sequence[tuple[int, int, int, int] | None] | None = None
-                          ) -> list[int]:
+                          rois: Sequence[tuple[int, int, int, int] | None] | None = None,
+                          cropped: bool = False,
+                          map_fn: Callable[[Callable[[int], Votes], list[int]], list[Votes]]
+                          | None = None) -> list[int]:
     """Re-label deep shadow pixels that are not floor shadows as foreground, in place.
 
     Parameters
@@ -153,6 +160,13 @@ def confirm_floor_shadows(maps: FloorMaps, fg: Sequence[NDArray[np.uint8] | None
     rois : sequence of (x0, y0, x1, y1) or None, optional
         Per camera, the box its masks were classified in (None: the whole image); a floor
         point projecting outside another camera's box is not seen by that camera.
+    cropped : bool
+        The masks of a camera with a box hold that box only (``(y1 - y0, x1 - x0)``, as
+        :func:`swarmcap.cues.background.classify_levels` with ``crop``), not the whole image.
+    map_fn : callable, optional
+        ``map_fn(fn, cameras) -> [fn(c) for c in cameras]``, e.g. over a thread pool: each
+        camera's votes read the masks as they came (changes are applied after all), so the
+        result does not depend on it.  Default: in turn.
 
     Returns
     -------
@@ -180,18 +194,30 @@ def confirm_floor_shadows(maps: FloorMaps, fg: Sequence[NDArray[np.uint8] | None
             S[c, :sc.shape[0], :sc.shape[1]] = sc
     K, dist, R, t, size = maps.packed()
     box = np.zeros((C, 4), np.int64)
+    org = np.zeros((C, 2), np.int64)   # image position of each mask's [0, 0]
     for c in range(C):
         r = None if rois is None else rois[c]
         box[c] = (0, 0, size[c, 0], size[c, 1]) if r is None else r
-    flips: list[tuple[int, NDArray[np.uint8]]] = []
-    for c in (int(v) for v in np.flatnonzero(usable)):
+        if cropped and r is not None:
+            org[c] = (max(0, r[0]), max(0, r[1]))
+            box[c, 0], box[c, 1] = org[c]
+            box[c, 2] = min(box[c, 2], size[c, 0])
+            box[c, 3] = min(box[c, 3], size[c, 1])
+    def votes(c: int) -> Votes:
         sc = shadow[c]
         assert sc is not None
         flip = np.zeros(sc.shape, np.uint8)
+        fb = np.zeros(4, np.int64)
         n = _floor_flips(np.ascontiguousarray(sc), maps.floor_map(int(c)), maps.floor_z,
-                         int(c), usable, K, dist, R, t, box, F, S, flip)
-        if n:
-            flips.append((int(c), _opened_image(flip, open_px)))
+                         int(c), usable, K, dist, R, t, box, org, F, S, flip, fb)
+        return c, (_opened_image(flip, open_px, (int(fb[0]), int(fb[1]), int(fb[2]),
+                                                 int(fb[3]))) if n else None)
+
+    cams = [int(v) for v in np.flatnonzero(usable)]
+    for c in cams:
+        maps.floor_map(c)               # built once, before any thread asks
+    got = map_fn(votes, cams) if map_fn is not None else [votes(c) for c in cams]
+    flips = [(c, f) for c, f in got if f is not None]
     for c, flip in flips:
         fc, sc = fg[c], shadow[c]
         assert fc is not None and sc is not None
@@ -202,13 +228,17 @@ def confirm_floor_shadows(maps: FloorMaps, fg: Sequence[NDArray[np.uint8] | None
     return moved
 
 
-def _opened_image(flip: NDArray[np.uint8], open_px: int) -> NDArray[np.uint8]:
-    """``flip`` (0/1 uint8) opened by an ``open_px`` square on its bounding box (< 2: as is)."""
+def _opened_image(flip: NDArray[np.uint8], open_px: int,
+                  rows_cols: tuple[int, int, int, int] | None = None) -> NDArray[np.uint8]:
+    """``flip`` (0/1 uint8) opened by an ``open_px`` square on its bounding box (< 2: as is);
+    ``rows_cols = (y0, y1, x0, x1)`` is that box when known (exclusive ends)."""
     if open_px < 2:
         return flip
-    rows = np.flatnonzero(flip.any(axis=1))
-    cols = np.flatnonzero(flip.any(axis=0))
-    y0, y1, x0, x1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+    if rows_cols is None:
+        rows = np.flatnonzero(flip.any(axis=1))
+        cols = np.flatnonzero(flip.any(axis=0))
+        rows_cols = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+    y0, y1, x0, x1 = rows_cols
     out = np.zeros_like(flip)
     sub = np.ascontiguousarray(flip[y0:y1, x0:x1])
     k = np.ones((open_px, open_px), np.uint8)
@@ -235,17 +265,21 @@ def _opened(ry: NDArray[np.intp], rx: NDArray[np.intp], open_px: int
 
 
 @njit(cache=True, nogil=True)
-def _floor_flips(sc, fmap, floor_z, c, usable, K, dist, R, t, box, F, S,
-                 flip):  # type: ignore[no-untyped-def]
+def _floor_flips(sc, fmap, floor_z, c, usable, K, dist, R, t, box, org, F, S,
+                 flip, fb):  # type: ignore[no-untyped-def]
     """Numba kernel: ``flip[y, x] = 1`` for every deep shadow pixel (``sc == 2``) of camera
     ``c`` inside its box that is *not* confirmed as a floor shadow (rule in the module
     docstring; ``box[e] = (x0, y0, x1, y1)``, where camera ``e`` was classified); returns
-    their number."""
+    their number.  The masks of camera ``e`` (``sc``, ``flip``, ``F[e]``, ``S[e]``) start at
+    image pixel ``org[e] = (x, y)``: image pixel ``(y, x)`` is ``[y - org[e, 1], x - org[e, 0]]``
+    there.  ``fb`` receives the flipped pixels' bounding box in ``flip``, ``(y0, y1, x0, x1)``
+    (exclusive ends; untouched when there are none)."""
     C = K.shape[0]
     n = 0
+    by0, by1, bx0, bx1 = flip.shape[0], 0, flip.shape[1], 0
     for yy in range(box[c, 1], box[c, 3]):
         for xx in range(box[c, 0], box[c, 2]):
-            if sc[yy, xx] != 2:
+            if sc[yy - org[c, 1], xx - org[c, 0]] != 2:
                 continue
             X = fmap[yy, xx, 0]
             Y = fmap[yy, xx, 1]
@@ -267,11 +301,17 @@ def _floor_flips(sc, fmap, floor_z, c, usable, K, dist, R, t, box, F, S,
                             and v < box[e, 3]):
                         continue
                     seen += 1
-                    if F[e, int(v), int(u)] == 0 and S[e, int(v), int(u)] == 0:
+                    iv, iu = int(v) - org[e, 1], int(u) - org[e, 0]
+                    if F[e, iv, iu] == 0 and S[e, iv, iu] == 0:
                         lit += 1
             if not (seen >= 1 and 2 * lit < seen):
-                flip[yy, xx] = 1
+                fy, fx = yy - org[c, 1], xx - org[c, 0]
+                flip[fy, fx] = 1
                 n += 1
+                by0, by1 = min(by0, fy), max(by1, fy + 1)
+                bx0, bx1 = min(bx0, fx), max(bx1, fx + 1)
+    if n:
+        fb[0], fb[1], fb[2], fb[3] = by0, by1, bx0, bx1
     return n
 
 

@@ -4,6 +4,8 @@
   blur of the cue settings is stated for an image of :data:`REFERENCE_ROWS` rows and scaled
   with the image height, so one configuration serves every resolution.
 - :func:`bbox`, :func:`fill_holes`, :func:`disk`: bounding boxes, hole filling, disc kernels.
+- :func:`crop_of`: a mask known on one box, read on another (the cropped cue stages of
+  :class:`swarmcap.cues.CueExtractor` keep each mask on a box of the image, not all of it).
 - :func:`grabcut`: the one call of OpenCV's ``grabCut`` (graph-cut segmentation), used by
   :func:`swarmcap.cues.background.grabcut_refine` and the model-guided foreground of
   :mod:`swarmcap.cues.prior`.
@@ -57,6 +59,34 @@ def bbox(mask: BoolImage, pad: int = 0) -> tuple[int, int, int, int] | None:
     H, W = mask.shape
     return (max(0, int(cols[0]) - pad), max(0, int(rows[0]) - pad),
             min(W, int(cols[-1]) + 1 + pad), min(H, int(rows[-1]) + 1 + pad))
+
+
+Box = tuple[int, int, int, int]
+"""``(x0, y0, x1, y1)`` [px], exclusive ends, in full-image coordinates."""
+
+
+def crop_of(src: np.ndarray, src_box: Box, box: Box, fill: int = 0) -> np.ndarray:
+    """The image ``src``, known on ``src_box``, read on ``box``: ``(y1 - y0, x1 - x0)``, of
+    ``src``'s dtype, ``fill`` where ``box`` reaches beyond ``src_box`` (a new array).
+
+    Parameters
+    ----------
+    src : ndarray (h, w)
+        Values on ``src_box`` (``h = src_box[3] - src_box[1]``, ``w = src_box[2] - src_box[0]``).
+    src_box, box : (x0, y0, x1, y1)
+        Full-image boxes [px].
+    fill : int
+        Value outside ``src_box``.
+    """
+    x0, y0, x1, y1 = box
+    if tuple(src_box) == tuple(box):
+        return src.copy()
+    out = np.full((y1 - y0, x1 - x0), fill, src.dtype)
+    sx0, sy0, sx1, sy1 = src_box
+    ix0, iy0, ix1, iy1 = max(x0, sx0), max(y0, sy0), min(x1, sx1), min(y1, sy1)
+    if ix1 > ix0 and iy1 > iy0:
+        out[iy0 - y0:iy1 - y0, ix0 - x0:ix1 - x0] = src[iy0 - sy0:iy1 - sy0, ix0 - sx0:ix1 - sx0]
+    return out
 
 
 def region_of(fg: NDArray[np.bool_], box: tuple[int, int, int, int] | None = None

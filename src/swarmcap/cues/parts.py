@@ -80,7 +80,8 @@ def down_direction(camera: Camera | None, point: np.ndarray | None = None,
 def leg_mask(fg: NDArray[np.bool_], camera: Camera | None = None,
              pose: np.ndarray | None = None, leg_frac: float = 0.5,
              hip_offset: float = 0.0,
-             box: tuple[int, int, int, int] | None = None) -> NDArray[np.bool_]:
+             box: tuple[int, int, int, int] | None = None,
+             origin: tuple[int, int] = (0, 0)) -> NDArray[np.bool_]:
     """Leg pixels ``(H, W)`` bool of a foreground mask (rule in the module docstring).
 
     Parameters
@@ -94,26 +95,30 @@ def leg_mask(fg: NDArray[np.bool_], camera: Camera | None = None,
     hip_offset : float
         With a pose: the split is this many metres below the pelvis origin.
     box : (x0, y0, x1, y1), optional
-        Bounding box of ``fg`` (computed when absent).
+        Bounding box of ``fg`` (computed when absent), in ``fg``'s coordinates.
+    origin : (x, y)
+        Image position [px] of ``fg[0, 0]`` when ``fg`` is a crop of the camera image.
     """
     from swarmcap.body.skeleton import PELVIS_TRANSLATION
 
     point = None
     if pose is not None and np.all(np.isfinite(pose[PELVIS_TRANSLATION])):
         point = np.asarray(pose[PELVIS_TRANSLATION], np.float64) - np.array([0.0, 0.0, hip_offset])
-    return below_split(fg, camera, point, leg_frac, box)
+    return below_split(fg, camera, point, leg_frac, box, origin)
 
 
 def below_knees(fg: NDArray[np.bool_], camera: Camera | None = None,
                 knees: np.ndarray | None = None, knee_frac: float = 0.285,
-                box: tuple[int, int, int, int] | None = None) -> NDArray[np.bool_]:
+                box: tuple[int, int, int, int] | None = None,
+                origin: tuple[int, int] = (0, 0)) -> NDArray[np.bool_]:
     """Foreground pixels below the higher knee, ``(H, W)`` bool (same line rule as the legs).
 
     With the knee centres (world, ``(2, 3)`` m) the line passes through the knee that is
     higher along the image's down direction; without them it splits the silhouette's extent at
     ``knee_frac`` from the bottom (knee height ≈ 0.285 × stature, Drillis & Contini 1966).
     Skin found there is not skin (shoes, socks, bare feet and shins are legs in the part
-    labels; hands do not hang below the knees in walking or standing).
+    labels; hands do not hang below the knees in walking or standing).  ``box`` and
+    ``origin`` as in :func:`leg_mask`.
     """
     point = None
     if knees is not None and camera is not None and np.all(np.isfinite(knees)):
@@ -122,16 +127,18 @@ def below_knees(fg: NDArray[np.bool_], camera: Camera | None = None,
         pts = camera.project(k)
         if np.all(np.isfinite(pts)):
             point = k[int(np.argmin(pts @ d))]
-    return below_split(fg, camera, point, knee_frac, box)
+    return below_split(fg, camera, point, knee_frac, box, origin)
 
 
 def below_split(fg: NDArray[np.bool_], camera: Camera | None, point: np.ndarray | None,
-                frac: float, box: tuple[int, int, int, int] | None = None
-                ) -> NDArray[np.bool_]:
+                frac: float, box: tuple[int, int, int, int] | None = None,
+                origin: tuple[int, int] = (0, 0)) -> NDArray[np.bool_]:
     """Foreground pixels below the image line through the projection of a world ``point``,
     perpendicular to the image direction of world down there (module docstring); without a
     point (or camera), below ``frac`` of the silhouette's extent along that direction,
-    counted from the bottom."""
+    counted from the bottom.  ``fg`` may be a crop of the image whose ``[0, 0]`` is at
+    ``origin = (x, y)`` [px]; ``box`` is in ``fg``'s coordinates; the result is ``fg``'s
+    shape."""
     out = np.zeros(fg.shape, bool)
     region = region_of(fg, box)
     if region is None:
@@ -140,6 +147,7 @@ def below_split(fg: NDArray[np.bool_], camera: Camera | None, point: np.ndarray 
     sub = fg[y0:y1, x0:x1]
     if not sub.any():
         return out
+    X0, Y0 = x0 + int(origin[0]), y0 + int(origin[1])   # the region's corner in the image
     p = None
     d = np.array([0.0, 1.0])
     if point is not None and camera is not None:
@@ -147,14 +155,14 @@ def below_split(fg: NDArray[np.bool_], camera: Camera | None, point: np.ndarray 
     if p is None:
         ys, xs = np.nonzero(sub)
         if camera is not None:
-            d, _ = down_direction(camera, pixel=(float(xs.mean() + x0), float(ys.mean() + y0)))
-        s = (xs + x0) * d[0] + (ys + y0) * d[1]
+            d, _ = down_direction(camera, pixel=(float(xs.mean() + X0), float(ys.mean() + Y0)))
+        s = (xs + X0) * d[0] + (ys + Y0) * d[1]
         lo, hi = float(s.min()), float(s.max())
         split = lo + (1.0 - frac) * (hi - lo)
     else:
         split = float(p[0] * d[0] + p[1] * d[1])
-    cols = np.arange(x0, x1, dtype=np.float32) * np.float32(d[0])
-    rows = np.arange(y0, y1, dtype=np.float32) * np.float32(d[1])
+    cols = np.arange(X0, X0 + (x1 - x0), dtype=np.float32) * np.float32(d[0])
+    rows = np.arange(Y0, Y0 + (y1 - y0), dtype=np.float32) * np.float32(d[1])
     below = (rows[:, None] + cols[None, :]) > np.float32(split)
     out[y0:y1, x0:x1] = sub & below
     return out

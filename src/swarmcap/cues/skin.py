@@ -327,14 +327,90 @@ def segment_masks(camera: Camera, pose: np.ndarray | None, shape: BodyShape,
         projected = project_cuboids(camera, pose, shape)
     w, h = camera.size
     out = np.zeros((h, w), np.uint8)
-    lim = 4 * max(h, w)
+    pts = hull_points(projected, segments, (int(w), int(h)))
     for s in segments:  # one image for all hulls: no full-size temporaries per segment
-        px = projected[SEG[s]]
-        px = px[np.all(np.isfinite(px), axis=1)]
-        if len(px) >= 3:
-            hull = cv2.convexHull(np.round(np.clip(px, -lim, lim)).astype(np.int32))
-            cv2.fillConvexPoly(out, hull, 1)
+        if s in pts:
+            cv2.fillConvexPoly(out, cv2.convexHull(pts[s]), 1)
     return out.view(bool)
+
+
+def hull_points(projected: NDArray[np.float64], segments: Sequence[str],
+                size: tuple[int, int]) -> dict[str, NDArray[np.int32]]:
+    """The integer corners ``(k, 2)`` [px] whose convex hull :func:`segment_masks` fills, per
+    named cuboid: the finite projected corners, clipped to ±4 × the image size and rounded
+    (cuboids with fewer than 3 finite corners left out).
+
+    Parameters
+    ----------
+    projected : ndarray (S, 8, 2)
+        :func:`project_cuboids` [px].
+    segments : names from :data:`swarmcap.body.SEGMENTS`
+    size : (W, H)
+        Image size [px].
+    """
+    w, h = size
+    lim = 4 * max(h, w)
+    idx = [SEG[s] for s in segments]
+    P = projected[idx]                                       # (k, 8, 2)
+    finite = np.all(np.isfinite(P), axis=2)                  # (k, 8)
+    with np.errstate(invalid="ignore"):                      # NaN corners are dropped below
+        Q = np.round(np.clip(P, -lim, lim))
+    n = np.count_nonzero(finite, axis=1)
+    if bool(finite.all()):                                   # the usual case: one conversion
+        Qi = Q.astype(np.int32)
+        return {s: Qi[k] for k, s in enumerate(segments)}
+    return {s: Q[k][finite[k]].astype(np.int32) for k, s in enumerate(segments) if n[k] >= 3}
+
+
+def segment_masks_box(camera: Camera, shape: BodyShape, segments: Sequence[str],
+                      projected: NDArray[np.float64],
+                      points: dict[str, NDArray[np.int32]] | None = None,
+                      ) -> tuple[tuple[int, int, int, int], NDArray[np.bool_]] | None:
+    """:func:`segment_masks` drawn on the hulls' bounding box only.
+
+    Parameters
+    ----------
+    camera : swarmcap.camera.Camera
+    shape : swarmcap.body.BodyShape
+        Unused (the corners are ``projected``); kept for symmetry with :func:`segment_masks`.
+    segments : names from :data:`swarmcap.body.SEGMENTS`
+    projected : ndarray (S, 8, 2)
+        :func:`project_cuboids` of the pose in this camera [px].
+    points : dict, optional
+        :func:`hull_points` of ``projected`` (for these segments or more), when known.
+
+    Returns
+    -------
+    (box, mask) or None
+        ``box = (x0, y0, x1, y1)``: the hulls' bounding box grown by 1 px and clipped to the
+        image; ``mask`` ``(y1 - y0, x1 - x0)`` bool, equal to ``segment_masks(...)`` there
+        (False beyond).  None when no hull reaches into the image.
+
+    Notes
+    -----
+    The corners are shifted by the box's corner, an integer translation (the hull of the
+    shifted corners is the shifted hull); OpenCV's polygon filling walks every row of the
+    polygon and clips each span to the image, and the box holds every pixel a hull can touch
+    inside the image, so the pixels drawn are the same as on the whole image
+    (``tests/test_cues.py`` holds it to :func:`segment_masks`).
+    """
+    w, h = (int(v) for v in camera.size)
+    if points is None:
+        points = hull_points(projected, segments, (w, h))
+    pts = [points[s] for s in segments if s in points]
+    if not pts:
+        return None
+    allp = np.concatenate(pts) if len(pts) > 1 else pts[0]
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    x0, y0 = max(0, int(lo[0]) - 1), max(0, int(lo[1]) - 1)
+    x1, y1 = min(w, int(hi[0]) + 2), min(h, int(hi[1]) + 2)
+    if x1 <= x0 or y1 <= y0:
+        return None
+    out = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    off = np.array([x0, y0], np.int32)
+    for q in pts:
+        cv2.fillConvexPoly(out, cv2.convexHull(q - off), 1)
+    return (x0, y0, x1, y1), out.view(bool)
 
 
 def skin_samples_from_pose(camera: Camera, pose: np.ndarray, shape: BodyShape,

@@ -47,16 +47,20 @@ class RunSpec:
     start: int | None
     stop: int | None
     out: str  # the run's folder: result.json and run/
+    coarse_fraction: float = 0.0  # GLPSOConfig.coarse_fraction (0: the paper's schedule)
 
     @property
     def label(self) -> str:
-        return f"{self.method}-{self.particles}x{self.iterations}"
+        tag = f"-c{round(100 * self.coarse_fraction)}" if self.coarse_fraction else ""
+        return f"{self.method}-{self.particles}x{self.iterations}{tag}"
 
 
 def run_folder(out: Path, name: str, method: str, particles: int, iterations: int, seed: int,
-               threads: int, main_threads: int) -> Path:
-    """``out/runs/<capture>/<method>-<P>x<I>[-t<N>]/seed<k>`` (``-t<N>``: timing runs)."""
-    tag = "" if threads == main_threads else f"-t{threads}"
+               threads: int, main_threads: int, coarse_fraction: float = 0.0) -> Path:
+    """``out/runs/<capture>/<method>-<P>x<I>[-c<F>][-t<N>]/seed<k>`` (``-c<F>``: F % of the
+    iterations coarse; ``-t<N>``: timing runs)."""
+    tag = f"-c{round(100 * coarse_fraction)}" if coarse_fraction else ""
+    tag += "" if threads == main_threads else f"-t{threads}"
     return out / "runs" / name / f"{method}-{particles}x{iterations}{tag}" / f"seed{seed}"
 
 
@@ -64,8 +68,12 @@ def grid(captures: Sequence[Path], out: Path, *, seeds: int, particles: Sequence
          iterations: Sequence[int], methods: Sequence[str] = METHODS,
          frames: tuple[int | None, int | None] = (None, None),
          threads: Sequence[int] = (1,),
-         budgets: Sequence[tuple[int, int]] | None = None) -> list[RunSpec]:
+         budgets: Sequence[tuple[int, int]] | None = None,
+         coarse_fraction: float = 0.0) -> list[RunSpec]:
     """The runs of the grid, seed-major (every finished seed is a full comparison).
+
+    ``coarse_fraction``: every run scores that share of each stage's first iterations at half
+    resolution (``GLPSOConfig.coarse_fraction``; 0, the paper's schedule).
 
     The budgets are ``particles × iterations`` (every pair), or the given ``budgets`` pairs
     ``(particles, iterations)``.  ``threads[0]`` is the thread count of every run; each
@@ -99,7 +107,8 @@ def grid(captures: Sequence[Path], out: Path, *, seeds: int, particles: Sequence
     def spec(cap: Path, name: str, m: str, p: int, i: int, s: int, th: int) -> RunSpec:
         return RunSpec(str(Path(cap).resolve()), name, m, int(p), int(i), s, int(th),
                        frames[0], frames[1],
-                       str(run_folder(out.resolve(), name, m, p, i, s, th, main)))
+                       str(run_folder(out.resolve(), name, m, p, i, s, th, main,
+                                      coarse_fraction)), float(coarse_fraction))
 
     specs = [spec(c, n, m, p, i, s, main) for s in range(seeds) for c, n in pairs
              for p, i in pairs_pi for m in methods]
@@ -123,6 +132,8 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
                                    threads=spec.threads, overlay_every=0, start=spec.start,
                                    stop=spec.stop, overlay_videos=False,
                                    checkpoint_every=100000)
+    if spec.coarse_fraction:
+        cfg = cfg.with_coarse_fraction(spec.coarse_fraction)
     cap = open_capture(spec.capture)
     run = folder / "run"
     fresh_folder(run)

@@ -30,6 +30,7 @@ from swarmcap.fitness.kernel import (
     Scratch,
     SharedScratch,
     evaluate_swarm,
+    pack_cue_kernel,
 )
 from swarmcap.fitness.priors import FOOT_SEGMENTS
 from swarmcap.fitness.reference import cue_masks
@@ -61,6 +62,32 @@ def pack_rows(masks: NDArray[np.bool_], n_words: int) -> NDArray[np.uint64]:
     out = np.zeros(m.shape[:-1] + (8 * n_words,), dtype=np.uint8)
     out[..., : packed.shape[-1]] = packed
     return out.view("<u8").astype(np.uint64, copy=False)
+
+
+def pack_cues(cues: FrameCuesLike, H: int, W: int, n_words: int
+              ) -> tuple[NDArray[np.uint64], NDArray[np.int64]]:
+    """The cue bitsets of one frame (numba): ``bits`` (C, 3, H, n_words) of the foreground,
+    leg and skin masks (:func:`~swarmcap.fitness.reference.cue_masks`, padding cleared) packed
+    by :func:`pack_rows`' layout, and their pixel counts ``(C, 3)``; equal to
+    :func:`pack_cues_reference`."""
+    fg = np.ascontiguousarray(np.asarray(cues.fg)[:, :H, :W], dtype=np.bool_)
+    parts = np.ascontiguousarray(np.asarray(cues.parts)[:, :H, :W], dtype=np.uint8)
+    sizes = np.ascontiguousarray(np.minimum(np.asarray(cues.sizes, dtype=np.int64),
+                                            np.array([W, H], dtype=np.int64)))
+    C = fg.shape[0]
+    bits = np.empty((C, N_GROUPS, H, n_words), dtype=np.uint64)
+    rows = np.empty((C, N_GROUPS, H), dtype=np.int64)
+    pack_cue_kernel(fg, parts, sizes, bits, rows)
+    return bits, rows.sum(axis=2)
+
+
+def pack_cues_reference(cues: FrameCuesLike, H: int, W: int, n_words: int
+                        ) -> tuple[NDArray[np.uint64], NDArray[np.int64]]:
+    """:func:`pack_cues` in numpy (:func:`cue_masks` then :func:`pack_rows`)."""
+    masks = cue_masks(cues)[:, :, :H, :W]  # (C, 3, H, W), padding cleared
+    bits = np.ascontiguousarray(pack_rows(masks, n_words))
+    counts = np.ascontiguousarray(np.bitwise_count(bits).sum(axis=(2, 3)), dtype=np.int64)
+    return bits, counts
 
 
 def fitness_params(config: FitnessConfig, mode: str) -> FitnessParams:
@@ -159,9 +186,7 @@ class FitnessEngine:
         valid = np.asarray(cues.valid, dtype=bool).reshape(-1)
         if valid.shape != (C,):
             raise InputError(f"fitness cues: field valid has shape {valid.shape}, expected ({C},)")
-        masks = cue_masks(cues)[:, :, : self.H, : self.W]  # (C, 3, H, W), padding cleared
-        bits = np.ascontiguousarray(pack_rows(masks, self.n_words))
-        counts = np.ascontiguousarray(np.bitwise_count(bits).sum(axis=(2, 3)), dtype=np.int64)
+        bits, counts = pack_cues(cues, self.H, self.W, self.n_words)
         edist = np.ascontiguousarray(np.asarray(cues.edge_dist)[:, : self.H, : self.W],
                                      dtype=np.uint8).reshape(C, self.H * self.W)
         self._frame = FrameArrays(valid=np.ascontiguousarray(valid), bits=bits, counts=counts,

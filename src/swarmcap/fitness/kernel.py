@@ -270,6 +270,48 @@ def popcount_array(a: WordArray) -> int:
     return n
 
 
+@njit(cache=True, parallel=True)
+def pack_cue_kernel(fg: NDArray[np.bool_], parts: NDArray[np.uint8], sizes: NDArray[np.int64],
+                     bits: NDArray[np.uint64], row_counts: NDArray[np.int64]
+                     ) -> None:
+    """Pack ``fg``, ``fg & parts == LEGS`` and ``fg & parts == SKIN`` of every camera into
+    ``bits`` (C, 3, H, n_words) (bit j of word k = pixel 64 k + j; pixels outside a camera's
+    ``sizes`` (w, h) are 0) and their popcounts per row into ``row_counts`` (C, 3, H)
+    (:func:`swarmcap.fitness.engine.pack_cues`; held to ``pack_cues_reference``)."""
+    C, _, H, nw = bits.shape
+    for k in prange(C * H):
+        c = k // H
+        r = k % H
+        w = sizes[c, 0] if r < sizes[c, 1] else 0
+        n0 = 0
+        n1 = 0
+        n2 = 0
+        for q in range(nw):
+            x0 = 64 * q
+            x1 = min(x0 + 64, w)
+            a = np.uint64(0)
+            b = np.uint64(0)
+            d = np.uint64(0)
+            for x in range(x0, x1):
+                j = np.uint64(x - x0)
+                if fg[c, r, x]:
+                    p = parts[c, r, x]
+                    a |= np.uint64(1) << j
+                    if p == 1:
+                        b |= np.uint64(1) << j
+                    elif p == 2:
+                        d |= np.uint64(1) << j
+            bits[c, 0, r, q] = a
+            bits[c, 1, r, q] = b
+            bits[c, 2, r, q] = d
+            n0 += popcount(a)
+            n1 += popcount(b)
+            n2 += popcount(d)
+        row_counts[c, 0, r] = n0
+        row_counts[c, 1, r] = n1
+        row_counts[c, 2, r] = n2
+
+
 @njit(cache=True)
 def convex_hull_into(px: FloatArray, py: FloatArray, n: int, order: IntArray, hx: FloatArray,
                      hy: FloatArray) -> int:

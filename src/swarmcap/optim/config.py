@@ -247,6 +247,13 @@ class GLPSOConfig(_DictMixin):
         Plain PSO also initialises half its swarm from the linear-motion prediction, as GLPSO
         stage (a) does, so that the comparison isolates the decomposition (fairness). False
         = all particles from eq. (1).
+    coarse_fraction : float
+        Beyond the paper (issue "real time"): the first ``floor(coarse_fraction ×
+        iterations)`` iterations of every stage (at most ``iterations − 1``) are scored on
+        the coarse objective (cues binned 2 × 2: :mod:`swarmcap.fitness.pyramid`), when the
+        caller gives one; the stage's personal bests are then re-scored on the full
+        objective (one more swarm evaluation) and the remaining iterations run on it.  0
+        (the default): every evaluation at full resolution, the paper's.
     pso : PSOConfig
         Swarm settings of every stage.
     """
@@ -257,9 +264,17 @@ class GLPSOConfig(_DictMixin):
     predicted_sigma_scale: float = 0.5
     predict_joints: float = 0.0
     linear_half_in_pso: bool = True
+    coarse_fraction: float = 0.0
     pso: PSOConfig = field(default_factory=PSOConfig)
 
+    def coarse_iterations(self, iterations: int) -> int:
+        """How many of a stage's ``iterations`` are scored on the coarse objective."""
+        n = int(np.floor(self.coarse_fraction * int(iterations) + 1e-9))
+        return max(0, min(n, int(iterations) - 1))
+
     def __post_init__(self) -> None:
+        if not 0.0 <= self.coarse_fraction < 1.0:
+            raise ValueError(f"coarse_fraction must be in [0, 1), got {self.coarse_fraction}")
         if self.predicted_sigma_scale < 0:
             raise ValueError("predicted_sigma_scale must be >= 0")
         if not 0.0 <= self.predict_joints <= 1.0:

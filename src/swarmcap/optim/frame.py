@@ -123,7 +123,7 @@ class _Stateless:
 
     frame_function: Callable[..., tuple[FloatArray, dict[str, Any]]]
     """``glpso_frame`` or ``pso_frame``: (objective, prev, prev2, swarm, iterations, sigma,
-    rng, config) → (estimate, info)."""
+    rng, config, coarse objective or None) → (estimate, info)."""
 
     def swarm(self) -> tuple[int, int, int] | int:
         """The swarm size argument of :attr:`frame_function`."""
@@ -132,8 +132,12 @@ class _Stateless:
     def step(self, objective: Objective, prev: FloatArray, prev2: FloatArray | None,
              rng: np.random.Generator) -> FrameResult:
         s = self.spec
+        # an objective with a coarse level (``objective.coarse``, e.g. the tracker's) scores
+        # the first iterations of every stage there when ``glpso.coarse_fraction`` > 0
+        coarse = getattr(objective, "coarse", None) if s.glpso.coarse_fraction > 0 else None
         est, info = type(self).frame_function(objective, prev, prev2, self.swarm(),
-                                              s.iterations, self.sigma, rng, s.glpso)
+                                              s.iterations, self.sigma, rng, s.glpso,
+                                              coarse)
         return FrameResult(est, {k: float(v) for k, v in info["fitness"].items()},
                            bool(info.get("valid", True)))
 

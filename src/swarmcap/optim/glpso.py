@@ -247,9 +247,21 @@ def _run_stage(
     mode: str,
     rng: np.random.Generator,
     cfg: GLPSOConfig,
-) -> PSO:
+    coarse: Objective | None = None,
+) -> tuple[PSO, int]:
+    """One PSO stage; with a ``coarse`` objective its first ``cfg.coarse_iterations``
+    iterations are scored on it, the personal bests re-scored on ``objective``, the rest on
+    ``objective``.  Returns the swarm and the full-objective evaluations spent."""
     pso = PSO(x0, LOWER, UPPER, mask, rng, cfg.pso, max_iterations=iterations)
-    return pso.run(objective, iterations, mode)
+    k = cfg.coarse_iterations(iterations) if coarse is not None else 0
+    if k == 0:
+        pso.run(objective, iterations, mode)
+        return pso, pso.evaluations
+    assert coarse is not None
+    pso.run(coarse, k, mode)
+    pso.rescore(objective(pso.pbest_x.copy(), mode))
+    pso.run(objective, iterations - k, mode)
+    return pso, pso.n_particles * (iterations - k + 1)
 
 
 def _eval1(objective: Objective, x: NDArray[np.float64], mode: str) -> float:
@@ -269,6 +281,7 @@ def pso_frame(
     sigma: ArrayLike,
     rng: np.random.Generator,
     cfg: GLPSOConfig | None = None,
+    coarse: Objective | None = None,
 ) -> tuple[NDArray[np.float64], dict[str, Any]]:
     """One frame of the paper's plain PSO baseline: one swarm over all 26 DOF, mode "full".
 
@@ -289,6 +302,9 @@ def pso_frame(
         Randomness.
     cfg : GLPSOConfig, optional
         Swarm settings (``cfg.pso``) and initialisation options.
+    coarse : callable, optional
+        The objective at the coarse level, for the first ``cfg.coarse_fraction`` of the
+        iterations (:func:`_run_stage`); None: all on ``objective``.
 
     Returns
     -------
@@ -304,12 +320,13 @@ def pso_frame(
     t0 = time.perf_counter()
     x0 = initial_swarm(p, prev2 if cfg.linear_half_in_pso else None, particles, s, rng,
                        cfg.predicted_sigma_scale, cfg.predict_joints)
-    pso = _run_stage(objective, x0, np.ones(N_DOF, dtype=bool), iterations, "full", rng, cfg)
+    pso, n_eval = _run_stage(objective, x0, np.ones(N_DOF, dtype=bool), iterations, "full",
+                             rng, cfg, coarse)
     valid = bool(pso.best_f > -np.inf)
     best = pso.best_x if valid else np.clip(p, LOWER, UPPER)
     info: dict[str, Any] = {
         "fitness": {"global": pso.best_f, "final": pso.best_f},
-        "evaluations": pso.evaluations,
+        "evaluations": n_eval,
         "time": {"global": time.perf_counter() - t0},
         "valid": valid,
     }
@@ -325,6 +342,7 @@ def glpso_frame(
     sigma: ArrayLike,
     rng: np.random.Generator,
     cfg: GLPSOConfig | None = None,
+    coarse: Objective | None = None,
 ) -> tuple[NDArray[np.float64], dict[str, Any]]:
     """One frame of global-local PSO (paper §2.3, Fig. 1), stages a)-e) then the arms.
 
@@ -345,6 +363,10 @@ def glpso_frame(
         Randomness.
     cfg : GLPSOConfig, optional
         Accept rule, seeding, swarm settings.
+    coarse : callable, optional
+        The objective at the coarse level, for the first ``cfg.coarse_fraction`` of every
+        stage's iterations (:func:`_run_stage`); the accept checks and the final fitness
+        are on ``objective``.  None: all on ``objective``.
 
     Returns
     -------
@@ -373,10 +395,10 @@ def glpso_frame(
     t0 = time.perf_counter()
     x0 = initial_swarm(p, prev2, n_g, s, rng, cfg.predicted_sigma_scale, cfg.predict_joints)
     step = joint_step(p, prev2, cfg.predict_joints)
-    pso = _run_stage(objective, x0, np.ones(N_DOF, dtype=bool), iterations, "full", rng, cfg)
+    pso, evals["global"] = _run_stage(objective, x0, np.ones(N_DOF, dtype=bool), iterations,
+                                      "full", rng, cfg, coarse)
     current, f_full = pso.best_x, pso.best_f
     fit["global"] = f_full
-    evals["global"] = pso.evaluations
     times["global"] = time.perf_counter() - t0
     valid = f_full > -np.inf
     if not valid:
@@ -391,8 +413,7 @@ def glpso_frame(
         mask[group] = True
         x0 = _local_swarm(current, p, group, n_loc, s, rng, cfg.seed_with_current,
                           cfg.recovery_seeds, step)
-        loc = _run_stage(objective, x0, mask, iterations, name, rng, cfg)
-        evals[name] = loc.evaluations
+        loc, evals[name] = _run_stage(objective, x0, mask, iterations, name, rng, cfg, coarse)
         fit[name] = loc.best_f
         cand = current.copy()
         cand[group] = loc.best_x[group]

@@ -34,6 +34,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from swarmcap.optim.config import PSOConfig
@@ -66,6 +67,53 @@ def reflect_into(
     out = np.where(span > 0, lower + y, lower)
     inside = (x >= lower) & (x <= upper)
     return np.where(inside, x, out)
+
+
+@njit(cache=True)
+def _move(x: NDArray[np.float64], v: NDArray[np.float64], pbest_x: NDArray[np.float64],
+          pbest_f: NDArray[np.float64], nbest: NDArray[np.float64], r1: NDArray[np.float64],
+          r2: NDArray[np.float64], c1: float, c2: float, constriction: bool, coef: float,
+          vmax: NDArray[np.float64], mask: NDArray[np.bool_], lower: NDArray[np.float64],
+          upper: NDArray[np.float64], x0: NDArray[np.float64], reflect: bool,
+          x_out: NDArray[np.float64], v_out: NDArray[np.float64]) -> None:  # pragma: no cover
+    """The PSO update of :meth:`PSO._step_reference`, element by element in the same
+    floating-point order (so bit-identical): ``coef`` is χ (``constriction``) or the inertia
+    weight; ``nbest`` (P, D) the neighbourhood bests; results into ``x_out``, ``v_out``."""
+    P, D = x.shape
+    for i in range(P):
+        no_pbest = pbest_f[i] == -np.inf
+        for j in range(D):
+            xi = x[i, j]
+            nb = nbest[i, j]
+            pb = nb if no_pbest else pbest_x[i, j]
+            acc = c1 * r1[i, j] * (pb - xi) + c2 * r2[i, j] * (nb - xi)
+            if constriction:
+                vv = coef * (v[i, j] + acc)
+            else:
+                vv = coef * v[i, j] + acc
+            vv = min(max(vv, -vmax[j]), vmax[j])
+            if not mask[j]:
+                vv = 0.0
+            xn = xi + vv
+            lo = lower[j]
+            hi = upper[j]
+            out = xn < lo or xn > hi
+            if out:
+                if reflect:
+                    span = hi - lo
+                    if span > 0:
+                        y = (xn - lo) % (2.0 * span)
+                        if y > span:
+                            y = 2.0 * span - y
+                        xn = lo + y
+                    else:
+                        xn = lo
+                    vv = -vv
+                else:
+                    xn = min(max(xn, lo), hi)
+                    vv = 0.0
+            x_out[i, j] = xn if mask[j] else x0[i, j]
+            v_out[i, j] = vv
 
 
 def _as_fitness(f: ArrayLike, n: int) -> NDArray[np.float64]:
@@ -209,7 +257,34 @@ class PSO:
         best = nb[idx, np.argmax(self.pbest_f[nb], axis=1)]
         return self.pbest_x[best]
 
+    def _inertia(self) -> float:
+        """The inertia weight of this update (inertia-weight coefficients)."""
+        cfg = self.config
+        if self.max_iterations is None:
+            raise RuntimeError("inertia-weight PSO needs max_iterations (or use run())")
+        n_upd = max(self.max_iterations - 1, 1)
+        k = min(self.iteration - 1, n_upd - 1)  # 0 at the first update
+        frac = k / (n_upd - 1) if n_upd > 1 else 0.0
+        return float(cfg.w_start + (cfg.w_end - cfg.w_start) * frac)
+
     def _step(self) -> None:
+        """One velocity/position update (numba, :func:`_move`; bit-identical to
+        :meth:`_step_reference`)."""
+        cfg = self.config
+        p, d = self.x.shape
+        nbest = np.ascontiguousarray(self._neighbourhood_best())
+        r1 = self.rng.random((p, d))
+        r2 = self.rng.random((p, d))
+        constriction = cfg.coefficients == "constriction"
+        coef = float(cfg.chi) if constriction else self._inertia()
+        x, v = np.empty_like(self.x), np.empty_like(self.v)
+        _move(self.x, self.v, self.pbest_x, self.pbest_f, nbest, r1, r2, float(self.c1),
+              float(self.c2), constriction, coef, self.vmax, self.mask, self.lower, self.upper,
+              self.x0_frozen, cfg.bounds == "reflect", x, v)
+        self.x, self.v = x, v
+
+    def _step_reference(self) -> None:
+        """:meth:`_step` in numpy (the statement of the update; tests hold ``_step`` to it)."""
         cfg = self.config
         p, d = self.x.shape
         nbest = self._neighbourhood_best()
@@ -220,13 +295,7 @@ class PSO:
         if cfg.coefficients == "constriction":
             v = cfg.chi * (self.v + acc)
         else:
-            if self.max_iterations is None:
-                raise RuntimeError("inertia-weight PSO needs max_iterations (or use run())")
-            n_upd = max(self.max_iterations - 1, 1)
-            k = min(self.iteration - 1, n_upd - 1)  # 0 at the first update
-            frac = k / (n_upd - 1) if n_upd > 1 else 0.0
-            w = cfg.w_start + (cfg.w_end - cfg.w_start) * frac
-            v = w * self.v + acc
+            v = self._inertia() * self.v + acc
         v = np.clip(v, -self.vmax, self.vmax)
         v = np.where(self.mask, v, 0.0)
         xn, out = self._bound_positions(self.x + v)
@@ -274,6 +343,23 @@ class PSO:
             self._gbest_i = int(np.argmax(self.pbest_f))
         self.iteration += 1
         self._asked = False
+
+    def rescore(self, fitness: ArrayLike) -> None:
+        """Replace the personal bests' fitness with ``fitness`` ``(P,)`` of ``pbest_x``
+        scored again (NaN = -inf), e.g. by a finer objective after coarse iterations; the
+        global best is chosen again.  Positions, velocities and the iteration count stay.
+
+        Raises
+        ------
+        RuntimeError
+            Before the first ``tell`` or between ``ask`` and ``tell``.
+        ValueError
+            If the shape is not (P,).
+        """
+        if self.iteration == 0 or self._asked:
+            raise RuntimeError("rescore() needs told personal bests and no pending ask()")
+        self.pbest_f = _as_fitness(fitness, self.n_particles).copy()
+        self._gbest_i = int(np.argmax(self.pbest_f)) if np.any(self.pbest_f > -np.inf) else 0
 
     def run(self, objective: Objective, iterations: int, mode: str = "full") -> PSO:
         """Run ``iterations`` ask/tell rounds with ``objective(x, mode)``; returns ``self``.

@@ -282,6 +282,20 @@ class RunConfig:
         """:meth:`TrackerConfig.with_options` on the tracker part."""
         return self.with_tracker(self.tracker.with_options(**options))
 
+    def with_coarse_fraction(self, fraction: float) -> RunConfig:
+        """The same settings with ``tracker.glpso.coarse_fraction`` = ``fraction``.
+
+        Raises
+        ------
+        InputError
+            Outside ``[0, 0.9]``.
+        """
+        f = float(fraction)
+        if not 0.0 <= f <= 0.9:
+            raise InputError(f"--coarse-fraction must be in [0, 0.9], got {fraction}")
+        t = self.tracker
+        return self.with_tracker(replace(t, glpso=replace(t.glpso, coarse_fraction=f)))
+
     def to_dict(self) -> dict[str, Any]:
         """``{"tracker": …, "cues": …, "fitness": …}``, plain and TOML-ready."""
         from swarmcap.config import config_to_dict
@@ -338,3 +352,25 @@ class RunConfig:
         from swarmcap.io.calibration import atomic_write_bytes
 
         atomic_write_bytes(path, tomli_w.dumps(self.to_dict()).encode())
+
+
+REALTIME_MAX_SIDE = 480
+"""Largest image side [px] ``--realtime`` tracks at."""
+REALTIME_COARSE_FRACTION = 0.5
+"""``--realtime``'s share of every stage's first iterations scored at half resolution."""
+REALTIME_OPTIONS: dict[str, OptionValue] = {
+    "method": "glpso", "particles": 100, "iterations": 10, "overlay_every": 0,
+    "overlay_videos": False, "checkpoint_every": 100}
+"""``--realtime``'s tracker options (besides the working scale and the coarse fraction)."""
+
+
+def realtime_config(base: RunConfig, sizes: list[tuple[int, int]]) -> RunConfig:
+    """``base`` with the ``--realtime`` preset: :data:`REALTIME_OPTIONS`, a working scale that
+    brings the larger image side to :data:`REALTIME_MAX_SIDE` px or less (halving), and
+    :data:`REALTIME_COARSE_FRACTION`.  Options given on the command line are applied after
+    it and replace its values."""
+    from swarmcap.io.scaled import auto_scale
+
+    run = base.with_options(**REALTIME_OPTIONS,
+                            work_scale=auto_scale(list(sizes), REALTIME_MAX_SIDE))
+    return run.with_coarse_fraction(REALTIME_COARSE_FRACTION)

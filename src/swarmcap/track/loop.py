@@ -23,7 +23,14 @@ from swarmcap.track.config import RunConfig, TrackerConfig
 from swarmcap.track.outputs import write_run_toml
 from swarmcap.track.protocols import TrackCapture
 from swarmcap.track.state import CHECKPOINT, RUN_FOLDER_MARKERS, fingerprint_differences
-from swarmcap.track.tracking_pass import OnFrame, PassSetup, TrackResult, open_pass, run_pass
+from swarmcap.track.tracking_pass import (
+    LiveSink,
+    OnFrame,
+    PassSetup,
+    TrackResult,
+    open_pass,
+    run_pass,
+)
 
 if TYPE_CHECKING:
     from swarmcap.cues import CueConfig
@@ -40,7 +47,7 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
           resume: bool = False, force: bool = False, cue_config: CueConfig | None = None,
           fitness_config: FitnessConfig | None = None, on_frame: OnFrame | None = None,
           plates: Sequence[NDArray[np.uint8]] | None = None,
-          record: TomlTable | None = None) -> TrackResult:
+          record: TomlTable | None = None, live: LiveSink | None = None) -> TrackResult:
     """Track a capture; write the run folder; returns the :class:`TrackResult`.
 
     Parameters
@@ -55,8 +62,9 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
         (continued from its checkpoint, made with the same capture and settings).
     initial_pose : ndarray (26,), optional
         Pose at the first frame; default the capture's, else found automatically.
-    on_frame : callable, optional
-        ``on_frame(t, pose)`` after every frame.
+    on_frame, live : callable, LiveSink, optional
+        ``on_frame(t, pose)`` after every frame; ``live.update`` gets its images too (the live
+        view, :class:`swarmcap.report.live.LiveView`); results do not depend on them.
     plates : sequence of ndarray, optional
         Clean plates per camera at the working resolution (one pass then).
     record : dict, optional
@@ -85,14 +93,14 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
             if passes.needs_rebuilt_plates(capture, run.tracker, run.cues):
                 return passes.track_without_plate(capture, run, out, initial_pose=initial_pose,
                                                   progress=progress, resume=resume, force=force,
-                                                  on_frame=on_frame)
+                                                  on_frame=on_frame, live=live)
         setup = open_pass(capture, run, out, initial_pose=initial_pose, resume=resume,
                           force=force, plates=plates)
         if plates is not None or run.cues.fg.method != "plate":  # no clean plate of its own
             record = _floor(setup, record)
         if run.tracker.estimate_body and setup.capture.info.height_source == "default":
             record = {**(record or {}), **_estimate_body(setup, progress)}
-        return run_pass(setup, progress=progress, on_frame=on_frame, record=record)
+        return run_pass(setup, progress=progress, on_frame=on_frame, record=record, live=live)
 
 
 def _floor(setup: PassSetup, record: TomlTable | None) -> TomlTable | None:

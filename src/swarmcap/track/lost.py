@@ -110,19 +110,22 @@ def limb_support(rig: Rig, shape: BodyShape, cues: FrameCuesLike,
                  pose: FloatArray) -> dict[str, float]:
     """Per limb: the share of its distal cuboid's projected pixels (forearm with the hand,
     shin with the foot's height) that lie on the foreground, averaged over valid views."""
-    from swarmcap.cues.skin import project_cuboids, segment_masks
+    from swarmcap.cues.skin import project_cuboids, segment_masks_box
 
     out: dict[str, float] = {}
     valid = np.flatnonzero(np.asarray(cues.valid))
     proj = {int(c): project_cuboids(rig[int(c)], pose, shape) for c in valid}
     for limb, (distal, _) in LIMB_SEGMENTS.items():
         vals = []
-        for c in valid:
-            m = segment_masks(rig[int(c)], pose, shape, (distal,), proj[int(c)])
-            area = int(m.sum())
+        for c in valid:  # drawn and counted on the cuboid's bounding box only
+            got = segment_masks_box(rig[int(c)], shape, (distal,), proj[int(c)])
+            if got is None:
+                continue
+            (x0, y0, x1, y1), m = got
+            area = int(np.count_nonzero(m))
             if area >= 9:
-                fg = np.asarray(cues.fg[int(c)])[: m.shape[0], : m.shape[1]]
-                vals.append(float((fg & m).sum()) / area)
+                fg = np.asarray(cues.fg[int(c)])[y0:y1, x0:x1]
+                vals.append(float(np.count_nonzero(fg & m)) / area)
         out[limb] = float(np.mean(vals)) if vals else 1.0
     return out
 
@@ -163,7 +166,7 @@ def silhouette_agreement(rig: Rig, shape: BodyShape, cues: FrameCuesLike,
     """Per camera: intersection over union of the projected body and the foreground (NaN for
     a camera without a valid cue)."""
     from swarmcap.body import SEGMENTS
-    from swarmcap.cues.skin import segment_masks
+    from swarmcap.cues.skin import project_cuboids, segment_masks_box
 
     out = []
     valid = np.asarray(cues.valid)
@@ -171,12 +174,19 @@ def silhouette_agreement(rig: Rig, shape: BodyShape, cues: FrameCuesLike,
         if not valid[c] or not np.all(np.isfinite(pose)):
             out.append(float("nan"))
             continue
-        m = segment_masks(cam, pose, shape, SEGMENTS)
         w, h = (int(v) for v in cues.sizes[c])
         fg = np.asarray(cues.fg[c])[:h, :w]
-        m = m[:h, :w]
-        union = int((m | fg).sum())
-        out.append(float((m & fg).sum()) / union if union else float("nan"))
+        n_fg = int(np.count_nonzero(fg))
+        # the body drawn on its bounding box only: |M ∪ F| = |M| + |F| − |M ∩ F|
+        got = segment_masks_box(cam, shape, SEGMENTS, project_cuboids(cam, pose, shape))
+        n_m = n_both = 0
+        if got is not None:
+            (x0, y0, x1, y1), m = got
+            m = m[: max(0, h - y0), : max(0, w - x0)]
+            n_m = int(np.count_nonzero(m))
+            n_both = int(np.count_nonzero(m & fg[y0:y0 + m.shape[0], x0:x0 + m.shape[1]]))
+        union = n_m + n_fg - n_both
+        out.append(float(n_both) / union if union else float("nan"))
     return out
 
 

@@ -30,7 +30,7 @@ from swarmcap.errors import InputError
 from swarmcap.io.runfiles import TomlTable
 from swarmcap.track.config import RunConfig, TrackerConfig
 from swarmcap.track.protocols import TrackCapture
-from swarmcap.track.tracking_pass import OnFrame, TrackResult
+from swarmcap.track.tracking_pass import LiveSink, OnFrame, TrackResult
 
 if TYPE_CHECKING:
     from swarmcap.cues import CueConfig
@@ -107,9 +107,11 @@ def _save_plates(folder: Path, names: list[str], plates: list[tuple[np.ndarray, 
 def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                         initial_pose: np.ndarray | None = None, progress: bool = True,
                         resume: bool = False, force: bool = False,
-                        on_frame: OnFrame | None = None) -> TrackResult:
-    """Track with passes on rebuilt plates (see the module docstring); returns the final
-    pass's :class:`~swarmcap.track.tracking_pass.TrackResult` with ``info["passes"]``."""
+                        on_frame: OnFrame | None = None,
+                        live: LiveSink | None = None) -> TrackResult:
+    """Track with passes on rebuilt plates (see the module docstring); ``live`` sees every
+    pass's frames; returns the final pass's
+    :class:`~swarmcap.track.tracking_pass.TrackResult` with ``info["passes"]``."""
     from swarmcap.cues.rebuild import PlateCapture, RebuildConfig, plates_from_poses
     from swarmcap.io.outdir import prepare_folder
     from swarmcap.io.scaled import working_capture
@@ -183,7 +185,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                                 resume=resume and (pdir / "checkpoint.npz").exists(),
                                 force=pdir.exists() and not resume,
                                 on_frame=on_frame if k == config.background_passes else None,
-                                label=f"pass {k}/{config.background_passes}")
+                                label=f"pass {k}/{config.background_passes}", live=live)
         rec: dict[str, Any] = {"pass": k, "background": "temporal median" if k == 1
                                else "rebuilt from the previous pass"}
         if unknown:

@@ -25,7 +25,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,12 +43,23 @@ from swarmcap.track.protocols import TrackCapture
 from swarmcap.track.state import CHECKPOINT, RUN_FOLDER_MARKERS, RunState, fingerprint
 
 if TYPE_CHECKING:  # imported where used: `import swarmcap.track` stays free of OpenCV
+    from swarmcap.body import BodyShape
+    from swarmcap.camera import Rig
     from swarmcap.cues import CueExtractor
     from swarmcap.fitness import FitnessEngine
     from swarmcap.fitness.config import FrameCuesLike
 
 FloatArray = NDArray[np.float64]
 OnFrame = Callable[[int, FloatArray], None]
+
+
+class LiveSink(Protocol):
+    """Receives every tracked frame with its images (e.g.
+    :class:`swarmcap.report.live.LiveView`); must return quickly and keep the arrays as they
+    are."""
+
+    def update(self, t: int, images: Images, pose: FloatArray, rig: Rig,
+               shape: BodyShape) -> None: ...
 
 __all__ = ["PassSetup", "TrackResult", "open_pass", "run_pass", "track_pass"]
 
@@ -66,12 +77,25 @@ class TrackResult:
 
 
 class Objective:
-    """The fitness engine as the optimisers' ``objective(poses, mode)``, counting calls."""
+    """The fitness engine as the optimisers' ``objective(poses, mode)``, counting calls.
 
-    def __init__(self, engine: FitnessEngine) -> None:
+    ``coarse`` (optional) is the same fitness on a rig binned 2 × 2, the optimisers' coarse
+    level (``GLPSOConfig.coarse_fraction``); :meth:`set_frame` gives both their frame."""
+
+    def __init__(self, engine: FitnessEngine, coarse: FitnessEngine | None = None) -> None:
         self.engine = engine
+        self.coarse = Objective(coarse) if coarse is not None else None
         self.evaluations = 0
         self.seconds = 0.0
+
+    def set_frame(self, cues: FrameCuesLike) -> None:
+        """The frame's cues to the engine, binned 2 × 2 to the coarse one
+        (:func:`swarmcap.fitness.pyramid.half_cues`)."""
+        self.engine.set_frame(cues)
+        if self.coarse is not None:
+            from swarmcap.fitness.pyramid import half_cues
+
+            self.coarse.engine.set_frame(half_cues(cues))
 
     def __call__(self, poses: FloatArray, mode: str) -> FloatArray:
         t0 = time.perf_counter()
@@ -130,11 +154,11 @@ def open_pass(capture: TrackCapture, run: RunConfig, out: Path, *,
 def track_pass(capture: TrackCapture, run: RunConfig, out: Path, *,
                initial_pose: FloatArray | None = None, progress: bool = True,
                resume: bool = False, force: bool = False, on_frame: OnFrame | None = None,
-               label: str = "") -> TrackResult:
+               label: str = "", live: LiveSink | None = None) -> TrackResult:
     """One pass on the capture as it is (:func:`open_pass`, then :func:`run_pass`)."""
     setup = open_pass(capture, run, Path(out), initial_pose=initial_pose, resume=resume,
                       force=force)
-    return run_pass(setup, progress=progress, on_frame=on_frame, label=label)
+    return run_pass(setup, progress=progress, on_frame=on_frame, label=label, live=live)
 
 
 @dataclass
@@ -151,7 +175,8 @@ class _Frame:
 
 
 def run_pass(setup: PassSetup, *, progress: bool = True, on_frame: OnFrame | None = None,
-             label: str = "", record: TomlTable | None = None) -> TrackResult:
+             label: str = "", record: TomlTable | None = None,
+             live: LiveSink | None = None) -> TrackResult:
     """Track the frames of a prepared pass; write the run folder (``run.toml`` last).
 
     Raises
@@ -174,7 +199,9 @@ def run_pass(setup: PassSetup, *, progress: bool = True, on_frame: OnFrame | Non
             task = bar.add_task(f"{tr.label()} {label}".strip(), total=s.stop - s.start,
                                 completed=first - s.start)
             for t in range(first, s.stop):
-                _one_frame(work, t, reader)
+                images = _one_frame(work, t, reader)
+                if live is not None:
+                    live.update(t, images, state.poses[-1], s.capture.rig, s.capture.shape)
                 if on_frame is not None:
                     on_frame(t, state.poses[-1])
                 done += 1
@@ -200,16 +227,15 @@ def _prepare(setup: PassSetup) -> tuple[_Frame, float, float]:
     import numba
 
     from swarmcap.cues import CueExtractor
-    from swarmcap.fitness import FitnessEngine
 
     s, tr, state = setup, setup.run.tracker, setup.state
-    capture, rig, shape = s.capture, s.capture.rig, s.capture.shape
+    capture = s.capture
     t0 = time.perf_counter()
     extractor = CueExtractor.from_capture(capture, s.run.cues, cache_dir=s.out / "cache")
     # cameras in parallel (OpenCV and numba release the GIL; results do not depend on it)
     extractor.threads = max(1, int(tr.threads or numba.get_num_threads()))
     t_cue_setup = time.perf_counter() - t0
-    objective = Objective(FitnessEngine(rig, shape, s.run.fitness, threads=tr.threads))
+    objective = make_objective(setup)
     optimizer = make_optimizer(s.run.optimiser(), tr.sigma.vector(float(capture.info.fps)))
     rows_info: dict[str, float] = {}
     t_init = 0.0
@@ -238,8 +264,9 @@ def _prepare(setup: PassSetup) -> tuple[_Frame, float, float]:
     return work, t_cue_setup, t_init
 
 
-def _one_frame(w: _Frame, t: int, reader: FramePrefetcher) -> None:
-    """Cues, optimiser, checks and outputs of frame ``t``, recorded in the run's state."""
+def _one_frame(w: _Frame, t: int, reader: FramePrefetcher) -> Images:
+    """Cues, optimiser, checks and outputs of frame ``t``, recorded in the run's state;
+    returns the frame's images."""
     s, tr, state, objective = w.setup, w.setup.run.tracker, w.setup.state, w.objective
     rig = s.capture.rig
     ft0 = time.perf_counter()
@@ -247,9 +274,11 @@ def _one_frame(w: _Frame, t: int, reader: FramePrefetcher) -> None:
     predicted = predict_pelvis(prev, prev2)
     images: Images = reader.get(t)
     cues = w.extractor(t, images, predicted)
-    objective.engine.set_frame(cues)
+    objective.set_frame(cues)
     ft_cues = time.perf_counter() - ft0
     e0, s0 = objective.evaluations, objective.seconds
+    coarse = objective.coarse
+    ce0, cs0 = (coarse.evaluations, coarse.seconds) if coarse is not None else (0, 0.0)
     if t > s.start or tr.init_refine:
         res = w.optimizer.step(objective, prev, prev2, state.rng)
     else:  # the given initial pose as it is
@@ -264,6 +293,9 @@ def _one_frame(w: _Frame, t: int, reader: FramePrefetcher) -> None:
         row[f"iou_{name}"] = iou
     row["evaluations"] = float(objective.evaluations - e0)
     row["fitness_s"] = objective.seconds - s0
+    if coarse is not None:  # the coarse level's evaluations (and their time, in fitness_s)
+        row["coarse_evaluations"] = float(coarse.evaluations - ce0)
+        row["fitness_s"] += coarse.seconds - cs0
     row["cues_s"] = ft_cues
     row["frame_s"] = time.perf_counter() - ft0
     row["valid"] = float(res.valid)
@@ -271,6 +303,7 @@ def _one_frame(w: _Frame, t: int, reader: FramePrefetcher) -> None:
         row.update(w.rows_info)
     state.add(t, est, row)
     w.writer.frame(t, images, cues, state.poses[-1])
+    return images
 
 
 def _checked(w: _Frame, t: int, est: FloatArray, row: dict[str, float],
@@ -338,10 +371,20 @@ def _skin_setup(setup: PassSetup, extractor: CueExtractor, objective: Objective,
     setup.run = replace(setup.run, fitness=fc)
     extractor.skin_region_segments = (*extractor.skin_region_segments,
                                       *(b for b in bare if b == "torso"))
+    return make_objective(setup)
+
+
+def make_objective(setup: PassSetup) -> Objective:
+    """The pass's :class:`Objective` (its fitness config ``setup.run.fitness``), with a coarse
+    level on the rig binned 2 × 2 when GLPSO/PSO score their first iterations there
+    (``tracker.glpso.coarse_fraction`` > 0)."""
     from swarmcap.fitness import FitnessEngine
 
-    cap = setup.capture
-    return Objective(FitnessEngine(cap.rig, cap.shape, fc, threads=setup.run.tracker.threads))
+    cap, tr, fc = setup.capture, setup.run.tracker, setup.run.fitness
+    coarse = None
+    if tr.glpso.coarse_fraction > 0 and tr.method in ("glpso", "pso"):
+        coarse = FitnessEngine(cap.rig.binned(2), cap.shape, fc, threads=tr.threads)
+    return Objective(FitnessEngine(cap.rig, cap.shape, fc, threads=tr.threads), coarse)
 
 
 def _bare_skin(extractor: CueExtractor, setup: PassSetup,
