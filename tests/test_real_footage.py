@@ -7,6 +7,7 @@ import json
 import shutil
 import tomllib
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -75,11 +76,15 @@ def test_no_plate_means_passes_on_rebuilt_plates(capture_dir: Path, tmp_path: Pa
     from swarmcap.track import TrackerConfig, track
 
     cap = open_capture(_no_plates(capture_dir, tmp_path / "cap"))
+    from swarmcap.track import RunConfig
+
     cfg = TrackerConfig(particles=24, iterations=2, overlay_every=0, background_passes=2,
                         seed=3)
+    run = RunConfig.of(cfg, None, None)  # the passes even where the segmenter is installed
+    run = replace(run, cues=replace(run.cues, fg=replace(run.cues.fg, auto_segment=False)))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = track(cap, cfg, tmp_path / "run", progress=False)
+        res = track(cap, run, tmp_path / "run", progress=False)
     doc = tomllib.loads((tmp_path / "run" / "run.toml").read_text())
     passes = doc["background"]["passes"]
     assert [p["pass"] for p in passes] == [1, 2]
@@ -91,7 +96,7 @@ def test_no_plate_means_passes_on_rebuilt_plates(capture_dir: Path, tmp_path: Pa
     # resuming a finished run gives the same poses without tracking again
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        again = track(cap, cfg, tmp_path / "run", progress=False, resume=True)
+        again = track(cap, run, tmp_path / "run", progress=False, resume=True)
     np.testing.assert_array_equal(again.poses, res.poses)
 
 
@@ -272,7 +277,9 @@ def test_pose2sim_trial_tracked_at_reduced_size(tmp_path: Path) -> None:
     exe = str(Path(sys.executable).parent / "swarmcap")
     run = tmp_path / "run"
     cfg = tmp_path / "quick.toml"  # the stature search is tested on a synthetic capture
-    cfg.write_text("[tracker]\nestimate_body = false\nbackground_passes = 2\n")
+    # the passes on rebuilt plates (also where the optional segmenter is installed)
+    cfg.write_text("[tracker]\nestimate_body = false\nbackground_passes = 2\n"
+                   "[cues.fg]\nauto_segment = false\n")
     p = subprocess.run([exe, "track", str(session / "balancing_trial"), "--frames", "0:5",
                         "--particles", "40", "--iterations", "3", "--no-progress",
                         "--config", str(cfg), "--overlay-every", "2", "--save-masks",
