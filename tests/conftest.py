@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -36,3 +39,14 @@ def gait_capture(out: Path, frames: int, size: tuple[int, int], seed: int) -> Pa
     write_capture(out, build_motion("gait", frames, 24.0, seed=seed), paper_rig(size), seed=seed,
                   settings=RenderSettings())
     return out
+
+
+def swarmcap_cli(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
+    """The installed ``swarmcap`` command (this interpreter's), run as a user runs it."""
+    exe = Path(sys.executable).parent / "swarmcap"
+    cmd = [str(exe)] if exe.is_file() else [sys.executable, "-c",
+                                           "import sys; from swarmcap.cli import main; "
+                                           "sys.exit(main())"]
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "COLUMNS": "200"}
+    return subprocess.run([*cmd, *args], capture_output=True, text=True, env=env,
+                          timeout=timeout, stdin=subprocess.DEVNULL)

@@ -9,11 +9,11 @@ import json
 import os
 import signal
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from conftest import swarmcap_cli
 from swarmcap.commands.experiment import spread_multi_values
 
 GRID = ["--seeds", "2", "--particles", "20", "30", "--iterations", "3", "--methods", "pso",
@@ -21,13 +21,7 @@ GRID = ["--seeds", "2", "--particles", "20", "30", "--iterations", "3", "--metho
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
-    exe = Path(sys.executable).parent / "swarmcap"
-    cmd = [str(exe)] if exe.is_file() else [sys.executable, "-c",
-                                           "import sys; from swarmcap.cli import main; "
-                                           "sys.exit(main())"]
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "COLUMNS": "200"}
-    p = subprocess.run([*cmd, *args], capture_output=True, text=True, env=env, timeout=600,
-                       stdin=subprocess.DEVNULL)
+    p = swarmcap_cli(*args)
     assert p.returncode == 0, p.stdout + p.stderr
     return p
 

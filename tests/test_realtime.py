@@ -3,27 +3,20 @@ preset's settings."""
 
 from __future__ import annotations
 
-import os
 import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import pytest
 
+from conftest import swarmcap_cli
 from swarmcap.errors import InputError
 from swarmcap.track import RunConfig
 from swarmcap.track.config import REALTIME_OPTIONS, realtime_config
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
-    exe = Path(sys.executable).parent / "swarmcap"
-    cmd = [str(exe)] if exe.is_file() else [sys.executable, "-c",
-                                           "import sys; from swarmcap.cli import main; "
-                                           "sys.exit(main())"]
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "COLUMNS": "200"}
-    return subprocess.run([*cmd, *args], capture_output=True, text=True, env=env, timeout=600,
-                          stdin=subprocess.DEVNULL)
+    return swarmcap_cli(*args)
 
 
 def test_realtime_preset_settings_and_what_overrides_them() -> None:
