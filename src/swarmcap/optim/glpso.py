@@ -376,8 +376,9 @@ def glpso_frame(
     info : dict
         ``fitness``: {"global": full-mode f after b), "legs": legs-mode f of the legs swarm's
         best, "arms": arms-mode f, "final": full-mode f of the returned pose}; ``accepted``:
-        {"legs": bool, "arms": bool}; ``evaluations``: total objective evaluations (int,
-        accept checks included); ``stage_evaluations``: per stage; ``time``: seconds per
+        {"legs": bool, "arms": bool}; ``evaluations``: total evaluations of ``objective``
+        (int, accept checks and the re-scoring after coarse iterations included; the coarse
+        objective's are not counted); ``stage_evaluations``: per stage; ``time``: seconds per
         stage {"global", "legs", "arms"}; ``valid``: bool.
     """
     cfg = cfg if cfg is not None else GLPSOConfig()
