@@ -121,6 +121,7 @@ def main() -> None:
     args = ap.parse_args()
     import numba
 
+    from swarmcap.evaluate.experiment import coarse_tag
     from swarmcap.io.capture import open_capture
     from swarmcap.optim import GLPSOConfig
     from swarmcap.track import TrackerConfig, track
@@ -153,7 +154,7 @@ def main() -> None:
                 for method, n, it, coarse in SETTINGS[size]:
                     if args.coarse is not None and coarse not in args.coarse:
                         continue
-                    label = f"{method}-{n}x{it}" + (f"-c{round(100 * coarse)}" if coarse else "")
+                    label = f"{method}-{n}x{it}{coarse_tag(coarse)}"
                     cap = open_capture(sources[tag])  # a fresh reader, as a user's run has
                     stamps: list[float] = []
                     cfg = TrackerConfig(method=method, particles=n, iterations=it, seed=0,

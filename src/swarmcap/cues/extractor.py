@@ -548,15 +548,11 @@ class CueExtractor:
         when the prior misses the image); None without pose/rig/shape."""
         return self._region_box(c, pose, SEGMENTS)
 
-    def skin_region(self, c: int, pose: np.ndarray | None) -> NDArray[np.bool_] | None:
+    def skin_region(self, c: int, pose: np.ndarray | None) -> Crop | None:
         """Where skin can be: the projected head, upper arms and forearms of ``pose``
         (:attr:`skin_region_segments`; the torso too for a bare-chested subject), dilated by
-        ``prior_px``; None without pose/rig/shape."""
-        if pose is None or self.rig is None or self.shape is None:
-            return None
-        return self._dilated(c, segment_masks(self.rig[c], pose, self.shape,
-                                              self.skin_region_segments,
-                                              self.projected(c, pose)))
+        ``prior_px``, on the box it covers (:data:`Crop`); None without pose/rig/shape."""
+        return self._region_box(c, pose, self.skin_region_segments)
 
     def _region_box(self, c: int, pose: np.ndarray | None, segments: Sequence[str]
                     ) -> Crop | None:
@@ -717,7 +713,7 @@ class CueExtractor:
         if cfg.skin_above_knees and skin.any():
             skin &= ~below_knees(fg, cam, self.knees(pose), cfg.knee_frac, box, org)
         if cfg.skin_near_model and skin.any():
-            region = self._region_box(c, pose, self.skin_region_segments)
+            region = self.skin_region(c, pose)
             if region is not None:
                 skin &= crop_of(region[1], region[0], win)
         t2 = time.perf_counter()

@@ -51,16 +51,20 @@ class RunSpec:
 
     @property
     def label(self) -> str:
-        tag = f"-c{round(100 * self.coarse_fraction)}" if self.coarse_fraction else ""
-        return f"{self.method}-{self.particles}x{self.iterations}{tag}"
+        return f"{self.method}-{self.particles}x{self.iterations}{coarse_tag(self.coarse_fraction)}"
+
+
+def coarse_tag(fraction: float) -> str:
+    """``-c<F>`` (F % of every stage's iterations at half resolution) for a run's label and
+    folder; "" for the paper's schedule (0)."""
+    return f"-c{round(100 * fraction)}" if fraction else ""
 
 
 def run_folder(out: Path, name: str, method: str, particles: int, iterations: int, seed: int,
                threads: int, main_threads: int, coarse_fraction: float = 0.0) -> Path:
     """``out/runs/<capture>/<method>-<P>x<I>[-c<F>][-t<N>]/seed<k>`` (``-c<F>``: F % of the
     iterations coarse; ``-t<N>``: timing runs)."""
-    tag = f"-c{round(100 * coarse_fraction)}" if coarse_fraction else ""
-    tag += "" if threads == main_threads else f"-t{threads}"
+    tag = coarse_tag(coarse_fraction) + ("" if threads == main_threads else f"-t{threads}")
     return out / "runs" / name / f"{method}-{particles}x{iterations}{tag}" / f"seed{seed}"
 
 

@@ -133,8 +133,8 @@ class _Stateless:
              rng: np.random.Generator) -> FrameResult:
         s = self.spec
         # an objective with a coarse level (``objective.coarse``, e.g. the tracker's) scores
-        # the first iterations of every stage there when ``glpso.coarse_fraction`` > 0
-        coarse = getattr(objective, "coarse", None) if s.glpso.coarse_fraction > 0 else None
+        # the first iterations of every stage there (none when ``glpso.coarse_fraction`` is 0)
+        coarse = getattr(objective, "coarse", None)
         est, info = type(self).frame_function(objective, prev, prev2, self.swarm(),
                                               s.iterations, self.sigma, rng, s.glpso,
                                               coarse)
