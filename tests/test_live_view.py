@@ -53,6 +53,12 @@ def test_live_view_serves_the_latest_frame_as_jpeg_and_mjpeg() -> None:
             head = r.read(200)
         assert head.startswith(b"--frame\r\nContent-Type: image/jpeg\r\nContent-Length: ")
         assert _get(live.url + "nothing")[0] == 404
+        # a second pass tracks frame 0 again: it is still news to a stream
+        seq = live.jpeg()
+        assert seq is not None
+        live.update(0, images, pose, rig, shape)
+        got = live.jpeg(wait=1.0, newer_than=seq[0])
+        assert got is not None and got[1] == 0
 
 
 def test_live_view_on_a_port_in_use_is_a_clear_error() -> None:

@@ -45,6 +45,7 @@ document.getElementById('s').textContent='frame '+j.frame+', '+j.tracked_fps.toF
 
 @dataclass(frozen=True)
 class _Frame:
+    seq: int  # update count: passes on rebuilt plates track frame 0 … again
     t: int
     images: Sequence[NDArray[np.uint8] | None]
     pose: NDArray[np.float64]
@@ -79,7 +80,8 @@ class LiveView:
         self.max_fps, self.tile_width, self.quality = float(max_fps), int(tile_width), int(quality)
         self._lock = threading.Condition()
         self._latest: _Frame | None = None
-        self._jpeg: tuple[int, bytes] | None = None
+        self._jpeg: tuple[int, int, bytes] | None = None  # (seq, frame, JPEG)
+        self._seq = 0
         self._times: list[float] = []
         self.frames_shown = 0
         self._closed = False
@@ -100,7 +102,7 @@ class LiveView:
                     if got is None:
                         self._send(503, "text/plain", b"no frame tracked yet\n")
                     else:
-                        self._send(200, "image/jpeg", got[1])
+                        self._send(200, "image/jpeg", got[2])
                 elif path == "/stream":
                     self._stream()
                 else:
@@ -119,14 +121,14 @@ class LiveView:
                 self.send_header("Content-Type", "multipart/x-mixed-replace; boundary=frame")
                 self.send_header("Cache-Control", "no-store")
                 self.end_headers()
-                last = -1
+                last = 0
                 try:
                     while not view._closed:
                         t0 = time.monotonic()
                         got = view.jpeg(wait=1.0, newer_than=last)
                         if got is None:
                             continue
-                        last, data = got
+                        last, _, data = got
                         self.wfile.write(b"--frame\r\nContent-Type: image/jpeg\r\n"
                                          + f"Content-Length: {len(data)}\r\n\r\n".encode()
                                          + data + b"\r\n")
@@ -161,7 +163,8 @@ class LiveView:
         ``(26,)`` [m, rad], the cameras of those images and the body.  Keeps references only
         (the caller must not modify them)."""
         with self._lock:
-            self._latest = _Frame(int(t), images, pose, rig, shape)
+            self._seq += 1
+            self._latest = _Frame(self._seq, int(t), images, pose, rig, shape)
             self._times = [*self._times[-29:], time.monotonic()]
             self._lock.notify_all()
 
@@ -174,27 +177,28 @@ class LiveView:
         fps = (len(ts) - 1) / (ts[-1] - ts[0]) if len(ts) >= 2 and ts[-1] > ts[0] else 0.0
         return {"frame": t, "frames_shown": self.frames_shown, "tracked_fps": fps}
 
-    def jpeg(self, wait: float = 0.0, newer_than: int = -1) -> tuple[int, bytes] | None:
-        """``(frame, JPEG bytes)`` of the latest tracked frame, drawn now if not yet; waits up
-        to ``wait`` s for a frame newer than ``newer_than``; None when there is none."""
+    def jpeg(self, wait: float = 0.0, newer_than: int = 0) -> tuple[int, int, bytes] | None:
+        """``(update, frame, JPEG bytes)`` of the latest tracked frame, drawn now if not yet;
+        waits up to ``wait`` s for an update after number ``newer_than`` (updates count from
+        1, across passes); None when there is none."""
         deadline = time.monotonic() + wait
         with self._lock:
-            while (self._latest is None or self._latest.t <= newer_than) and not self._closed:
+            while (self._latest is None or self._latest.seq <= newer_than) and not self._closed:
                 left = deadline - time.monotonic()
                 if left <= 0:
                     return None
                 self._lock.wait(left)
-            if self._latest is None or self._latest.t <= newer_than:
+            if self._latest is None or self._latest.seq <= newer_than:
                 return None
             latest = self._latest
             cached = self._jpeg
-        if cached is not None and cached[0] == latest.t:
+        if cached is not None and cached[0] == latest.seq:
             return cached
         data = self._draw(latest)
         with self._lock:
-            self._jpeg = (latest.t, data)
+            self._jpeg = (latest.seq, latest.t, data)
             self.frames_shown += 1
-        return latest.t, data
+        return latest.seq, latest.t, data
 
     def _draw(self, f: _Frame) -> bytes:
         from swarmcap.report.overlay import overlay_views
