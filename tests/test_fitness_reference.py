@@ -128,6 +128,30 @@ def test_threads_and_batch_size_do_not_change_results() -> None:
     assert two.evaluate(np.zeros((0, 26))).shape == (0,)
 
 
+def test_chunks_and_workers_do_not_change_results() -> None:
+    """The kernel's workers take chunks of particles from an atomic counter: any chunk size
+    and worker count gives the same scores, and every particle is scored once."""
+    from swarmcap.fitness.kernel import Outputs, evaluate_swarm, fetch_add
+
+    counter = np.zeros(1, dtype=np.int64)
+    assert [fetch_add(counter, 3) for _ in range(3)] == [0, 3, 6] and counter[0] == 9
+    rng = np.random.default_rng(21)
+    rig = demo_rig((480, 270))
+    eng = FitnessEngine(rig, SHAPE)
+    eng.set_frame(model_cues(true_pose(), rig, SHAPE, rng, jitter=1, flip=0.02))
+    poses = random_poses(rng, 23)
+    want = eng.evaluate(poses)
+    params = eng._params["full"]
+    no = eng._no_counts
+    for workers, chunk in [(1, 1), (2, 1), (2, 5), (2, 23), (2, 100), (1, 0), (2, 0)]:
+        out = np.full(23, np.nan)
+        evaluate_swarm(poses, eng._body, eng._cams, eng._frame, params, eng._get_scratch(),
+                       eng._shared, Outputs(out, no[0], no[1], False), workers, chunk,
+                       counter)
+        np.testing.assert_array_equal(out, want, err_msg=f"{workers} workers, chunk {chunk}")
+    np.testing.assert_array_equal(eng.evaluate(poses), want)  # scratch left clean
+
+
 def test_evaluate_leaves_numba_thread_settings_as_found() -> None:
     import numba
 

@@ -100,3 +100,21 @@ def test_tracker_uses_the_support_it_sees(capture_dir: Path, tmp_path: Path, dz:
     assert main([*args, "--no-estimate-floor", "--out", str(tmp_path / "off")]) == 0
     doc = tomllib.loads((tmp_path / "off" / "run.toml").read_text())
     assert "floor" not in doc and doc["tracker"]["floor_z"] == 0.0
+
+
+def test_frames_reaching_below_the_floor_are_left_out(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A hull that runs into a cast shadow below the feet (per frame 0.04, 0.03, -0.06, 0.03,
+    -0.04 m on rebuilt plates of Pose2Sim's balancing trial) does not pull the estimate
+    below the belt: the lower quartile is of the frames at or above the floor."""
+    import swarmcap.track.support as support
+
+    values = iter([0.04, 0.03, -0.06, 0.03, -0.04])
+    monkeypatch.setattr(support, "hull_profile", lambda *a, **k: (None, None))
+    monkeypatch.setattr(support, "support_height", lambda *a, **k: next(values))
+    est, each = support.estimate_support(None, [([], np.zeros(2))] * 5)  # type: ignore[arg-type]
+    assert each == [0.04, 0.03, -0.06, 0.03, -0.04]
+    assert est == pytest.approx(0.03)
+    below = iter([-0.05, None, -0.02])
+    monkeypatch.setattr(support, "support_height", lambda *a, **k: next(below))
+    assert support.estimate_support(None, [([], np.zeros(2))] * 3) == (  # type: ignore[arg-type]
+        None, [-0.05, None, -0.02])

@@ -1,7 +1,7 @@
 """numba's thread settings as a scoped setting: set for a block, restored after it.
 
 One home for the rule used by the tracker (a whole run under the user's ``--threads``) and by
-the fitness engine (every :meth:`~swarmcap.fitness.FitnessEngine.evaluate` call, chunk size 1).
+the fitness engine (an :meth:`~swarmcap.fitness.FitnessEngine.evaluate` call with another count).
 Nothing in swarmcap changes numba's settings outside such a block.
 """
 

@@ -37,8 +37,6 @@ from swarmcap.fitness.reference import cue_masks
 from swarmcap.threads import numba_threads
 
 FloatArray = NDArray[np.float64]
-CHUNKS_PER_THREAD = 4
-"""Particle chunks per numba thread in one :meth:`FitnessEngine.evaluate` call."""
 
 
 def pack_rows(masks: NDArray[np.bool_], n_words: int) -> NDArray[np.uint64]:
@@ -124,9 +122,10 @@ class FitnessEngine:
     config : FitnessConfig, optional
     threads : int, optional
         numba threads used by :meth:`evaluate` (clamped to 1 … ``NUMBA_NUM_THREADS``);
-        default: ``numba.get_num_threads()`` at the time of each call.  Each call runs under
-        :class:`numba_threads` (that count, parallel chunk size 1) and leaves the caller's
-        numba settings as it found them.
+        default: ``numba.get_num_threads()`` at the time of each call; a call with fewer
+        poses runs on as many threads (the caller's setting is restored).  One worker per
+        thread takes small chunks of poses as it finishes them
+        (:func:`~swarmcap.fitness.kernel.evaluate_swarm`).
     """
 
     def __init__(self, rig: Rig, shape: BodyShape, config: FitnessConfig | None = None,
@@ -136,6 +135,10 @@ class FitnessEngine:
         self.config = config or FitnessConfig()
         max_threads = int(getattr(numba.config, "NUMBA_NUM_THREADS", 1))
         self.threads = None if threads is None else max(1, min(int(threads), max_threads))
+        self._max_threads = max(1, max_threads)
+        self._counter = np.zeros(1, dtype=np.int64)
+        # counts and edge sums when not asked for (the kernel does not write them)
+        self._no_counts = (np.zeros((1, 1, N_COUNTS), dtype=np.int64), np.zeros((1, 1)))
         K, dist, R, t, size = rig.packed()
         self._sizes = np.ascontiguousarray(size, dtype=np.int64)
         self._cams = CameraArrays(np.ascontiguousarray(K), np.ascontiguousarray(dist),
@@ -193,17 +196,16 @@ class FitnessEngine:
                                   edge_dist=edist)
 
     # ------------------------------------------------------------------ scoring
-    def _get_scratch(self, n: int) -> Scratch:
-        """Per-chunk scratch (views of the first ``n`` slots; grown, never shrunk)."""
-        if self._scratch is None or self._scratch.bits.shape[0] < n:
-            H = self.H
+    def _get_scratch(self) -> Scratch:
+        """Per-worker scratch, one slot per thread numba started with (made once)."""
+        if self._scratch is None:
+            H, n = self.H, self._max_threads
             self._scratch = Scratch(
                 bits=np.zeros((n, N_GROUPS, H, self.n_words), dtype=np.uint64),
                 wlo=np.full((n, H), EMPTY_LO, dtype=np.int64),
                 whi=np.full((n, H), -1, dtype=np.int64),
             )
-        s = self._scratch
-        return Scratch(s.bits[:n], s.wlo[:n], s.whi[:n])
+        return self._scratch
 
     def _run(self, poses: FloatArray, mode: str, write_counts: bool
              ) -> tuple[FloatArray, NDArray[np.int64], FloatArray]:
@@ -219,22 +221,22 @@ class FitnessEngine:
             counts = np.zeros((P, C, N_COUNTS), dtype=np.int64)
             esum = np.zeros((P, C))
         else:
-            counts = np.zeros((1, 1, N_COUNTS), dtype=np.int64)
-            esum = np.zeros((1, 1))
+            counts, esum = self._no_counts
         if P == 0:
             return out, counts, esum
-        n_threads = self.threads or numba.get_num_threads()
-        n_threads = max(1, min(n_threads, P))
-        # more chunks than threads, handed out one at a time: a thread slowed down by other
-        # work on the machine (image decoding, the cue threads) then holds up one small
-        # chunk, not half the swarm; results do not depend on the chunking
-        n_chunks = 1 if n_threads == 1 else min(P, CHUNKS_PER_THREAD * n_threads)
-        scratch = self._get_scratch(n_chunks)
-        result = Outputs(out, counts, esum, bool(write_counts))
-        # chunks handed out one at a time; the caller's thread settings are restored after
-        with numba_threads(n_threads, chunksize=1):
-            evaluate_swarm(q, self._body, self._cams, self._frame, params, scratch,
-                           self._shared, result)
+        # one worker per numba thread, each taking chunks of particles from one counter; the
+        # thread count is set (and restored) only when the call needs another than the
+        # caller's: every thread of a parallel region waits at its end, also one without work
+        current = numba.get_num_threads()
+        workers = max(1, min(self.threads or current, P, self._max_threads))
+        args = (q, self._body, self._cams, self._frame, params, self._get_scratch(),
+                self._shared, Outputs(out, counts, esum, bool(write_counts)), workers, 0,
+                self._counter)
+        if workers != current:
+            with numba_threads(workers):
+                evaluate_swarm(*args)
+        else:
+            evaluate_swarm(*args)
         return out, counts, esum
 
     def evaluate(self, poses: FloatArray, mode: str = "full") -> FloatArray:

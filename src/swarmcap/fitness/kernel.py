@@ -171,7 +171,8 @@ class FitnessParams(NamedTuple):
 
 
 class Scratch(NamedTuple):
-    """Per-chunk scratch, one slot per particle chunk; all-zero / empty between calls.
+    """Per-worker scratch, one slot per worker thread of a call; all-zero / empty between
+    calls.
 
     Attributes
     ----------
@@ -228,6 +229,31 @@ class Outputs(NamedTuple):
     counts: IntArray
     edge_score: FloatArray
     write_counts: bool
+
+
+@intrinsic
+def _fetch_add(typingctx: TypingContext, counter: types.Type,
+               value: types.Type) -> tuple[Signature, Callable[..., Value]] | None:
+    """Atomic ``old = counter[0]; counter[0] += value; return old`` on an int64 array
+    (LLVM ``atomicrmw add``, sequentially consistent): the worker threads of
+    :func:`evaluate_swarm` take particle chunks from one counter."""
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64
+            and isinstance(value, types.Integer)):
+        return None
+    sig = types.int64(counter, types.int64)
+
+    def codegen(context: BaseContext, builder: IRBuilder, signature: Signature,
+                args: tuple[Value, ...]) -> Value:
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.atomic_rmw("add", ary.data, args[1], "seq_cst")
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def fetch_add(counter: IntArray, value: int) -> int:
+    """:func:`_fetch_add` (callable from numba code; tests use it)."""
+    return _fetch_add(counter, np.int64(value))
 
 
 @intrinsic
@@ -740,7 +766,8 @@ def _pose_work(S: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, 
 @njit(cache=True, parallel=True)
 def evaluate_swarm(poses: FloatArray, body: BodyArrays, cams: CameraArrays, frame: FrameArrays,
                    params: FitnessParams, scratch: Scratch, shared: SharedScratch,
-                   result: Outputs) -> None:
+                   result: Outputs, threads: int = 0, chunk: int = 0,
+                   counter: IntArray | None = None) -> None:
     """Score a swarm (numba, parallel over particle chunks).
 
     Parameters
@@ -751,7 +778,7 @@ def evaluate_swarm(poses: FloatArray, body: BodyArrays, cams: CameraArrays, fram
     frame : FrameArrays
     params : FitnessParams
     scratch : Scratch
-        ``T`` slots: the particles are scored in ``T`` chunks ``chunk, chunk + T, …``.
+        One slot per worker (at least ``threads``).
     shared : SharedScratch
         The cuboids shared by every valid pose (:func:`shared_segments`) are drawn once into
         it before the particles; the particles then draw only their own cuboids and OR the
@@ -759,8 +786,21 @@ def evaluate_swarm(poses: FloatArray, body: BodyArrays, cams: CameraArrays, fram
         cuboid order, so the result is bit-identical to drawing all.
     result : Outputs
         Fitness ``(P,)`` (``-inf`` for invalid poses), and the raw counts when asked.
+    threads : int
+        Workers (``prange`` iterations, one per numba thread: at most the calling thread's
+        ``numba.get_num_threads()``, which the caller checks), at most the scratch slots and
+        the particles; 0: one.  (The thread count is not set in here: numba's thread
+        functions would make the kernel uncachable.)
+    chunk : int
+        Particles per chunk (0: about 8 chunks per worker).  The workers take chunks
+        ``0, 1, …`` from ``counter`` (an atomic add) until none is left, so a worker that
+        the machine slows down (image decoding, the cue threads) holds up one small chunk,
+        not a fixed share of the swarm.
+    counter : (1,) int64, optional
+        The chunk counter (overwritten); a new one when None.
 
-    Both scratch bundles are left in their initial state on return.
+    Both scratch bundles are left in their initial state on return; every particle's
+    fitness is computed alone, so results do not depend on ``threads`` or ``chunk``.
     """
     T = scratch.bits.shape[0]
     C = cams.K.shape[0]
@@ -787,9 +827,15 @@ def evaluate_swarm(poses: FloatArray, body: BodyArrays, cams: CameraArrays, fram
                                    shared.ss[c])
             shared.rows[c, 0] = ra
             shared.rows[c, 1] = rb
-    for chunk in prange(T):
-        _score_chunk(chunk, poses, body, cams, frame, params, scratch, shared, n_fixed > 0,
-                     result)
+    P = poses.shape[0]
+    n_work = max(1, min(threads, T, P))
+    size = chunk if chunk > 0 else max(1, -(-P // (8 * n_work)))
+    n_chunks = -(-P // size)
+    cnt = counter if counter is not None else np.zeros(1, dtype=np.int64)
+    cnt[0] = 0
+    for w in prange(n_work):
+        _score_worker(w, size, n_chunks, cnt, poses, body, cams, frame, params, scratch,
+                      shared, n_fixed > 0, result)
     if n_fixed > 0:  # leave the shared scratch as found
         bbits = shared.bits
         bwl = shared.wlo
@@ -953,14 +999,15 @@ def _clear_counts(result: Outputs, p: int, c: int) -> None:
 
 
 @njit(cache=True)
-def _score_chunk(chunk: int, poses: FloatArray, body: BodyArrays, cams: CameraArrays,
-                 frame: FrameArrays, params: FitnessParams, scratch: Scratch,
-                 shared: SharedScratch, use_shared: bool, result: Outputs) -> None:
-    """Score the particles ``chunk, chunk + T, …`` with scratch slot ``chunk`` (serial)."""
+def _score_worker(slot: int, size: int, n_chunks: int, counter: IntArray, poses: FloatArray,
+                  body: BodyArrays, cams: CameraArrays, frame: FrameArrays,
+                  params: FitnessParams, scratch: Scratch, shared: SharedScratch,
+                  use_shared: bool, result: Outputs) -> None:
+    """One worker of :func:`evaluate_swarm` (serial): take chunks of ``size`` particles from
+    ``counter`` until all ``n_chunks`` are taken, and score them with scratch slot ``slot``."""
     P = poses.shape[0]
     S = body.offsets.shape[0]
     C = cams.K.shape[0]
-    T = scratch.bits.shape[0]
     stride = frame.edge_dist.shape[1] // scratch.bits.shape[2]  # padded width W = (H * W) / H
     write = result.write_counts
     fixed = shared.fixed
@@ -972,44 +1019,48 @@ def _score_chunk(chunk: int, poses: FloatArray, body: BodyArrays, cams: CameraAr
     cnt = np.empty(6, dtype=np.int64)
     seg_ns = np.zeros(S, dtype=np.int64)
     seg_ss = np.zeros(S)
-    B = scratch.bits[chunk]
-    WL = scratch.wlo[chunk]
-    WH = scratch.whi[chunk]
-    for p in range(chunk, P, T):
-        q = poses[p]
-        if not _in_bounds(q, body.lower, body.upper):
-            result.fitness[p] = -np.inf
-            if write:
-                for c in range(C):
-                    _clear_counts(result, p, c)
-            continue
-        _corners_into(q, body, rot, pos, wc)
-        total = 0.0
-        for c in range(C):
-            if not frame.valid[c]:
+    B = scratch.bits[slot]
+    WL = scratch.wlo[slot]
+    WH = scratch.whi[slot]
+    while True:
+        k: int = _fetch_add(counter, np.int64(1))
+        if k >= n_chunks:
+            break
+        for p in range(k * size, min(P, (k + 1) * size)):
+            q = poses[p]
+            if not _in_bounds(q, body.lower, body.upper):
+                result.fitness[p] = -np.inf
                 if write:
-                    _clear_counts(result, p, c)
+                    for c in range(C):
+                        _clear_counts(result, p, c)
                 continue
-            ra, rb = _cuboids_into(wc, False, fixed, body.groups, cams, c, frame.edge_dist[c],
-                                   stride, params, B, WL, WH, px, py, order, hx, hy, seg_ns,
-                                   seg_ss)
-            # f2 samples summed in cuboid order, shared cuboids included (bit-identical to
-            # drawing every cuboid here)
-            n_samp = 0
-            s_samp = 0.0
-            for s in range(S):
-                if fixed[s]:
-                    n_samp += shared.ns[c, s]
-                    s_samp += shared.ss[c, s]
-                else:
-                    n_samp += seg_ns[s]
-                    s_samp += seg_ss[s]
-            _count_camera(B, WL, WH, ra, rb, shared, use_shared, c, frame, cnt)
-            total += _camera_fitness(cnt, frame.counts[c], n_samp, s_samp, params)
-            if write:
-                for k in range(6):
-                    result.counts[p, c, k] = cnt[k]
-                result.counts[p, c, 6] = n_samp
-                result.edge_score[p, c] = s_samp
-        pen = _pose_penalty(q, wc, params)
-        result.fitness[p] = (total / n_valid if n_valid > 0 else 0.0) - pen
+            _corners_into(q, body, rot, pos, wc)
+            total = 0.0
+            for c in range(C):
+                if not frame.valid[c]:
+                    if write:
+                        _clear_counts(result, p, c)
+                    continue
+                ra, rb = _cuboids_into(wc, False, fixed, body.groups, cams, c,
+                                       frame.edge_dist[c], stride, params, B, WL, WH, px, py,
+                                       order, hx, hy, seg_ns, seg_ss)
+                # f2 samples summed in cuboid order, shared cuboids included (bit-identical
+                # to drawing every cuboid here)
+                n_samp = 0
+                s_samp = 0.0
+                for s in range(S):
+                    if fixed[s]:
+                        n_samp += shared.ns[c, s]
+                        s_samp += shared.ss[c, s]
+                    else:
+                        n_samp += seg_ns[s]
+                        s_samp += seg_ss[s]
+                _count_camera(B, WL, WH, ra, rb, shared, use_shared, c, frame, cnt)
+                total += _camera_fitness(cnt, frame.counts[c], n_samp, s_samp, params)
+                if write:
+                    for kk in range(6):
+                        result.counts[p, c, kk] = cnt[kk]
+                    result.counts[p, c, 6] = n_samp
+                    result.edge_score[p, c] = s_samp
+            pen = _pose_penalty(q, wc, params)
+            result.fitness[p] = (total / n_valid if n_valid > 0 else 0.0) - pen

@@ -174,6 +174,11 @@ def estimate_support(rig: Rig, frames: Sequence[tuple[Sequence[BoolImage | None]
     """The support height over frames (the lower quartile of the frames', see
     :func:`support_of_capture`), and each frame's.
 
+    Frames whose hull reaches below the calibration's floor (0) are left out of the
+    estimate: on footage without a clean plate the hull can run into a cast shadow below the
+    feet (Pose2Sim's balancing trial on rebuilt plates: per frame 0.04, 0.03, −0.06, 0.03,
+    −0.04 m, the belt at 0.03-0.04), while a subject stands on the floor or above it.
+
     Parameters
     ----------
     rig : Rig
@@ -187,7 +192,9 @@ def estimate_support(rig: Rig, frames: Sequence[tuple[Sequence[BoolImage | None]
     per_frame : list of float or None
     """
     each = [support_height(*hull_profile(rig, m, ctr, config), config) for m, ctr in frames]
-    got = [v for v in each if v is not None]
+    # a frame whose hull reaches below the calibration's floor has reached into a shadow:
+    # it says nothing of the support, and the lower quartile would pick it
+    got = [v for v in each if v is not None and v >= -1e-9]
     return (float(np.percentile(got, 25)) if got else None), each
 
 
@@ -248,12 +255,14 @@ def with_estimated_floor(capture: CaptureLike, run: RunConfig, start: int, stop:
     table: dict[str, Any] = {
         "method": "visual hull of the silhouettes: lowest slice with 10 % of the feet's "
                   "cross-section, lower quartile over frames",
-        "estimate_m": est if est is not None else "none (no hull at the feet)",
+        "estimate_m": est if est is not None else (
+            "none (every frame's hull reaches below the calibration's floor)"
+            if any(v is not None for v in rep["per_frame_m"]) else "none (no hull at the feet)"),
         "frames": rep["frames"],
         "per_frame_m": [v if v is not None else "none" for v in rep["per_frame_m"]],
         "used_m": used,
         "rule": f"used when {config.min_shift} m or more above the calibration's floor (0); "
-                "an estimate below it is the hull reaching into shadows, not a floor"}
+                "frames whose hull reaches below it (into shadows) are left out"}
     if used == 0.0:
         return run, table
     return run.with_tracker(replace(tr, floor_z=float(used))), table
