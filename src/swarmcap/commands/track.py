@@ -117,7 +117,8 @@ def register(app: typer.Typer) -> None:
                                                "foreground masks the tracker used "
                                                "(RUN/masks/<cam>/)."),
         realtime: bool = typer.Option(False, "--realtime", help="Settings for live use "
-                                      "(24 frames/s at 480x270 on 2 cores): GLPSO 100x10, "
+                                      "(about 22 frames/s at 480x270 on 2 cores): GLPSO "
+                                      "100x10, "
                                       "working resolution at most 480 px a side, the first "
                                       "iterations at half resolution, no overlays; options "
                                       "given replace them (README: real time)."),

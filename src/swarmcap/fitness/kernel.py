@@ -766,8 +766,7 @@ def _pose_work(S: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, 
 @njit(cache=True, parallel=True)
 def evaluate_swarm(poses: FloatArray, body: BodyArrays, cams: CameraArrays, frame: FrameArrays,
                    params: FitnessParams, scratch: Scratch, shared: SharedScratch,
-                   result: Outputs, threads: int = 0, chunk: int = 0,
-                   counter: IntArray | None = None) -> None:
+                   result: Outputs, threads: int, chunk: int, counter: IntArray) -> None:
     """Score a swarm (numba, parallel over particle chunks).
 
     Parameters
@@ -796,8 +795,8 @@ def evaluate_swarm(poses: FloatArray, body: BodyArrays, cams: CameraArrays, fram
         ``0, 1, …`` from ``counter`` (an atomic add) until none is left, so a worker that
         the machine slows down (image decoding, the cue threads) holds up one small chunk,
         not a fixed share of the swarm.
-    counter : (1,) int64, optional
-        The chunk counter (overwritten); a new one when None.
+    counter : (1,) int64
+        The chunk counter (overwritten).
 
     Both scratch bundles are left in their initial state on return; every particle's
     fitness is computed alone, so results do not depend on ``threads`` or ``chunk``.
@@ -831,10 +830,9 @@ def evaluate_swarm(poses: FloatArray, body: BodyArrays, cams: CameraArrays, fram
     n_work = max(1, min(threads, T, P))
     size = chunk if chunk > 0 else max(1, -(-P // (8 * n_work)))
     n_chunks = -(-P // size)
-    cnt = counter if counter is not None else np.zeros(1, dtype=np.int64)
-    cnt[0] = 0
+    counter[0] = 0
     for w in prange(n_work):
-        _score_worker(w, size, n_chunks, cnt, poses, body, cams, frame, params, scratch,
+        _score_worker(w, size, n_chunks, counter, poses, body, cams, frame, params, scratch,
                       shared, n_fixed > 0, result)
     if n_fixed > 0:  # leave the shared scratch as found
         bbits = shared.bits
