@@ -58,18 +58,27 @@ def test_rebuilt_plates_match_the_clean_plate(capture_dir: Path) -> None:
     assert poses is not None
     big = exclusion_shape(cap.shape, 0.1, 0.2)
     assert np.all(big.box_hi - big.box_lo > cap.shape.box_hi - cap.shape.box_lo)
-    plates = plates_from_poses(cap, list(range(6)), poses, cap.shape,
-                               RebuildConfig(min_votes=2))
-    for c, (plate, known) in enumerate(plates):
-        clean = cap.background(c).astype(int)
-        assert known.mean() > 0.7
-        err = np.abs(plate.astype(int) - clean).max(axis=2)
-        # footage noise (sigma 2) and blur only, where it was seen
-        assert np.median(err[known]) <= 6
-        truth_any = np.zeros_like(known)
-        for k in range(6):
-            truth_any |= cap.truth_mask(c, k)
-        assert not np.any(truth_any & known & (err > 60)), "the person leaked into a plate"
+    wide = RebuildConfig(min_votes=2)
+    narrow = wide.for_poses(on_rebuilt_plates=True)
+    assert wide.for_poses(on_rebuilt_plates=False) == wide
+    assert (narrow.margin, narrow.column) == (wide.refined_margin, wide.refined_column)
+    assert narrow.margin < wide.margin and narrow.column < wide.column
+    seen = {}
+    for name, cfg in (("wide", wide), ("narrow", narrow)):
+        plates = plates_from_poses(cap, list(range(6)), poses, cap.shape, cfg)
+        seen[name] = [float(known.mean()) for _, known in plates]
+        for c, (plate, known) in enumerate(plates):
+            clean = cap.background(c).astype(int)
+            assert known.mean() > 0.7
+            err = np.abs(plate.astype(int) - clean).max(axis=2)
+            # footage noise (sigma 2) and blur only, where it was seen
+            assert np.median(err[known]) <= 6
+            truth_any = np.zeros_like(known)
+            for k in range(6):
+                truth_any |= cap.truth_mask(c, k)
+            assert not np.any(truth_any & known & (err > 60)), "the person leaked into a plate"
+    # the narrow exclusion (for poses tracked on rebuilt plates) leaves fewer pixels unseen
+    assert all(n > w for n, w in zip(seen["narrow"], seen["wide"], strict=True))
 
 
 def test_no_plate_means_passes_on_rebuilt_plates(capture_dir: Path, tmp_path: Path) -> None:
@@ -78,8 +87,8 @@ def test_no_plate_means_passes_on_rebuilt_plates(capture_dir: Path, tmp_path: Pa
     cap = open_capture(_no_plates(capture_dir, tmp_path / "cap"))
     from swarmcap.track import RunConfig
 
-    cfg = TrackerConfig(particles=24, iterations=2, overlay_every=0, background_passes=2,
-                        seed=3)
+    cfg = TrackerConfig(particles=24, iterations=2, overlay_every=0, background_passes=3,
+                        background_tol_mm=0.0, seed=3)
     run = RunConfig.of(cfg, None, None)  # the passes even where the segmenter is installed
     run = replace(run, cues=replace(run.cues, fg=replace(run.cues.fg, auto_segment=False)))
     with warnings.catch_warnings():
@@ -87,10 +96,18 @@ def test_no_plate_means_passes_on_rebuilt_plates(capture_dir: Path, tmp_path: Pa
         res = track(cap, run, tmp_path / "run", progress=False)
     doc = tomllib.loads((tmp_path / "run" / "run.toml").read_text())
     passes = doc["background"]["passes"]
-    assert [p["pass"] for p in passes] == [1, 2]
+    assert [p["pass"] for p in passes] == [1, 2, 3]
     assert "change_mm" in passes[1] and "unknown_background" in passes[1]
+    # plates after the median pass exclude widely, after a pass on rebuilt plates narrowly
+    from swarmcap.cues.rebuild import RebuildConfig
+
+    rb = RebuildConfig()
+    assert passes[1]["exclusion_m"] == {"margin": rb.margin, "column": rb.column}
+    assert passes[2]["exclusion_m"] == {"margin": rb.refined_margin,
+                                        "column": rb.refined_column}
     for name in cap.rig.names:
-        assert (tmp_path / "run" / "background" / "pass2" / f"{name}.png").is_file()
+        for k in (2, 3):
+            assert (tmp_path / "run" / "background" / f"pass{k}" / f"{name}.png").is_file()
     assert (tmp_path / "run" / "poses.csv").is_file() and res.poses.shape == (6, 26)
     assert doc["body"]["height"] == pytest.approx(cap.shape.height)
     # resuming a finished run gives the same poses without tracking again

@@ -7,7 +7,10 @@ person, each camera's background is rebuilt (:func:`plates_from_poses`):
 
 1. for a sample of the tracked frames, the body at its tracked pose is drawn with every
    cuboid grown by ``margin`` metres (and the shins by a foot: the cuboid body has none),
-   which covers the real body and the pose error;
+   which covers the real body and the pose error; for poses tracked on the temporal median
+   a vertical box under the pelvis is excluded too (a leg the median swallowed is in it),
+   for poses tracked on rebuilt plates a narrower margin is enough
+   (:meth:`RebuildConfig.for_poses`);
 2. every pixel takes the median colour of the frames in which it was *not* covered
    (:func:`swarmcap.cues.background.median_background` with those exclusions);
 3. pixels never uncovered in enough frames (``min_votes``) are inpainted from the known
@@ -61,6 +64,13 @@ class RebuildConfig:
         had swallowed is the usual case); 0 = off.
     floor_z : float
         Floor height [m] (the box's bottom).
+    refined_margin, refined_column : float
+        ``margin`` and ``column`` for poses that were themselves tracked on rebuilt plates
+        (:meth:`for_poses`): those follow the whole body, the standing leg included, so the
+        exclusion only has to cover their error.  On Pose2Sim's balancing trial (the subject
+        balances in place) the wide exclusion leaves 7-11 % of each image never uncovered,
+        the region the person occupies, which is then compared with an inpainted smear; the
+        narrow one leaves 1-4 %.
     """
 
     margin: float = 0.10
@@ -70,6 +80,16 @@ class RebuildConfig:
     inpaint_px: int = 5
     column: float = 0.35
     floor_z: float = 0.0
+    refined_margin: float = 0.05
+    refined_column: float = 0.0
+
+    def for_poses(self, on_rebuilt_plates: bool) -> RebuildConfig:
+        """The settings for poses tracked on the temporal median (``False``: ``margin`` and
+        ``column``, which allow for a limb the median swallowed) or on rebuilt plates
+        (``True``: ``refined_margin`` and ``refined_column``)."""
+        if not on_rebuilt_plates:
+            return self
+        return replace(self, margin=self.refined_margin, column=self.refined_column)
 
 
 def exclusion_shape(shape: BodyShape, margin: float, foot: float) -> BodyShape:

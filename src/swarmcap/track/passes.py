@@ -2,11 +2,13 @@
 
 Pass 1 tracks with the temporal median of the footage as background.  Every later pass
 rebuilds each camera's plate from the footage and the previous pass's poses
-(:func:`swarmcap.cues.rebuild.plates_from_poses`: pixels the grown body did not cover vote)
-and tracks again, from a new automatic initial pose (found on the better foreground) unless
-one was given.  It stops when the poses change by less
-than ``background_tol_mm`` (mean distance of the 14 joint centres over the frames) or after
-``background_passes`` passes.  Chosen automatically when no camera has a clean plate.
+(:func:`swarmcap.cues.rebuild.plates_from_poses`: pixels the grown body did not cover vote;
+the body grown widely, with a box under the pelvis, after pass 1, whose median may have
+swallowed a standing leg; narrowly after a pass on rebuilt plates) and tracks again, from a
+new automatic initial pose (found on the better foreground) unless one was given.  It stops
+when the poses change by less than ``background_tol_mm`` (mean distance of the 14 joint
+centres over the frames) or after ``background_passes`` passes.  Chosen automatically when
+no camera has a clean plate.
 
 Each pass is a complete run in ``RUN/passes/<k>/`` (resumable on its own: an interrupted run
 continues in the pass it was in); the plates rebuilt for pass k are kept in
@@ -149,8 +151,10 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
             bg_dir = out / "background" / f"pass{k}"
             loaded = _load_plates(bg_dir, names) if resume else None
             if loaded is None:
-                plates = plates_from_poses(work, result.frames, result.poses, shape,
-                                           RebuildConfig(floor_z=config.floor_z))
+                # pass 1 tracked on the temporal median: a wide exclusion; later passes
+                # tracked on rebuilt plates: a narrow one (RebuildConfig.for_poses)
+                rebuild = RebuildConfig(floor_z=config.floor_z).for_poses(k > 2)
+                plates = plates_from_poses(work, result.frames, result.poses, shape, rebuild)
                 unknown = {n: float(np.mean(~kn)) for n, (_, kn) in zip(names, plates,
                                                                          strict=True)}
                 _save_plates(bg_dir, names, plates)
@@ -190,6 +194,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                                else "rebuilt from the previous pass"}
         if unknown:
             rec["unknown_background"] = unknown
+            rec["exclusion_m"] = {"margin": rebuild.margin, "column": rebuild.column}
         if prev is not None:
             rec["change_mm"] = pose_change_mm(prev, result.poses, shape)
         history.append(rec)
