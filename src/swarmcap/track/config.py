@@ -91,6 +91,10 @@ class TrackerConfig(_DictMixin):
     background_passes : int
         Without a clean plate: at most this many passes, each on plates rebuilt from the
         previous pass's poses (:mod:`swarmcap.track.passes`); 1 = the temporal median only.
+        Default 4: the median's pass, one on widely excluded plates, two on narrowly excluded
+        ones (on Pose2Sim's balancing trial the fourth pass took the worst joint of three
+        seeds from 79 / 95 / 80 mm to 78 / 75 / 77 mm; each pass starts afresh, so passes
+        differ by 12-16 mm and the tolerance rarely stops them earlier).
     background_tol_mm : float
         Stop the passes when the poses change by less than this [mm].
     save_masks : bool
@@ -120,7 +124,7 @@ class TrackerConfig(_DictMixin):
     recover_lost: bool = True
     estimate_body: bool = True
     learn_skin: bool = False
-    background_passes: int = 3
+    background_passes: int = 4
     background_tol_mm: float = 10.0
     glpso: GLPSOConfig = field(default_factory=GLPSOConfig)
     apf: APFConfig = field(default_factory=APFConfig)
