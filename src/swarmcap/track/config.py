@@ -91,10 +91,11 @@ class TrackerConfig(_DictMixin):
     background_passes : int
         Without a clean plate: at most this many passes, each on plates rebuilt from the
         previous pass's poses (:mod:`swarmcap.track.passes`); 1 = the temporal median only.
-        Default 4: the median's pass, one on widely excluded plates, two on narrowly excluded
-        ones (on Pose2Sim's balancing trial the fourth pass took the worst joint of three
-        seeds from 79 / 95 / 80 mm to 78 / 75 / 77 mm; each pass starts afresh, so passes
-        differ by 12-16 mm and the tolerance rarely stops them earlier).
+        Default 3: the median's pass, one on widely excluded plates, one on narrowly excluded
+        ones.  A fourth (narrow again) was tried: on Pose2Sim's balancing trial it helped
+        (worst joint 79 / 95 / 80 → 78 / 75 / 77 mm), on synthetic people moving on the spot
+        without a plate it did harm (squat 33.1 → 43.5 mm, turn 51.3 → 87.2 mm): each pass
+        starts afresh, and a narrow plate keeps what its poses got wrong.
     background_tol_mm : float
         Stop the passes when the poses change by less than this [mm].
     save_masks : bool
@@ -124,7 +125,7 @@ class TrackerConfig(_DictMixin):
     recover_lost: bool = True
     estimate_body: bool = True
     learn_skin: bool = False
-    background_passes: int = 4
+    background_passes: int = 3
     background_tol_mm: float = 10.0
     glpso: GLPSOConfig = field(default_factory=GLPSOConfig)
     apf: APFConfig = field(default_factory=APFConfig)
