@@ -118,10 +118,10 @@ def register(app: typer.Typer) -> None:
                                                "(RUN/masks/<cam>/)."),
         realtime: bool = typer.Option(False, "--realtime", help="Settings for live use "
                                       "(about 22 frames/s at 480x270 on 2 cores): GLPSO "
-                                      "100x10, "
-                                      "working resolution at most 480 px a side, the first "
-                                      "iterations at half resolution, no overlays; options "
-                                      "given replace them (README: real time)."),
+                                      "100x10, working resolution at most 480 px a side, "
+                                      "the first iterations at half resolution, no "
+                                      "overlays; options given replace them (README: real "
+                                      "time)."),
         coarse_fraction: float | None = typer.Option(None, "--coarse-fraction", help="Score "
                                                      "this share of every PSO stage's first "
                                                      "iterations on the cues binned 2x2 "

@@ -133,9 +133,9 @@ class FitnessEngine:
         self.rig = rig
         self.shape = shape
         self.config = config or FitnessConfig()
-        max_threads = int(getattr(numba.config, "NUMBA_NUM_THREADS", 1))
-        self.threads = None if threads is None else max(1, min(int(threads), max_threads))
-        self._max_threads = max(1, max_threads)
+        self._max_threads = max(1, int(getattr(numba.config, "NUMBA_NUM_THREADS", 1)))
+        self.threads = (None if threads is None
+                        else max(1, min(int(threads), self._max_threads)))
         self._counter = np.zeros(1, dtype=np.int64)
         # counts and edge sums when not asked for (the kernel does not write them)
         self._no_counts = (np.zeros((1, 1, N_COUNTS), dtype=np.int64), np.zeros((1, 1)))

@@ -146,7 +146,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     for k in range(1, config.background_passes + 1):
         pdir = out / "passes" / str(k)
         cap_k = work
-        unknown: dict[str, float] = {}
+        plate_rec: dict[str, Any] = {}  # what the rebuild of this pass's plates found
         if k > 1 and result is not None:
             bg_dir = out / "background" / f"pass{k}"
             loaded = _load_plates(bg_dir, names) if resume else None
@@ -155,8 +155,10 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                 # tracked on rebuilt plates: a narrow one (RebuildConfig.for_poses)
                 rebuild = RebuildConfig(floor_z=config.floor_z).for_poses(k > 2)
                 plates = plates_from_poses(work, result.frames, result.poses, shape, rebuild)
-                unknown = {n: float(np.mean(~kn)) for n, (_, kn) in zip(names, plates,
-                                                                         strict=True)}
+                plate_rec = {
+                    "unknown_background": {n: float(np.mean(~kn)) for n, (_, kn)
+                                           in zip(names, plates, strict=True)},
+                    "exclusion_m": {"margin": rebuild.margin, "column": rebuild.column}}
                 _save_plates(bg_dir, names, plates)
                 loaded = [p for p, _ in plates]
             if k == 2 and inner.tracker.estimate_floor and inner.tracker.floor_z == 0.0:
@@ -191,10 +193,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                                 on_frame=on_frame if k == config.background_passes else None,
                                 label=f"pass {k}/{config.background_passes}", live=live)
         rec: dict[str, Any] = {"pass": k, "background": "temporal median" if k == 1
-                               else "rebuilt from the previous pass"}
-        if unknown:
-            rec["unknown_background"] = unknown
-            rec["exclusion_m"] = {"margin": rebuild.margin, "column": rebuild.column}
+                               else "rebuilt from the previous pass", **plate_rec}
         if prev is not None:
             rec["change_mm"] = pose_change_mm(prev, result.poses, shape)
         history.append(rec)
