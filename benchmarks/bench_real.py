@@ -23,7 +23,10 @@ Sections (each skipped, with the reason in the JSON, when its data are absent):
 
 Which foreground a run used (the segmenter, background passes) is in each seed's
 ``foreground``; run it once in each environment (``--out bench/real_segment.json`` with the
-segmenter) to compare.
+segmenter) to compare.  ``--track-arg=--refine-cameras`` (``--out bench/real_refine.json
+--sections pose2sim``) tracks with the calibration refined from the silhouettes; its 2D
+figures and ``silhouette_shift`` are then through the refined calibration, and each seed
+records the shifts (``cameras_refined``).
 - ``parsec``: PARSEC bodytrack sequenceB_2
   (:func:`swarmcap.evaluate.parsec_compare.parsec_benchmark`).
 """
@@ -38,6 +41,7 @@ import subprocess
 import sys
 import time
 import tomllib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -300,7 +304,8 @@ def body_vs_pose2sim(run: Path) -> dict[str, Any]:
     return out
 
 
-def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]:
+def bench_pose2sim(work: Path, seeds: list[int], resume: bool,
+                   track_args: Sequence[str] = ()) -> dict[str, Any]:
     session = make_session(work)
     out: dict[str, Any] = {"session": str(session), "seeds": {},
                            "pose2sim_own_2d_px": pose2sim_own_2d(),
@@ -313,7 +318,7 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]
             t0 = time.perf_counter()
             swarmcap("track", str(session / "balancing_trial"), "--seed", str(s), "--out",
                      str(run), "--save-masks", "--overlay-every", "1", "--overlay-videos",
-                     "--no-progress",
+                     "--no-progress", *track_args,
                      log=work / f"balancing_seed{s}.log")
             wall = time.perf_counter() - t0
             swarmcap("evaluate", str(run), "--reference", str(TRC), "--reference-2d",
@@ -339,6 +344,9 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]
             "floor_m": float(tomllib.loads((run / "run.toml").read_text())["tracker"]
                              .get("floor_z", 0.0)),
             "foreground": _foreground(run),
+            "background_passes": _passes(run),
+            "cameras_refined": tomllib.loads((run / "run.toml").read_text())
+            .get("cameras_refined", {}).get("cameras"),
             "run": str(run),
         }
     means = [v["mean_mm"] for v in out["seeds"].values()]
@@ -361,6 +369,26 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool) -> dict[str, Any]
         } for s, v in out["seeds"].items()}
     out["acceptance"]["seeds_within_10mm"] = (out["seed_spread_mm"] or 0.0) <= 10.0
     return out
+
+
+def _passes(run: Path) -> dict[str, Any] | None:
+    """The passes on rebuilt plates: each one's mean fitness and 3D distance to Pose2Sim, and
+    the one kept (``final_pass``); None for a run in one pass."""
+    bg = tomllib.loads((run / "run.toml").read_text()).get("background", {})
+    if "passes" not in bg:
+        return None
+    rows = {}
+    for p in bg["passes"]:
+        k = int(p["pass"])
+        pdir = run / "passes" / str(k)
+        if not (pdir / "reference.json").is_file():
+            swarmcap("evaluate", str(pdir), "--reference", str(TRC),
+                     "--reference-offset", str(REFERENCE_OFFSET))
+        r3 = json.loads((pdir / "reference.json").read_text())["3d"]
+        rows[str(k)] = {"mean_fitness": p.get("mean_fitness"), "mean_mm": r3["mean_mm"],
+                        "worst_joint_mm": max(r3["per_joint"][j]["mean_mm"]
+                                              for j in r3["joints"])}
+    return {"passes": rows, "final_pass": bg.get("final_pass")}
 
 
 def _foreground(run: Path) -> str:
@@ -466,6 +494,9 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="one seed, no T-pose, PARSEC 1 seed")
     ap.add_argument("--resume", action="store_true", help="keep finished runs in --work")
     ap.add_argument("--sections", nargs="+", default=["pose2sim", "tpose", "parsec"])
+    ap.add_argument("--track-arg", action="append", default=[],
+                    help="an option added to every `swarmcap track` of the pose2sim section "
+                    "(e.g. --track-arg=--refine-cameras)")
     ap.add_argument("--table", type=Path, default=None,
                     help="only print the README table of this JSON's pose2sim section")
     args = ap.parse_args()
@@ -486,7 +517,7 @@ def main() -> None:
         doc["pose2sim"] = {"skipped": f"no data at {P2S}"}
     else:
         if "pose2sim" in args.sections:
-            doc["pose2sim"] = bench_pose2sim(args.work, seeds, args.resume)
+            doc["pose2sim"] = bench_pose2sim(args.work, seeds, args.resume, args.track_arg)
         if "tpose" in args.sections and not args.quick:
             doc["tpose"] = bench_tpose(args.work, args.work / f"balancing_seed{seeds[0]}",
                                        args.resume)

@@ -87,7 +87,7 @@ def test_no_plate_means_passes_on_rebuilt_plates(capture_dir: Path, tmp_path: Pa
     cap = open_capture(_no_plates(capture_dir, tmp_path / "cap"))
     from swarmcap.track import RunConfig
 
-    cfg = TrackerConfig(particles=24, iterations=2, overlay_every=0, background_passes=3,
+    cfg = TrackerConfig(particles=24, iterations=2, overlay_every=0, background_passes=4,
                         background_tol_mm=0.0, seed=3)
     run = RunConfig.of(cfg, None, None)  # the passes even where the segmenter is installed
     run = replace(run, cues=replace(run.cues, fg=replace(run.cues.fg, auto_segment=False)))
@@ -96,7 +96,16 @@ def test_no_plate_means_passes_on_rebuilt_plates(capture_dir: Path, tmp_path: Pa
         res = track(cap, run, tmp_path / "run", progress=False)
     doc = tomllib.loads((tmp_path / "run" / "run.toml").read_text())
     passes = doc["background"]["passes"]
-    assert [p["pass"] for p in passes] == [1, 2, 3]
+    assert [p["pass"] for p in passes] == [1, 2, 3, 4]
+    # the result is the pass on narrow plates (3 or 4) with the higher mean fitness
+    from swarmcap.track.passes import mean_fitness
+
+    fit = {k: mean_fitness(tmp_path / "run" / "passes" / str(k)) for k in (3, 4)}
+    assert [p["mean_fitness"] for p in passes[2:]] == pytest.approx([fit[3], fit[4]])
+    chosen = max((3, 4), key=lambda k: (fit[k], -k))
+    assert doc["background"]["final_pass"] == chosen
+    assert (tmp_path / "run" / "poses.csv").read_bytes() == (
+        tmp_path / "run" / "passes" / str(chosen) / "poses.csv").read_bytes()
     assert "change_mm" in passes[1] and "unknown_background" in passes[1]
     # plates after the median pass exclude widely, after a pass on rebuilt plates narrowly
     from swarmcap.cues.rebuild import RebuildConfig
@@ -105,8 +114,9 @@ def test_no_plate_means_passes_on_rebuilt_plates(capture_dir: Path, tmp_path: Pa
     assert passes[1]["exclusion_m"] == {"margin": rb.margin, "column": rb.column}
     assert passes[2]["exclusion_m"] == {"margin": rb.refined_margin,
                                         "column": rb.refined_column}
+    assert passes[3]["exclusion_m"] == passes[2]["exclusion_m"]
     for name in cap.rig.names:
-        for k in (2, 3):
+        for k in (2, 3, 4):
             assert (tmp_path / "run" / "background" / f"pass{k}" / f"{name}.png").is_file()
     assert (tmp_path / "run" / "poses.csv").is_file() and res.poses.shape == (6, 26)
     assert doc["body"]["height"] == pytest.approx(cap.shape.height)
@@ -115,6 +125,24 @@ def test_no_plate_means_passes_on_rebuilt_plates(capture_dir: Path, tmp_path: Pa
         warnings.simplefilter("ignore")
         again = track(cap, run, tmp_path / "run", progress=False, resume=True)
     np.testing.assert_array_equal(again.poses, res.poses)
+
+
+def test_choose_pass_keeps_the_fittest_narrow_pass() -> None:
+    """Of the passes on narrowly excluded plates (3 and later) the one with the highest mean
+    fitness; the earlier on a tie; the last pass when asked, or when none is narrow."""
+    from swarmcap.track.passes import choose_pass
+
+    def h(*fits: float) -> list[dict[str, float]]:
+        return [{"pass": k + 1, "mean_fitness": f} for k, f in enumerate(fits)]
+
+    assert choose_pass(h(1.0, 1.2, 1.5, 1.4), "fitness") == 3
+    assert choose_pass(h(1.0, 1.2, 1.4, 1.5), "fitness") == 4
+    assert choose_pass(h(1.0, 1.2, 1.4, 1.4), "fitness") == 3
+    assert choose_pass(h(1.0, 1.9, 1.4, 1.3), "fitness") == 3  # pass 2 (wide) is not kept
+    assert choose_pass(h(1.0, 1.2, 1.5, 1.4), "last") == 4
+    assert choose_pass(h(1.0, 1.2), "fitness") == 2
+    assert choose_pass(h(1.0, 1.2, float("nan"), 1.1), "fitness") == 4
+    assert choose_pass(h(1.0, 1.2, 1.5, 1.4, 1.6), "fitness") == 5
 
 
 def test_plates_of_another_trial_are_aligned(capture_dir: Path, tmp_path: Path) -> None:

@@ -193,6 +193,9 @@ def test_tracker_config_round_trips_through_run_toml(tmp_path: Path) -> None:
                                          r"integer, got 'many'"):
         p.write_text("[tracker]\nparticles = 'many'\n")
         TrackerConfig.from_file(p)
+    with pytest.raises(InputError, match=r"background_choose must be one of fitness, last, "
+                                         r"got 'best'"):
+        TrackerConfig(background_choose="best")
 
 
 def test_evaluation_json_is_strict_with_missing_markers(capture_dir: Path,

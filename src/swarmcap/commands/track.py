@@ -113,6 +113,12 @@ def register(app: typer.Typer) -> None:
                                                     "its run folder (the plates it rebuilt) or "
                                                     "a folder of <cam>.png; aligned onto this "
                                                     "footage."),
+        refine_cameras: bool | None = typer.Option(None, "--refine-cameras/"
+                                                   "--no-refine-cameras", help="Without a "
+                                                   "clean plate: after pass 3, shift each "
+                                                   "camera's principal point to where the "
+                                                   "tracked body lies on its foreground "
+                                                   "(RUN/calibration.toml; default off)."),
         save_masks: bool | None = typer.Option(None, "--save-masks", help="Also write the "
                                                "foreground masks the tracker used "
                                                "(RUN/masks/<cam>/)."),
@@ -161,7 +167,7 @@ def register(app: typer.Typer) -> None:
                                 overlay_every=overlay_every, work_scale=work_scale,
                                 save_masks=save_masks, overlay_videos=overlay_videos,
                                 floor_z=floor_z, estimate_floor=estimate_floor,
-                                start=start, stop=stop)
+                                refine_cameras=refine_cameras, start=start, stop=stop)
         truth = cap.truth_markers()  # read (and checked) before the work
         if truth is not None and truth.n_frames < cap.n_frames:
             raise InputError(f"{truth.source}: has {truth.n_frames} frames, the capture "

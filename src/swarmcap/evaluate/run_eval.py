@@ -56,7 +56,19 @@ def _run_capture(run_dir: Path) -> Any:
         raise InputError(f"{rt}: field capture.path missing (expected the capture folder)")
     if not Path(path).exists():
         raise InputError(f"{rt}: capture folder {path} not found")
-    return open_capture(path)
+    capture = open_capture(path)
+    refined = run_dir / "calibration.toml"
+    if "cameras_refined" in doc and refined.is_file():
+        # the calibration the tracker refined (``--refine-cameras``) is the one it tracked with
+        from swarmcap.io.calibration import read_toml
+        from swarmcap.track.camera_refine import RigCapture
+
+        rig = read_toml(refined)
+        if rig.names != capture.rig.names:
+            raise InputError(f"{refined}: cameras {', '.join(rig.names)}, the capture has "
+                             f"{', '.join(capture.rig.names)}")
+        return RigCapture(capture, rig)
+    return capture
 
 
 def evaluate_run(run_dir: Path, truth: Path | None = None, json_out: Path | None = None,

@@ -177,11 +177,27 @@ def _tracking_section(run_dir: Path, run: dict[str, Any]) -> list[str]:
         out.append("<h2>Background</h2><p>" + html.escape(str(bg.get("method", ""))) + "</p>")
         passes = bg.get("passes")
         if isinstance(passes, list):
-            out.append(_table(["pass", "background", "pose change [mm]"],
+            final = bg.get("final_pass")
+            out.append(_table(["pass", "background", "pose change [mm]", "mean fitness",
+                               "kept"],
                               [[html.escape(str(q.get("pass"))),
                                 html.escape(str(q.get("background"))),
-                                _num(q.get("change_mm"))] for q in passes
+                                _num(q.get("change_mm")), _num(q.get("mean_fitness"), 4),
+                                "yes" if q.get("pass") == final else ""] for q in passes
                                if isinstance(q, dict)]))
+    refined = run.get("cameras_refined")
+    if isinstance(refined, dict) and isinstance(refined.get("cameras"), dict):
+        out.append("<h2>Calibration refined from the silhouettes</h2><p>"
+                   + html.escape(str(refined.get("method", ""))) + "; written to "
+                   + html.escape(str(refined.get("file", ""))) + "</p>")
+        out.append(_table(["camera", "shift du, dv [px]", "frames agreeing", "IoU before",
+                           "IoU after", "applied"],
+                          [[html.escape(str(k)),
+                            html.escape(", ".join(f"{float(x):+.1f}"
+                                                  for x in v.get("shift_px", []))),
+                            _num(v.get("agree"), 2), _num(v.get("iou_before"), 3),
+                            _num(v.get("iou_after"), 3), "yes" if v.get("applied") else "no"]
+                           for k, v in refined["cameras"].items() if isinstance(v, dict)]))
     body = run.get("body")
     if isinstance(body, dict):
         over = body.get("overrides", {})

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from swarmcap.optim.frame import OptimiserSpec
 
 METHODS = ("glpso", "pso", "apf")
+BACKGROUND_CHOICES = ("fitness", "last")
 
 OptionValue = int | float | str | bool | None
 """A command-line option's value (None: not given)."""
@@ -91,11 +92,23 @@ class TrackerConfig(_DictMixin):
     background_passes : int
         Without a clean plate: at most this many passes, each on plates rebuilt from the
         previous pass's poses (:mod:`swarmcap.track.passes`); 1 = the temporal median only.
-        Default 3: the median's pass, one on widely excluded plates, one on narrowly excluded
-        ones.  A fourth (narrow again) was tried: on Pose2Sim's balancing trial it helped
-        (worst joint 79 / 95 / 80 → 78 / 75 / 77 mm), on synthetic people moving on the spot
-        without a plate it did harm (squat 33.1 → 43.5 mm, turn 51.3 → 87.2 mm): each pass
-        starts afresh, and a narrow plate keeps what its poses got wrong.
+        Default 4: the median's pass, one on widely excluded plates, two on narrowly excluded
+        ones, of which ``background_choose`` keeps one.
+    background_choose : str
+        Which pass is the result: ``"fitness"`` (default) the pass on narrowly excluded plates
+        (pass 3 or later) with the highest mean ``fitness_final`` over the frames, ``"last"``
+        the last pass tracked.  Each pass starts afresh from its own automatic initial pose
+        and a narrow plate keeps what its poses got wrong, so a later pass is another draw,
+        not a refinement: always keeping pass 4 helped on Pose2Sim's balancing trial (worst
+        joint 79 / 95 / 80 → 78 / 75 / 77 mm) and did harm on synthetic people moving on the
+        spot without a plate (squat 33.1 → 43.5 mm, turn 51.3 → 87.2 mm), where the mean
+        fitness keeps pass 3.
+    refine_cameras : bool
+        Without a clean plate: after pass 3 (the first on narrowly excluded plates), move
+        each camera's principal point by the image shift that lays the tracked body best on
+        its foreground in most frames (:mod:`swarmcap.track.camera_refine`); the passes
+        after it, the overlays and ``swarmcap evaluate`` use that calibration
+        (``RUN/calibration.toml``, ``[cameras_refined]``).  Needs ``background_passes`` >= 4.
     background_tol_mm : float
         Stop the passes when the poses change by less than this [mm].
     save_masks : bool
@@ -125,8 +138,10 @@ class TrackerConfig(_DictMixin):
     recover_lost: bool = True
     estimate_body: bool = True
     learn_skin: bool = False
-    background_passes: int = 3
+    background_passes: int = 4
+    background_choose: str = "fitness"
     background_tol_mm: float = 10.0
+    refine_cameras: bool = False
     glpso: GLPSOConfig = field(default_factory=GLPSOConfig)
     apf: APFConfig = field(default_factory=APFConfig)
     sigma: SigmaConfig = field(default_factory=SigmaConfig)
@@ -151,6 +166,12 @@ class TrackerConfig(_DictMixin):
         _at_least("checkpoint-every", self.checkpoint_every, 1, 2**31)
         _at_least("start", self.start, 0, 2**31)
         _at_least("background-passes", self.background_passes, 1, 10)
+        if self.refine_cameras and self.background_passes < 4:
+            raise InputError(f"refine_cameras needs background_passes >= 4 (it refines after "
+                             f"pass 3), got {self.background_passes}")
+        if self.background_choose not in BACKGROUND_CHOICES:
+            raise InputError(f"background_choose must be one of "
+                             f"{', '.join(BACKGROUND_CHOICES)}, got {self.background_choose!r}")
         if not (np.isfinite(self.floor_z) and -5.0 <= self.floor_z <= 5.0):
             raise InputError(f"--floor-z must be -5..5 m, got {self.floor_z}")
         if not (np.isfinite(self.background_tol_mm) and self.background_tol_mm >= 0):
@@ -213,7 +234,7 @@ def _at_least(name: str, value: OptionValue, lo: int, hi: int) -> None:
 
 
 RUN_RECORD_TABLES = ("swarmcap", "capture", "seed", "timing", "versions", "body",
-                     "body_estimate", "background", "floor")
+                     "body_estimate", "background", "floor", "cameras_refined")
 """Tables of ``run.toml`` that record a run rather than set it (ignored when a run.toml is
 read as a configuration)."""
 

@@ -21,6 +21,7 @@ from swarmcap.io.runfiles import TomlTable
 from swarmcap.threads import numba_threads
 from swarmcap.track.config import RunConfig, TrackerConfig
 from swarmcap.track.outputs import write_run_toml
+from swarmcap.track.passes import warn_not_refined
 from swarmcap.track.protocols import TrackCapture
 from swarmcap.track.state import CHECKPOINT, RUN_FOLDER_MARKERS, fingerprint_differences
 from swarmcap.track.tracking_pass import (
@@ -94,6 +95,7 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
                 return passes.track_without_plate(capture, run, out, initial_pose=initial_pose,
                                                   progress=progress, resume=resume, force=force,
                                                   on_frame=on_frame, live=live)
+        warn_not_refined(run.tracker)
         setup = open_pass(capture, run, out, initial_pose=initial_pose, resume=resume,
                           force=force, plates=plates)
         if plates is not None or run.cues.fg.method != "plate":  # no clean plate of its own

@@ -7,20 +7,24 @@ the body grown widely, with a box under the pelvis, after pass 1, whose median m
 swallowed a standing leg; narrowly after a pass on rebuilt plates) and tracks again, from a
 new automatic initial pose (found on the better foreground) unless one was given.  It stops
 when the poses change by less than ``background_tol_mm`` (mean distance of the 14 joint
-centres over the frames) or after ``background_passes`` passes.  Chosen automatically when
-no camera has a clean plate.
+centres over the frames) or after ``background_passes`` passes.  The result is the pass on
+narrowly excluded plates (pass 3 or later) with the highest mean ``fitness_final``
+(``background_choose = "fitness"``; :class:`~swarmcap.track.config.TrackerConfig` says
+why), or the last pass when there is none.  Chosen automatically when no camera has a
+clean plate.
 
 Each pass is a complete run in ``RUN/passes/<k>/`` (resumable on its own: an interrupted run
 continues in the pass it was in); the plates rebuilt for pass k are kept in
 ``RUN/background/pass<k>/<cam>.png``, with the pixels never seen in ``<cam>_unknown.png``.  The
-final pass's files are copied to ``RUN/`` and ``run.toml`` records every pass
-(``[background]``).
+chosen pass's files are copied to ``RUN/`` and ``run.toml`` records every pass, its mean
+fitness and the pass kept (``[background]`` ``final_pass``).
 """
 
 from __future__ import annotations
 
 import shutil
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -36,6 +40,9 @@ from swarmcap.track.tracking_pass import LiveSink, OnFrame, TrackResult
 
 if TYPE_CHECKING:
     from swarmcap.cues import CueConfig
+
+REFINE_AFTER = 3
+"""``refine_cameras``: the pass whose silhouettes the calibration is refined from."""
 
 PASS_FILES = ("poses.csv", "markers.trc", "markers.c3d", "joints.trc", "fitness.csv")
 
@@ -69,6 +76,19 @@ def with_segmenter(capture: TrackCapture, run: RunConfig, record: TomlTable | No
         "method": f"none: no clean plate, person segmentation ({SEGMENTER_NAME})"}}
 
 
+def warn_not_refined(config: TrackerConfig) -> None:
+    """With ``refine_cameras``, say that a run in one pass keeps the calibration as it is."""
+    if config.refine_cameras:
+        import warnings
+
+        from swarmcap.io.calibration import CalibrationWarning
+
+        warnings.warn("--refine-cameras: the calibration is refined only in the passes on "
+                      "rebuilt plates (footage without a clean plate, no person segmenter in "
+                      "use); this run uses the calibration as it is", CalibrationWarning,
+                      stacklevel=3)
+
+
 def needs_rebuilt_plates(capture: TrackCapture, config: TrackerConfig,
                          cue_config: CueConfig | None) -> bool:
     """No camera has a clean plate, the cue method is ``plate`` and passes are allowed."""
@@ -86,6 +106,28 @@ def pose_change_mm(a: np.ndarray, b: np.ndarray, shape: BodyShape) -> float:
     ja = joint_positions(a[ok], shape)
     jb = joint_positions(b[ok], shape)
     return float(np.mean(np.linalg.norm(ja - jb, axis=-1)) * 1000.0)
+
+
+def mean_fitness(pass_dir: Path) -> float:
+    """Mean ``fitness_final`` over the frames of a finished pass (``fitness.csv``); NaN when
+    it has none."""
+    import csv
+
+    with open(pass_dir / "fitness.csv", newline="") as fh:
+        vals = [float(r["fitness_final"]) for r in csv.DictReader(fh)
+                if r.get("fitness_final") not in (None, "")]
+    finite = [v for v in vals if np.isfinite(v)]
+    return float(np.mean(finite)) if finite else float("nan")
+
+
+def choose_pass(history: Sequence[Mapping[str, float]], how: str) -> int:
+    """The pass kept as the result: with ``how == "fitness"``, of the passes tracked on
+    narrowly excluded plates (3 and later), the one with the highest ``mean_fitness`` (the
+    earlier one on a tie); otherwise, or when there is none, the last pass."""
+    narrow = [r for r in history if r["pass"] >= 3 and np.isfinite(r["mean_fitness"])]
+    if how != "fitness" or not narrow:
+        return int(history[-1]["pass"])
+    return int(max(narrow, key=lambda r: (r["mean_fitness"], -r["pass"]))["pass"])
 
 
 def _load_plates(folder: Path, names: list[str]) -> list[np.ndarray] | None:
@@ -112,8 +154,8 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                         on_frame: OnFrame | None = None,
                         live: LiveSink | None = None) -> TrackResult:
     """Track with passes on rebuilt plates (see the module docstring); ``live`` sees every
-    pass's frames; returns the final pass's
-    :class:`~swarmcap.track.tracking_pass.TrackResult` with ``info["passes"]``."""
+    pass's frames, ``on_frame`` the chosen pass's, once it is chosen; returns the chosen
+    pass's :class:`~swarmcap.track.tracking_pass.TrackResult` with ``info["passes"]``."""
     from swarmcap.cues.rebuild import PlateCapture, RebuildConfig, plates_from_poses
     from swarmcap.io.outdir import prepare_folder
     from swarmcap.io.scaled import working_capture
@@ -133,6 +175,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     t0 = time.perf_counter()
     work = working_capture(capture, config.work_scale or "auto")
     inner = run.with_tracker(replace(config, work_scale=1.0, background_passes=1,
+                                     refine_cameras=False,
                                      overlay_every=0, overlay_videos=False))
     names = list(work.rig.names)
     history: list[dict[str, Any]] = []
@@ -140,13 +183,22 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     result: TrackResult | _Result | None = None
     pose0 = initial_pose
     loaded: list[np.ndarray] | None = None
+    plates_of: dict[int, list[np.ndarray] | None] = {}  # the plates each pass was tracked on
+    results: dict[int, TrackResult | _Result] = {}
     shape = work.shape
     body_report: dict[str, Any] | None = None
     floor_table: dict[str, Any] | None = None
+    refined: dict[str, Any] | None = None
     for k in range(1, config.background_passes + 1):
         pdir = out / "passes" / str(k)
         cap_k = work
         plate_rec: dict[str, Any] = {}  # what the rebuild of this pass's plates found
+        if k == REFINE_AFTER + 1 and config.refine_cameras and result is not None:
+            # the calibration refined from the silhouettes of the first pass on narrowly
+            # excluded plates (the cleanest masks); the passes after it use it
+            work, refined = _refine_cameras(capture, work, result, shape,
+                                            out / "passes" / str(REFINE_AFTER),
+                                            config.work_scale)
         if k > 1 and result is not None:
             bg_dir = out / "background" / f"pass{k}"
             loaded = _load_plates(bg_dir, names) if resume else None
@@ -180,6 +232,9 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                     PlateCapture(work, loaded), inner, out / "body", progress=progress)
                 shape = shape_from_height(height, work.info.mass, work.info.sex)
             cap_k = PlateCapture(work, loaded, shape)
+        run_k = inner
+        if k == REFINE_AFTER and config.refine_cameras:  # the refinement measures its masks
+            run_k = inner.with_tracker(replace(inner.tracker, save_masks=True))
         done = (pdir / "run.toml").is_file()
         if done and resume:
             from swarmcap.io.poses import read_poses_csv
@@ -187,13 +242,15 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
             frames, poses, _, _ = read_poses_csv(pdir / "poses.csv")
             result = _Result([int(f) for f in frames], poses)
         else:
-            result = track_pass(cap_k, inner, pdir, initial_pose=pose0, progress=progress,
+            result = track_pass(cap_k, run_k, pdir, initial_pose=pose0, progress=progress,
                                 resume=resume and (pdir / "checkpoint.npz").exists(),
                                 force=pdir.exists() and not resume,
-                                on_frame=on_frame if k == config.background_passes else None,
                                 label=f"pass {k}/{config.background_passes}", live=live)
         rec: dict[str, Any] = {"pass": k, "background": "temporal median" if k == 1
-                               else "rebuilt from the previous pass", **plate_rec}
+                               else "rebuilt from the previous pass", **plate_rec,
+                               "mean_fitness": mean_fitness(pdir)}
+        plates_of[k] = loaded if k > 1 else None
+        results[k] = result
         if prev is not None:
             rec["change_mm"] = pose_change_mm(prev, result.poses, shape)
         history.append(rec)
@@ -202,7 +259,9 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
         prev = np.array(result.poses)
     if result is None:  # background_passes >= 2 here: the loop ran
         raise RuntimeError("no pass was tracked")
-    last = out / "passes" / str(history[-1]["pass"])
+    final = choose_pass(history, config.background_choose)
+    result = results[final]
+    last = out / "passes" / str(final)
     for name in PASS_FILES:
         shutil.copy2(last / name, out / name)
     if (last / "masks").is_dir():
@@ -220,19 +279,61 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                                   "height_m": float(shape.height), **body_report}
     if floor_table is not None:
         extra["floor"] = {**floor_table, "passes": "2 and later (on the rebuilt plates)"}
-    extra["background"] = {"passes": history, "final_pass": int(history[-1]["pass"]),
+    extra["background"] = {"passes": history, "final_pass": final,
+                           "chosen_by": "highest mean fitness_final of the passes on narrowly "
+                           "excluded plates" if config.background_choose == "fitness"
+                           else "last pass",
                            "method": "rebuilt from the tracked poses (no clean plate)"}
+    if refined is not None:
+        from swarmcap.io.calibration import write_toml
+
+        write_toml(refined.pop("rig"), out / "calibration.toml")
+        extra["cameras_refined"] = refined
     run = run.with_tracker(replace(run.tracker, floor_z=inner.tracker.floor_z))
     write_run_toml(out, PlateCapture(work, None, shape), run, timing, extra)
     res = TrackResult(list(result.frames), np.asarray(result.poses), [], timing, out,
                       {"passes": history})
+    if on_frame is not None:
+        for t, pose in zip(res.frames, res.poses, strict=True):
+            on_frame(t, pose)
     if config.overlay_every:
         from swarmcap.report.overlay import write_overlays
 
-        final = PlateCapture(work, loaded, shape)
-        write_overlays(final, res.frames, res.poses, out / "overlays", config.overlay_every,
+        chosen = PlateCapture(work, plates_of[final], shape)
+        write_overlays(chosen, res.frames, res.poses, out / "overlays", config.overlay_every,
                        videos=config.overlay_videos)
     return res
+
+
+def _refine_cameras(capture: TrackCapture, work: TrackCapture, result: TrackResult | _Result,
+                    shape: BodyShape, pass_dir: Path, work_scale: float,
+                    ) -> tuple[Any, dict[str, Any]]:
+    """The working capture seen through the calibration refined from ``pass_dir``'s masks
+    (:mod:`swarmcap.track.camera_refine`), and the ``[cameras_refined]`` record (with the
+    refined footage-resolution ``rig``, to be written as ``RUN/calibration.toml``)."""
+    import cv2
+
+    from swarmcap.io.scaled import working_capture
+    from swarmcap.track.camera_refine import RigCapture, measure_shifts, shifted_rig
+
+    names = list(work.rig.names)
+
+    def mask_of(c: int, frame: int) -> np.ndarray | None:
+        f = pass_dir / "masks" / names[c] / f"{frame:06d}.png"
+        m = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE) if f.is_file() else None
+        return None if m is None else m > 127
+
+    scale = float(getattr(work, "scale", 1.0))
+    shifts = measure_shifts(work.rig, shape, result.frames, np.asarray(result.poses), mask_of,
+                            scale)
+    rig = shifted_rig(capture.rig, shifts)
+    refined = working_capture(RigCapture(capture, rig), work_scale or "auto")
+    record: dict[str, Any] = {
+        "method": "principal point moved by the median shift that lays the tracked body on "
+                  f"the foreground (the masks of pass {REFINE_AFTER}, every 5th frame)",
+        "after_pass": REFINE_AFTER, "file": "calibration.toml", "rig": rig,
+        "cameras": {s.name: s.to_dict() for s in shifts}}
+    return refined, record
 
 
 class _Result:
