@@ -23,10 +23,11 @@ Sections (each skipped, with the reason in the JSON, when its data are absent):
 
 Which foreground a run used (the segmenter, background passes) is in each seed's
 ``foreground``; run it once in each environment (``--out bench/real_segment.json`` with the
-segmenter) to compare.  ``--track-arg=--refine-cameras`` (``--out bench/real_refine.json
---sections pose2sim``) tracks with the calibration refined from the silhouettes; its 2D
-figures and ``silhouette_shift`` are then through the refined calibration, and each seed
-records the shifts (``cameras_refined``).
+segmenter) to compare.  Without the segmenter the passes refine the calibration from the
+silhouettes (``swarmcap track``'s default): the 2D figures and ``silhouette_shift`` are then
+through the refined calibration, and each seed records the shifts (``cameras_refined``);
+``--track-arg=--no-refine-cameras`` (``--out bench/real_norefine.json --sections pose2sim``)
+tracks with the calibration as it is.
 - ``parsec``: PARSEC bodytrack sequenceB_2
   (:func:`swarmcap.evaluate.parsec_compare.parsec_benchmark`).
 """

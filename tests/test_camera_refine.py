@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import gait_capture
+from conftest import gait_capture, swarmcap_cli
 from swarmcap.io.capture import open_capture
 from swarmcap.track.camera_refine import (
     CameraShift,
@@ -133,15 +133,26 @@ def test_refine_cameras_writes_and_uses_the_calibration(capture_dir: Path,
 
 
 def test_refine_cameras_needs_the_passes(capture_dir: Path, tmp_path: Path) -> None:
-    """Refused with fewer than 4 passes; with a clean plate the run says it is not refined."""
-    from swarmcap.errors import InputError
-    from swarmcap.io.calibration import CalibrationWarning
-    from swarmcap.track import TrackerConfig, track
+    """Fewer than 4 passes: nothing refined.  A clean plate (one pass): the command says the
+    calibration it was asked to refine was used as it is."""
+    from swarmcap.track import RunConfig, TrackerConfig, track
 
-    with pytest.raises(InputError, match="refine_cameras needs background_passes >= 4"):
-        TrackerConfig(refine_cameras=True, background_passes=3)
-    cfg = TrackerConfig(particles=12, iterations=1, overlay_every=0, refine_cameras=True,
-                        stop=2, seed=1)
-    with pytest.warns(CalibrationWarning, match="refined only in the passes"):
-        track(open_capture(capture_dir), cfg, tmp_path / "run", progress=False)
-    assert not (tmp_path / "run" / "calibration.toml").exists()
+    src = tmp_path / "cap"
+    shutil.copytree(capture_dir, src)
+    shutil.rmtree(src / "background")
+    cfg = TrackerConfig(particles=12, iterations=1, overlay_every=0, background_passes=3,
+                        background_tol_mm=0.0, estimate_body=False, seed=1)
+    assert cfg.refine_cameras  # the default
+    run = RunConfig.of(cfg, None, None)
+    run = replace(run, cues=replace(run.cues, fg=replace(run.cues.fg, auto_segment=False)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        track(open_capture(src), run, tmp_path / "three", progress=False)
+    assert not (tmp_path / "three" / "calibration.toml").exists()
+    assert "cameras_refined" not in tomllib.loads((tmp_path / "three" / "run.toml").read_text())
+    p = swarmcap_cli("track", str(capture_dir), "--refine-cameras", "--frames", "0:2",
+                     "--particles", "12", "--iterations", "1", "--overlay-every", "0",
+                     "--no-progress", "--out", str(tmp_path / "plate"))
+    assert p.returncode == 0, p.stderr
+    assert "refined only in passes on rebuilt plates" in p.stderr
+    assert not (tmp_path / "plate" / "calibration.toml").exists()

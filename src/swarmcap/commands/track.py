@@ -118,7 +118,7 @@ def register(app: typer.Typer) -> None:
                                                    "clean plate: after pass 3, shift each "
                                                    "camera's principal point to where the "
                                                    "tracked body lies on its foreground "
-                                                   "(RUN/calibration.toml; default off)."),
+                                                   "(RUN/calibration.toml; default on)."),
         save_masks: bool | None = typer.Option(None, "--save-masks", help="Also write the "
                                                "foreground masks the tracker used "
                                                "(RUN/masks/<cam>/)."),
@@ -194,6 +194,15 @@ def register(app: typer.Typer) -> None:
                 view.close()
         typer.echo(f"wrote {out}: {len(res.frames)} frames, "
                    f"{res.timing['s_per_frame']:.3f} s/frame")
+        if refine_cameras and not (out / "calibration.toml").is_file():
+            import warnings
+
+            from swarmcap.io.calibration import CalibrationWarning
+
+            warnings.warn("--refine-cameras: the calibration is refined only in passes on "
+                          "rebuilt plates (footage without a clean plate, no person segmenter "
+                          "in use, 4 passes or more); this run used it as it is",
+                          CalibrationWarning, stacklevel=1)
         from swarmcap.report.html import write_run_report
 
         if truth is not None:

@@ -108,7 +108,12 @@ class TrackerConfig(_DictMixin):
         each camera's principal point by the image shift that lays the tracked body best on
         its foreground in most frames (:mod:`swarmcap.track.camera_refine`); the passes
         after it, the overlays and ``swarmcap evaluate`` use that calibration
-        (``RUN/calibration.toml``, ``[cameras_refined]``).  Needs ``background_passes`` >= 4.
+        (``RUN/calibration.toml``, ``[cameras_refined]``).  On by default; it needs
+        ``background_passes`` >= 4, and a run in one pass (a clean plate, the person
+        segmenter) keeps the calibration as it is.  On Pose2Sim's balancing trial it moves
+        cam01 by (+8.6 to +10.3, -1) px and cam03 by (+8, +11 to +12) px, and the median 2D
+        distance to OpenPose's detections falls from 23 / 25 to 17 / 16 px there; on
+        synthetic captures with an exact calibration it moves nothing (under 1.2 px).
     background_tol_mm : float
         Stop the passes when the poses change by less than this [mm].
     save_masks : bool
@@ -141,7 +146,7 @@ class TrackerConfig(_DictMixin):
     background_passes: int = 4
     background_choose: str = "fitness"
     background_tol_mm: float = 10.0
-    refine_cameras: bool = False
+    refine_cameras: bool = True
     glpso: GLPSOConfig = field(default_factory=GLPSOConfig)
     apf: APFConfig = field(default_factory=APFConfig)
     sigma: SigmaConfig = field(default_factory=SigmaConfig)
@@ -166,9 +171,6 @@ class TrackerConfig(_DictMixin):
         _at_least("checkpoint-every", self.checkpoint_every, 1, 2**31)
         _at_least("start", self.start, 0, 2**31)
         _at_least("background-passes", self.background_passes, 1, 10)
-        if self.refine_cameras and self.background_passes < 4:
-            raise InputError(f"refine_cameras needs background_passes >= 4 (it refines after "
-                             f"pass 3), got {self.background_passes}")
         if self.background_choose not in BACKGROUND_CHOICES:
             raise InputError(f"background_choose must be one of "
                              f"{', '.join(BACKGROUND_CHOICES)}, got {self.background_choose!r}")

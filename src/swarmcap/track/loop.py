@@ -21,7 +21,6 @@ from swarmcap.io.runfiles import TomlTable
 from swarmcap.threads import numba_threads
 from swarmcap.track.config import RunConfig, TrackerConfig
 from swarmcap.track.outputs import write_run_toml
-from swarmcap.track.passes import warn_not_refined
 from swarmcap.track.protocols import TrackCapture
 from swarmcap.track.state import CHECKPOINT, RUN_FOLDER_MARKERS, fingerprint_differences
 from swarmcap.track.tracking_pass import (
@@ -64,7 +63,8 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
     initial_pose : ndarray (26,), optional
         Pose at the first frame; default the capture's, else found automatically.
     on_frame, live : callable, LiveSink, optional
-        ``on_frame(t, pose)`` after every frame; ``live.update`` gets its images too (the live
+        ``on_frame(t, pose)`` after every frame (in passes on rebuilt plates: the kept
+        pass's frames, once it is chosen); ``live.update`` gets every pass's images (the live
         view, :class:`swarmcap.report.live.LiveView`); results do not depend on them.
     plates : sequence of ndarray, optional
         Clean plates per camera at the working resolution (one pass then).
@@ -95,7 +95,6 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
                 return passes.track_without_plate(capture, run, out, initial_pose=initial_pose,
                                                   progress=progress, resume=resume, force=force,
                                                   on_frame=on_frame, live=live)
-        warn_not_refined(run.tracker)
         setup = open_pass(capture, run, out, initial_pose=initial_pose, resume=resume,
                           force=force, plates=plates)
         if plates is not None or run.cues.fg.method != "plate":  # no clean plate of its own

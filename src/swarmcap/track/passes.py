@@ -76,19 +76,6 @@ def with_segmenter(capture: TrackCapture, run: RunConfig, record: TomlTable | No
         "method": f"none: no clean plate, person segmentation ({SEGMENTER_NAME})"}}
 
 
-def warn_not_refined(config: TrackerConfig) -> None:
-    """With ``refine_cameras``, say that a run in one pass keeps the calibration as it is."""
-    if config.refine_cameras:
-        import warnings
-
-        from swarmcap.io.calibration import CalibrationWarning
-
-        warnings.warn("--refine-cameras: the calibration is refined only in the passes on "
-                      "rebuilt plates (footage without a clean plate, no person segmenter in "
-                      "use); this run uses the calibration as it is", CalibrationWarning,
-                      stacklevel=3)
-
-
 def needs_rebuilt_plates(capture: TrackCapture, config: TrackerConfig,
                          cue_config: CueConfig | None) -> bool:
     """No camera has a clean plate, the cue method is ``plate`` and passes are allowed."""
