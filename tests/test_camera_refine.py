@@ -112,6 +112,7 @@ def test_refine_cameras_writes_and_uses_the_calibration(capture_dir: Path,
     rec = doc["cameras_refined"]
     assert rec["after_pass"] == 3 and set(rec["cameras"]) == set(cap.rig.names)
     assert (out / "passes" / "3" / "masks" / cap.rig.names[0] / "000000.png").is_file()
+    assert not (out / "masks").exists()  # not asked for (--save-masks)
     rig = read_toml(out / "calibration.toml")
     for name in cap.rig.names:
         r = rec["cameras"][name]

@@ -251,7 +251,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     last = out / "passes" / str(final)
     for name in PASS_FILES:
         shutil.copy2(last / name, out / name)
-    if (last / "masks").is_dir():
+    if config.save_masks and (last / "masks").is_dir():
         if (out / "masks").exists():
             shutil.rmtree(out / "masks")
         shutil.copytree(last / "masks", out / "masks")
