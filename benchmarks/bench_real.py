@@ -329,6 +329,7 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool,
             (run / "wall_s.txt").write_text(f"{wall:.1f}\n")
         ref = json.loads((run / "reference.json").read_text())
         r3, r2 = ref["3d"], ref["2d"]
+        doc = tomllib.loads((run / "run.toml").read_text())
         out["seeds"][str(s)] = {
             "mean_mm": r3["mean_mm"], "worst_frame_mm": r3["worst_frame_mm"],
             "frames_over_100mm": r3["frames_over_100mm"],
@@ -342,12 +343,10 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool,
             "at_offset_0": _at_offset_0(run),
             "body": body_vs_pose2sim(run),
             "wall_s": float((run / "wall_s.txt").read_text()),
-            "floor_m": float(tomllib.loads((run / "run.toml").read_text())["tracker"]
-                             .get("floor_z", 0.0)),
+            "floor_m": float(doc["tracker"].get("floor_z", 0.0)),
             "foreground": _foreground(run),
-            "background_passes": _passes(run),
-            "cameras_refined": tomllib.loads((run / "run.toml").read_text())
-            .get("cameras_refined", {}).get("cameras"),
+            "background_passes": _passes(run, doc),
+            "cameras_refined": doc.get("cameras_refined", {}).get("cameras"),
             "run": str(run),
         }
     means = [v["mean_mm"] for v in out["seeds"].values()]
@@ -372,10 +371,11 @@ def bench_pose2sim(work: Path, seeds: list[int], resume: bool,
     return out
 
 
-def _passes(run: Path) -> dict[str, Any] | None:
-    """The passes on rebuilt plates: each one's mean fitness and 3D distance to Pose2Sim, and
-    the one kept (``final_pass``); None for a run in one pass."""
-    bg = tomllib.loads((run / "run.toml").read_text()).get("background", {})
+def _passes(run: Path, doc: dict[str, Any]) -> dict[str, Any] | None:
+    """The passes on rebuilt plates of a run (``doc``: its ``run.toml``): each one's mean
+    fitness and 3D distance to Pose2Sim, and the one kept (``final_pass``); None for a run in
+    one pass."""
+    bg = doc.get("background", {})
     if "passes" not in bg:
         return None
     rows = {}
@@ -497,7 +497,7 @@ def main() -> None:
     ap.add_argument("--sections", nargs="+", default=["pose2sim", "tpose", "parsec"])
     ap.add_argument("--track-arg", action="append", default=[],
                     help="an option added to every `swarmcap track` of the pose2sim section "
-                    "(e.g. --track-arg=--refine-cameras)")
+                    "(e.g. --track-arg=--no-refine-cameras)")
     ap.add_argument("--table", type=Path, default=None,
                     help="only print the README table of this JSON's pose2sim section")
     args = ap.parse_args()

@@ -71,7 +71,7 @@ def stature_by_tracking(capture: TrackCapture, config: RunConfig | TrackerConfig
     start = int(run.tracker.start)
     stop = min(int(capture.n_frames), start + int(frames))
     cfg = run.with_tracker(replace(run.tracker, start=start, stop=stop, overlay_every=0,
-                                   overlay_videos=False, background_passes=1, refine_cameras=False,
+                                   overlay_videos=False, background_passes=1,
                                    save_masks=False, work_scale=1.0))
     scores: dict[float, float] = {}
     info = capture.info

@@ -96,10 +96,6 @@ class CameraShift:
                 "iou_after": round(self.iou_after, 4), "applied": self.applied}
 
 
-def _iou(a: BoolImage, b: BoolImage) -> float:
-    return float((a & b).sum() / max(1, int((a | b).sum())))
-
-
 def _peak(r: NDArray[np.float32], i: int, j: int) -> tuple[float, float]:
     """Sub-pixel offsets (di, dj) of a parabola through the peak and its neighbours."""
     def one(lo: float, mid: float, hi: float) -> float:
@@ -126,7 +122,8 @@ def best_shift(model: BoolImage, mask: BoolImage, reach: int,
     -------
     (du, dv, iou_before, iou_after) or None
         The sub-pixel shift [px] (right, down), the IoU unshifted and at the best whole-pixel
-        shift; None when the model is empty.
+        shift (from the overlaps: the shifted body counted whole, also where it would leave the
+        image); None when the model is empty.
     """
     ys, xs = np.nonzero(model)
     if ys.size == 0:
@@ -142,15 +139,13 @@ def best_shift(model: BoolImage, mask: BoolImage, reach: int,
     r = np.asarray(cv2.matchTemplate(img, tmpl, cv2.TM_CCORR), np.float32)  # (2r+1, 2r+1)
     i, j = np.unravel_index(int(np.argmax(r)), r.shape)
     di, dj = _peak(r, int(i), int(j))
-    dv, du = int(i) - reach, int(j) - reach
-    moved = np.zeros_like(model)
-    ty0, tx0 = y0 + dv, x0 + du
-    cy0, cy1 = max(0, ty0), min(h, ty0 + (y1 - y0))
-    cx0, cx1 = max(0, tx0), min(w, tx0 + (x1 - x0))
-    if cy1 > cy0 and cx1 > cx0:
-        moved[cy0:cy1, cx0:cx1] = model[y0 + cy0 - ty0:y0 + cy1 - ty0,
-                                        x0 + cx0 - tx0:x0 + cx1 - tx0]
-    return du + dj, dv + di, _iou(model, mask), _iou(moved, mask)
+    areas = float(ys.size) + float(mask.sum())
+
+    def iou(overlap: float) -> float:  # |A ∩ B| / (|A| + |B| − |A ∩ B|)
+        o = float(np.rint(overlap))
+        return o / max(1.0, areas - o)
+
+    return (int(j) - reach + dj, int(i) - reach + di, iou(r[reach, reach]), iou(r[i, j]))
 
 
 def best_shift_reference(model: BoolImage, mask: BoolImage, reach: int,

@@ -183,8 +183,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
         if k == REFINE_AFTER + 1 and config.refine_cameras and result is not None:
             # the calibration refined from the silhouettes of the first pass on narrowly
             # excluded plates (the cleanest masks); the passes after it use it
-            work, refined = _refine_cameras(capture, work, result, shape,
-                                            out / "passes" / str(REFINE_AFTER),
+            work, refined = _refine_cameras(capture, work, result, shape, out,
                                             config.work_scale)
         if k > 1 and result is not None:
             bg_dir = out / "background" / f"pass{k}"
@@ -236,7 +235,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
         rec: dict[str, Any] = {"pass": k, "background": "temporal median" if k == 1
                                else "rebuilt from the previous pass", **plate_rec,
                                "mean_fitness": mean_fitness(pdir)}
-        plates_of[k] = loaded if k > 1 else None
+        plates_of[k] = loaded  # None for pass 1 (the temporal median)
         results[k] = result
         if prev is not None:
             rec["change_mm"] = pose_change_mm(prev, result.poses, shape)
@@ -272,9 +271,6 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                            else "last pass",
                            "method": "rebuilt from the tracked poses (no clean plate)"}
     if refined is not None:
-        from swarmcap.io.calibration import write_toml
-
-        write_toml(refined.pop("rig"), out / "calibration.toml")
         extra["cameras_refined"] = refined
     run = run.with_tracker(replace(run.tracker, floor_z=inner.tracker.floor_z))
     write_run_toml(out, PlateCapture(work, None, shape), run, timing, extra)
@@ -293,32 +289,33 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
 
 
 def _refine_cameras(capture: TrackCapture, work: TrackCapture, result: TrackResult | _Result,
-                    shape: BodyShape, pass_dir: Path, work_scale: float,
+                    shape: BodyShape, out: Path, work_scale: float,
                     ) -> tuple[Any, dict[str, Any]]:
-    """The working capture seen through the calibration refined from ``pass_dir``'s masks
-    (:mod:`swarmcap.track.camera_refine`), and the ``[cameras_refined]`` record (with the
-    refined footage-resolution ``rig``, to be written as ``RUN/calibration.toml``)."""
-    import cv2
-
+    """The working capture seen through the calibration refined from the masks of pass
+    :data:`REFINE_AFTER` (:mod:`swarmcap.track.camera_refine`), written (footage resolution)
+    to ``RUN/calibration.toml``, and the ``[cameras_refined]`` record."""
+    from swarmcap.io.calibration import write_toml
+    from swarmcap.io.images import frame_name, read_image
     from swarmcap.io.scaled import working_capture
     from swarmcap.track.camera_refine import RigCapture, measure_shifts, shifted_rig
 
+    masks = out / "passes" / str(REFINE_AFTER) / "masks"
     names = list(work.rig.names)
 
     def mask_of(c: int, frame: int) -> np.ndarray | None:
-        f = pass_dir / "masks" / names[c] / f"{frame:06d}.png"
-        m = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE) if f.is_file() else None
-        return None if m is None else m > 127
+        f = masks / names[c] / frame_name(frame)
+        return read_image(f, grey=True) > 127 if f.is_file() else None
 
     scale = float(getattr(work, "scale", 1.0))
     shifts = measure_shifts(work.rig, shape, result.frames, np.asarray(result.poses), mask_of,
                             scale)
     rig = shifted_rig(capture.rig, shifts)
+    write_toml(rig, out / "calibration.toml")
     refined = working_capture(RigCapture(capture, rig), work_scale or "auto")
     record: dict[str, Any] = {
         "method": "principal point moved by the median shift that lays the tracked body on "
                   f"the foreground (the masks of pass {REFINE_AFTER}, every 5th frame)",
-        "after_pass": REFINE_AFTER, "file": "calibration.toml", "rig": rig,
+        "after_pass": REFINE_AFTER, "file": "calibration.toml",
         "cameras": {s.name: s.to_dict() for s in shifts}}
     return refined, record
 
