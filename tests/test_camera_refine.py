@@ -89,15 +89,24 @@ def test_a_shifted_camera_is_found_again(capture_dir: Path) -> None:
     assert np.hypot(*np.subtract(fixed[2].shift_px, base[2].shift_px)) <= 1.0
 
 
-def test_refine_cameras_writes_and_uses_the_calibration(capture_dir: Path,
-                                                        tmp_path: Path) -> None:
+@pytest.mark.parametrize("kept", [4, 3])
+def test_refine_cameras_writes_and_uses_the_calibration(capture_dir: Path, tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch,
+                                                        kept: int) -> None:
+    """The refined calibration is the run's (``RUN/calibration.toml``, used by evaluate and
+    report) only when the kept pass was tracked with it; a kept pass 3 (tracked before the
+    refinement) keeps the calibration as given, and the refined one stays beside pass 4."""
     from swarmcap.evaluate.run_eval import _run_capture
-    from swarmcap.io.calibration import read_toml
-    from swarmcap.track import RunConfig, TrackerConfig, track
+    from swarmcap.io.calibration import read_toml, write_toml
+    from swarmcap.track import RunConfig, TrackerConfig, passes, track
 
+    monkeypatch.setattr(passes, "choose_pass", lambda history, how: kept)
     src = tmp_path / "cap"
     shutil.copytree(capture_dir, src)
     shutil.rmtree(src / "background")
+    given = open_capture(src).rig  # one camera off by (+8, -5) px: a shift to find
+    write_toml(shifted_rig(given, [CameraShift(given.names[2], (8.0, -5.0), 1, 1, 0, 0, True)]),
+               src / "calibration.toml")
     cap = open_capture(src)
     cfg = TrackerConfig(particles=24, iterations=2, overlay_every=0, background_passes=4,
                         background_tol_mm=0.0, refine_cameras=True, estimate_body=False,
@@ -109,28 +118,35 @@ def test_refine_cameras_writes_and_uses_the_calibration(capture_dir: Path,
         warnings.simplefilter("ignore")
         track(cap, run, out, progress=False)
     doc = tomllib.loads((out / "run.toml").read_text())
+    assert doc["background"]["final_pass"] == kept
     rec = doc["cameras_refined"]
     assert rec["after_pass"] == 3 and set(rec["cameras"]) == set(cap.rig.names)
+    assert rec["used_by_result"] == (kept == 4)
     assert (out / "passes" / "3" / "masks" / cap.rig.names[0] / "000000.png").is_file()
     assert not (out / "masks").exists()  # not asked for (--save-masks)
-    rig = read_toml(out / "calibration.toml")
+    where = out / rec["file"]
+    assert where == (out / "calibration.toml" if kept == 4
+                     else out / "passes" / "4" / "calibration.toml")
+    assert (out / "calibration.toml").is_file() == (kept == 4)
+    assert rec["cameras"][cap.rig.names[2]]["applied"]
+    rig = read_toml(where)
     for name in cap.rig.names:
         r = rec["cameras"][name]
         want = np.array(cap.rig[name].K, float)
         if r["applied"]:
             want[:2, 2] += r["shift_px"]
         np.testing.assert_allclose(rig[name].K, want, atol=0.011)  # the record's 2 decimals
-    # what evaluate and report see is the refined calibration
+    # what evaluate and report see: the calibration the kept pass was tracked with
     seen = _run_capture(out)
     for name in cap.rig.names:
-        np.testing.assert_allclose(seen.rig[name].K, rig[name].K)
+        np.testing.assert_allclose(seen.rig[name].K, (rig if kept == 4 else cap.rig)[name].K)
     assert TrackerConfig.from_dict(doc["tracker"]).refine_cameras
     # the report shows the shifts, and which pass was kept
     from swarmcap.report.html import write_run_report
 
     page = write_run_report(out).read_text()
     assert "Calibration refined from the silhouettes" in page and "mean fitness" in page
-    assert doc["background"]["final_pass"] in (3, 4)
+    assert ("not the run's calibration" in page) == (kept == 3)
 
 
 def test_refine_cameras_needs_the_passes(capture_dir: Path, tmp_path: Path) -> None:

@@ -58,8 +58,10 @@ def _run_capture(run_dir: Path) -> Any:
         raise InputError(f"{rt}: capture folder {path} not found")
     capture = open_capture(path)
     refined = run_dir / "calibration.toml"
-    if "cameras_refined" in doc and refined.is_file():
-        # the calibration the tracker refined (``--refine-cameras``) is the one it tracked with
+    rec = doc.get("cameras_refined")
+    if isinstance(rec, dict) and rec.get("used_by_result", True) and refined.is_file():
+        # the calibration the tracker refined (``--refine-cameras``), when the kept pass was
+        # tracked with it
         from swarmcap.io.calibration import read_toml
         from swarmcap.track.camera_refine import RigCapture
 

@@ -189,7 +189,10 @@ def _tracking_section(run_dir: Path, run: dict[str, Any]) -> list[str]:
     if isinstance(refined, dict) and isinstance(refined.get("cameras"), dict):
         out.append("<h2>Calibration refined from the silhouettes</h2><p>"
                    + html.escape(str(refined.get("method", ""))) + "; written to "
-                   + html.escape(str(refined.get("file", ""))) + "</p>")
+                   + html.escape(str(refined.get("file", "")))
+                   + ("" if refined.get("used_by_result", True) else
+                      "; not the run's calibration: the kept pass was tracked before it")
+                   + "</p>")
         out.append(_table(["camera", "shift du, dv [px]", "frames agreeing", "IoU before",
                            "IoU after", "applied"],
                           [[html.escape(str(k)),

@@ -107,8 +107,10 @@ class TrackerConfig(_DictMixin):
         Without a clean plate: after pass 3 (the first on narrowly excluded plates), move
         each camera's principal point by the image shift that lays the tracked body best on
         its foreground in most frames (:mod:`swarmcap.track.camera_refine`); the passes
-        after it, the overlays and ``swarmcap evaluate`` use that calibration
-        (``RUN/calibration.toml``, ``[cameras_refined]``).  On by default; it needs
+        after it use that calibration, and when one of them is kept it is the run's
+        (``RUN/calibration.toml``, used by the overlays, ``swarmcap evaluate`` and
+        ``report``; ``[cameras_refined]`` ``used_by_result``), else it is kept as
+        ``passes/4/calibration.toml``.  On by default; it needs
         ``background_passes`` >= 4, and a run in one pass (a clean plate, the person
         segmenter) keeps the calibration as it is.  On Pose2Sim's balancing trial it moves
         cam01 by (+8.6 to +10.3, -1) px and cam03 by (+8, +11 to +12) px, and the median 2D

@@ -176,6 +176,8 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     body_report: dict[str, Any] | None = None
     floor_table: dict[str, Any] | None = None
     refined: dict[str, Any] | None = None
+    refined_rig: Any = None
+    work_of: dict[int, TrackCapture] = {}  # the working capture (calibration) of each pass
     for k in range(1, config.background_passes + 1):
         pdir = out / "passes" / str(k)
         cap_k = work
@@ -183,8 +185,8 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
         if k == REFINE_AFTER + 1 and config.refine_cameras and result is not None:
             # the calibration refined from the silhouettes of the first pass on narrowly
             # excluded plates (the cleanest masks); the passes after it use it
-            work, refined = _refine_cameras(capture, work, result, shape, out,
-                                            config.work_scale)
+            work, refined, refined_rig = _refine_cameras(capture, work, result, shape, out,
+                                                         config.work_scale)
         if k > 1 and result is not None:
             bg_dir = out / "background" / f"pass{k}"
             loaded = _load_plates(bg_dir, names) if resume else None
@@ -237,6 +239,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                                "mean_fitness": mean_fitness(pdir)}
         plates_of[k] = loaded  # None for pass 1 (the temporal median)
         results[k] = result
+        work_of[k] = work
         if prev is not None:
             rec["change_mm"] = pose_change_mm(prev, result.poses, shape)
         history.append(rec)
@@ -247,6 +250,8 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
         raise RuntimeError("no pass was tracked")
     final = choose_pass(history, config.background_choose)
     result = results[final]
+    if refined is not None:
+        _write_refined(out, refined, refined_rig, used=final > REFINE_AFTER)
     last = out / "passes" / str(final)
     for name in PASS_FILES:
         shutil.copy2(last / name, out / name)
@@ -273,7 +278,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     if refined is not None:
         extra["cameras_refined"] = refined
     run = run.with_tracker(replace(run.tracker, floor_z=inner.tracker.floor_z))
-    write_run_toml(out, PlateCapture(work, None, shape), run, timing, extra)
+    write_run_toml(out, PlateCapture(work_of[final], None, shape), run, timing, extra)
     res = TrackResult(list(result.frames), np.asarray(result.poses), [], timing, out,
                       {"passes": history})
     if on_frame is not None:
@@ -282,7 +287,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     if config.overlay_every:
         from swarmcap.report.overlay import write_overlays
 
-        chosen = PlateCapture(work, plates_of[final], shape)
+        chosen = PlateCapture(work_of[final], plates_of[final], shape)
         write_overlays(chosen, res.frames, res.poses, out / "overlays", config.overlay_every,
                        videos=config.overlay_videos)
     return res
@@ -290,11 +295,10 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
 
 def _refine_cameras(capture: TrackCapture, work: TrackCapture, result: TrackResult | _Result,
                     shape: BodyShape, out: Path, work_scale: float,
-                    ) -> tuple[Any, dict[str, Any]]:
+                    ) -> tuple[Any, dict[str, Any], Any]:
     """The working capture seen through the calibration refined from the masks of pass
-    :data:`REFINE_AFTER` (:mod:`swarmcap.track.camera_refine`), written (footage resolution)
-    to ``RUN/calibration.toml``, and the ``[cameras_refined]`` record."""
-    from swarmcap.io.calibration import write_toml
+    :data:`REFINE_AFTER` (:mod:`swarmcap.track.camera_refine`), the ``[cameras_refined]``
+    record and the refined rig (footage resolution; :func:`_write_refined` writes it)."""
     from swarmcap.io.images import frame_name, read_image
     from swarmcap.io.scaled import working_capture
     from swarmcap.track.camera_refine import RigCapture, measure_shifts, shifted_rig
@@ -310,14 +314,36 @@ def _refine_cameras(capture: TrackCapture, work: TrackCapture, result: TrackResu
     shifts = measure_shifts(work.rig, shape, result.frames, np.asarray(result.poses), mask_of,
                             scale)
     rig = shifted_rig(capture.rig, shifts)
-    write_toml(rig, out / "calibration.toml")
     refined = working_capture(RigCapture(capture, rig), work_scale or "auto")
     record: dict[str, Any] = {
         "method": "principal point moved by the median shift that lays the tracked body on "
                   f"the foreground (the masks of pass {REFINE_AFTER}, every 5th frame)",
-        "after_pass": REFINE_AFTER, "file": "calibration.toml",
+        "after_pass": REFINE_AFTER,
         "cameras": {s.name: s.to_dict() for s in shifts}}
-    return refined, record
+    return refined, record, rig
+
+
+def _write_refined(out: Path, record: dict[str, Any], rig: Any, *, used: bool) -> None:
+    """Write the refined calibration where it belongs and say in ``record`` whether the kept
+    pass was tracked with it.
+
+    When it was (a pass after :data:`REFINE_AFTER` is kept), it is the run's calibration,
+    ``RUN/calibration.toml``, which ``swarmcap evaluate`` and ``report`` then use.  When the
+    kept pass was tracked before the refinement, the run's calibration is the one given: the
+    refined one is kept beside the pass that used it (``passes/<k>/calibration.toml``) and
+    ``RUN/calibration.toml`` is absent.
+    """
+    from swarmcap.io.calibration import write_toml
+
+    first = REFINE_AFTER + 1
+    if used:
+        write_toml(rig, out / "calibration.toml")
+        record["file"] = "calibration.toml"
+    else:
+        write_toml(rig, out / "passes" / str(first) / "calibration.toml")
+        (out / "calibration.toml").unlink(missing_ok=True)
+        record["file"] = f"passes/{first}/calibration.toml"
+    record["used_by_result"] = used
 
 
 class _Result:
