@@ -171,5 +171,5 @@ def test_refine_cameras_needs_the_passes(capture_dir: Path, tmp_path: Path) -> N
                      "--particles", "12", "--iterations", "1", "--overlay-every", "0",
                      "--no-progress", "--out", str(tmp_path / "plate"))
     assert p.returncode == 0, p.stderr
-    assert "refined only in passes on rebuilt plates" in p.stderr
+    assert "refined only on footage without a clean plate" in p.stderr
     assert not (tmp_path / "plate" / "calibration.toml").exists()

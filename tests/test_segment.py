@@ -8,6 +8,7 @@ import json
 import shutil
 import tomllib
 import warnings
+from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -119,7 +120,10 @@ def test_track_chooses_the_segmenter_without_a_plate(fake_mediapipe: None, captu
         res = track(cap, cfg, tmp_path / "run", progress=False)
     doc = tomllib.loads((tmp_path / "run" / "run.toml").read_text())
     assert "person segmentation" in doc["background"]["method"]
-    assert "passes" not in doc["background"]
+    # the calibration is refined from the masks: here nothing moves, so pass 1 is the result
+    assert [q["pass"] for q in doc["background"]["passes"]] == [1]
+    assert doc["background"]["final_pass"] == 1 and not doc["cameras_refined"]["used_by_result"]
+    assert not (tmp_path / "run" / "calibration.toml").exists()
     assert doc["cues"]["fg"]["method"] == "segment"
     assert res.poses.shape == (4, 26) and _FakeGraph.calls
     import cv2
@@ -151,6 +155,71 @@ def test_track_chooses_the_segmenter_without_a_plate(fake_mediapipe: None, captu
         track(cap, run, tmp_path / "run2", progress=False)
     doc2 = tomllib.loads((tmp_path / "run2" / "run.toml").read_text())
     assert len(doc2["background"]["passes"]) == 2
+
+
+def test_segmenter_pass_then_the_refined_calibration(fake_mediapipe: None, tmp_path: Path,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """With the segmenter, pass 1 is its one pass as it runs alone (the same poses); a camera
+    off by (+8, -5) px is found from its masks and pass 2 is tracked with the refined
+    calibration, which is the run's only when pass 2 is kept.  The segmenter's masks stand
+    in as the difference with the scene's true plate (moved out of the capture)."""
+    from swarmcap.cues import CueExtractor
+    from swarmcap.io.calibration import read_toml, write_toml
+    from swarmcap.io.images import read_image
+    from swarmcap.io.poses import read_poses_csv
+    from swarmcap.synth.capture_writer import write_capture
+    from swarmcap.synth.motion import build_motion
+    from swarmcap.synth.render import RenderSettings
+    from swarmcap.synth.rigs import paper_rig
+    from swarmcap.track import TrackerConfig, track
+    from swarmcap.track.camera_refine import CameraShift, shifted_rig
+
+    src = tmp_path / "cap"
+    write_capture(src, build_motion("gait", 8, 24.0, seed=3), paper_rig((320, 180)), seed=3,
+                  settings=RenderSettings())
+    given = open_capture(src).rig
+    plates = [read_image(src / "background" / f"{n}.png").astype(np.int16)
+              for n in given.names]
+    shutil.rmtree(src / "background")
+
+    def person(self: CueExtractor, c: int, image: np.ndarray,
+               roi: tuple[int, int, int, int] | None) -> np.ndarray:
+        assert image.shape == plates[c].shape
+        return np.asarray(np.abs(image.astype(np.int16) - plates[c]).max(axis=2) > 25)
+
+    monkeypatch.setattr(CueExtractor, "segment_mask", person)
+    name = given.names[2]
+    write_toml(shifted_rig(given, [CameraShift(name, (8.0, -5.0), 1, 1, 0, 0, True)]),
+               src / "calibration.toml")
+    cap = open_capture(src)
+    cfg = TrackerConfig(particles=16, iterations=2, overlay_every=0, seed=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        track(cap, cfg, tmp_path / "run", progress=False)
+        track(cap, replace(cfg, refine_cameras=False), tmp_path / "alone", progress=False)
+    run = tmp_path / "run"
+    doc = tomllib.loads((run / "run.toml").read_text())
+    assert "cameras_refined" not in tomllib.loads((tmp_path / "alone" / "run.toml").read_text())
+    _, alone, _, _ = read_poses_csv(tmp_path / "alone" / "poses.csv")
+    _, first, _, _ = read_poses_csv(run / "passes" / "1" / "poses.csv")
+    np.testing.assert_array_equal(first, alone)
+    rec = doc["cameras_refined"]
+    assert rec["after_pass"] == 1 and rec["cameras"][name]["applied"]
+    du, dv = rec["cameras"][name]["shift_px"]
+    assert du < -3 and dv > 2                         # back towards the true camera
+    hist = doc["background"]["passes"]
+    assert [q["pass"] for q in hist] == [1, 2]
+    final = doc["background"]["final_pass"]
+    assert final == (2 if hist[1]["mean_fitness"] > hist[0]["mean_fitness"] else 1)
+    assert rec["used_by_result"] == (final == 2)
+    assert (run / "calibration.toml").is_file() == (final == 2)
+    refined = read_toml(run / rec["file"])
+    want = np.array(given[name].K, float)
+    want[:2, 2] += (8.0 + du, -5.0 + dv)
+    np.testing.assert_allclose(refined[name].K, want, atol=0.011)
+    _, kept, _, _ = read_poses_csv(run / "poses.csv")
+    _, of_final, _, _ = read_poses_csv(run / "passes" / str(final) / "poses.csv")
+    np.testing.assert_array_equal(kept, of_final)
 
 
 @pytest.mark.skipif(not segment.segmenter_available(),

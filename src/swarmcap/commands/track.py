@@ -32,6 +32,16 @@ def _print_errors(res: dict[str, Any], title: str) -> None:
                         f"150 mm: {res['frames_over_150mm']}")
 
 
+def _run_tables(run_dir: Path) -> dict[str, Any]:
+    """The tables of a finished run's ``run.toml`` (empty when it cannot be read)."""
+    import tomllib
+
+    try:
+        return tomllib.loads((run_dir / "run.toml").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return {}
+
+
 def _print_reference(doc: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -194,14 +204,14 @@ def register(app: typer.Typer) -> None:
                 view.close()
         typer.echo(f"wrote {out}: {len(res.frames)} frames, "
                    f"{res.timing['s_per_frame']:.3f} s/frame")
-        if refine_cameras and not (out / "calibration.toml").is_file():
+        if refine_cameras and "cameras_refined" not in _run_tables(out):
             import warnings
 
             from swarmcap.io.calibration import CalibrationWarning
 
-            warnings.warn("--refine-cameras: the calibration is refined only in passes on "
-                          "rebuilt plates (footage without a clean plate, no person segmenter "
-                          "in use, 4 passes or more); this run used it as it is",
+            warnings.warn("--refine-cameras: the calibration is refined only on footage "
+                          "without a clean plate (in 4 passes or more on rebuilt plates, or "
+                          "in 2 with the person segmenter); this run used it as it is",
                           CalibrationWarning, stacklevel=1)
         from swarmcap.report.html import write_run_report
 

@@ -9,7 +9,9 @@ a fixed silhouette is also the largest IoU; sub-pixel by a parabola through the 
 median over the frames is applied as a shift of the principal point, which moves every
 projection of that camera by exactly ``(du, dv)`` (a rotation of the camera by about
 ``du / fx`` rad).  A camera is left as it is unless most frames agree on the shift (within
-``agree_px``) and the shift is at least ``min_shift_px`` (3 px at the working resolution).
+``agree_px``), the shift is at least ``min_shift_px`` (3 px at the working resolution), the
+body lies on the foreground at it (median IoU ``min_iou``) and the frames' peaks lie inside
+the search.
 
 Only relative errors can be seen this way: the body moves with the cameras (the world frame is
 the calibration's, up to what the shifts imply).  Nothing of any reference is used.
@@ -53,6 +55,13 @@ class ShiftConfig:
         Shorter median shifts are not applied [working px].  The cuboid model's own outline
         error is of that order: on a synthetic capture with an exact calibration, the true
         poses and the true silhouettes at 960×540, the shifts measure 0.4-1.4 px.
+    min_iou : float
+        The median silhouette IoU at the frames' best shifts must reach this for the shift
+        to be applied: a body that does not lie on the foreground (a lost track, masks of
+        something else) says nothing about the camera.  Pose2Sim's balancing trial: 0.75-0.77.
+    min_frames : int
+        Fewest frames measured for the shift to be applied.  A frame whose best shift is at
+        the edge of the search (``reach_px``) has no peak inside it and is not counted.
     """
 
     every: int = 5
@@ -60,6 +69,8 @@ class ShiftConfig:
     agree_px: float = 3.0
     min_agree: float = 0.6
     min_shift_px: float = 3.0
+    min_iou: float = 0.4
+    min_frames: int = 2
 
 
 @dataclass(frozen=True)
@@ -206,18 +217,20 @@ def measure_shifts(rig: Rig, shape: BodyShape, frames: Sequence[int], poses: np.
             h, w = min(cam.height, mask.shape[0]), min(cam.width, mask.shape[1])
             model[:h, :w] = segment_masks(cam, poses[k], shape, SEGMENTS)[:h, :w]
             res = best_shift(model, mask, cfg.reach_px)
-            if res is not None:
-                rows.append(res)
+            if res is not None and max(abs(res[0]), abs(res[1])) < cfg.reach_px - 0.5:
+                rows.append(res)  # a peak inside the search
         if not rows:
             out.append(CameraShift(cam.name, (0.0, 0.0), 0, 0.0, 0.0, 0.0, False))
             continue
         r = np.array(rows)
         med = np.median(r[:, :2], axis=0)
         agree = float(np.mean(np.hypot(*(r[:, :2] - med).T) <= cfg.agree_px))
-        applied = bool(agree >= cfg.min_agree and np.hypot(*med) >= cfg.min_shift_px)
+        iou_after = float(np.median(r[:, 3]))
+        applied = bool(agree >= cfg.min_agree and np.hypot(*med) >= cfg.min_shift_px
+                       and iou_after >= cfg.min_iou and len(rows) >= cfg.min_frames)
         out.append(CameraShift(cam.name, (float(med[0] / scale), float(med[1] / scale)),
-                               len(rows), agree, float(np.median(r[:, 2])),
-                               float(np.median(r[:, 3])), applied))
+                               len(rows), agree, float(np.median(r[:, 2])), iou_after,
+                               applied))
     return out
 
 

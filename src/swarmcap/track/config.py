@@ -110,9 +110,12 @@ class TrackerConfig(_DictMixin):
         after it use that calibration, and when one of them is kept it is the run's
         (``RUN/calibration.toml``, used by the overlays, ``swarmcap evaluate`` and
         ``report``; ``[cameras_refined]`` ``used_by_result``), else it is kept as
-        ``passes/4/calibration.toml``.  On by default; it needs
-        ``background_passes`` >= 4, and a run in one pass (a clean plate, the person
-        segmenter) keeps the calibration as it is.  On Pose2Sim's balancing trial it moves
+        ``passes/4/calibration.toml``.  With the person segmenter (one pass otherwise) the
+        shifts are measured on its first pass's masks and, when one is applied, a second pass
+        is tracked with them; the fitter of the two is kept
+        (:func:`swarmcap.track.passes.track_segmented`).  On by default; it needs
+        ``background_passes`` >= 4 on rebuilt plates (>= 2 with the segmenter), and a run
+        with a clean plate keeps the calibration as it is.  On Pose2Sim's balancing trial it moves
         cam01 by (+8.6 to +10.3, -1) px and cam03 by (+8, +11 to +12) px, and the median 2D
         distance to OpenPose's detections falls from 23 / 25 to 17 / 16 px there; on
         synthetic captures with an exact calibration it moves nothing (under 1.2 px).

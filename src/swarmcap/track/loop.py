@@ -1,8 +1,10 @@
-"""The public tracking entry point: one pass, or passes on rebuilt plates, with the stature
-search when nobody stated the subject's height.
+"""The public tracking entry point: one pass, passes on rebuilt plates, or the segmenter's
+pass with a second one on the refined calibration, with the stature search when nobody
+stated the subject's height.
 
 :func:`track` only decides; the frame loop is :func:`swarmcap.track.tracking_pass.run_pass`,
-the passes on rebuilt plates :func:`swarmcap.track.passes.track_without_plate`, the stature
+the passes on rebuilt plates :func:`swarmcap.track.passes.track_without_plate`, the
+segmenter's passes :func:`swarmcap.track.passes.track_segmented`, the stature
 search :func:`swarmcap.track.body_size.stature_by_tracking`.
 """
 
@@ -95,6 +97,11 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
                 return passes.track_without_plate(capture, run, out, initial_pose=initial_pose,
                                                   progress=progress, resume=resume, force=force,
                                                   on_frame=on_frame, live=live)
+            if passes.needs_segmenter_passes(capture, run):
+                return passes.track_segmented(capture, run, out, record=record,
+                                              initial_pose=initial_pose, progress=progress,
+                                              resume=resume, force=force, on_frame=on_frame,
+                                              live=live)
         setup = open_pass(capture, run, out, initial_pose=initial_pose, resume=resume,
                           force=force, plates=plates)
         if plates is not None or run.cues.fg.method != "plate":  # no clean plate of its own

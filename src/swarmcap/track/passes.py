@@ -146,7 +146,6 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     from swarmcap.cues.rebuild import PlateCapture, RebuildConfig, plates_from_poses
     from swarmcap.io.outdir import prepare_folder
     from swarmcap.io.scaled import working_capture
-    from swarmcap.track.outputs import write_run_toml
     from swarmcap.track.state import RUN_FOLDER_MARKERS
     from swarmcap.track.tracking_pass import track_pass
 
@@ -252,17 +251,6 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     result = results[final]
     if refined is not None:
         _write_refined(out, refined, refined_rig, used=final > REFINE_AFTER)
-    last = out / "passes" / str(final)
-    for name in PASS_FILES:
-        shutil.copy2(last / name, out / name)
-    if config.save_masks and (last / "masks").is_dir():
-        if (out / "masks").exists():
-            shutil.rmtree(out / "masks")
-        shutil.copytree(last / "masks", out / "masks")
-    total = time.perf_counter() - t0
-    timing = {"total_s": total, "frames": float(len(result.frames)),
-              "passes": float(len(history)),
-              "s_per_frame": total / max(1, len(result.frames))}
     extra: dict[str, Any] = {}
     if body_report is not None:
         extra["body_estimate"] = {"method": "stature re-tracked over the first frames, best "
@@ -278,7 +266,31 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     if refined is not None:
         extra["cameras_refined"] = refined
     run = run.with_tracker(replace(run.tracker, floor_z=inner.tracker.floor_z))
-    write_run_toml(out, PlateCapture(work_of[final], None, shape), run, timing, extra)
+    return _finish(out, run, result, history, final,
+                   PlateCapture(work_of[final], plates_of[final], shape), extra, t0, on_frame)
+
+
+def _finish(out: Path, run: RunConfig, result: TrackResult | _Result,
+            history: list[dict[str, Any]], final: int, chosen: TrackCapture,
+            extra: dict[str, Any], t0: float, on_frame: OnFrame | None) -> TrackResult:
+    """The kept pass's files copied to ``out`` (its masks with ``save_masks``), ``run.toml``
+    written through ``chosen`` (the kept pass's calibration and body), ``on_frame`` replayed,
+    the overlays drawn on ``chosen``'s images."""
+    from swarmcap.track.outputs import write_run_toml
+
+    config = run.tracker
+    last = out / "passes" / str(final)
+    for name in PASS_FILES:
+        shutil.copy2(last / name, out / name)
+    if config.save_masks and (last / "masks").is_dir():
+        if (out / "masks").exists():
+            shutil.rmtree(out / "masks")
+        shutil.copytree(last / "masks", out / "masks")
+    total = time.perf_counter() - t0
+    timing = {"total_s": total, "frames": float(len(result.frames)),
+              "passes": float(len(history)),
+              "s_per_frame": total / max(1, len(result.frames))}
+    write_run_toml(out, chosen, run, timing, extra)
     res = TrackResult(list(result.frames), np.asarray(result.poses), [], timing, out,
                       {"passes": history})
     if on_frame is not None:
@@ -287,23 +299,128 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     if config.overlay_every:
         from swarmcap.report.overlay import write_overlays
 
-        chosen = PlateCapture(work_of[final], plates_of[final], shape)
         write_overlays(chosen, res.frames, res.poses, out / "overlays", config.overlay_every,
                        videos=config.overlay_videos)
     return res
 
 
+def needs_segmenter_passes(capture: TrackCapture, run: RunConfig) -> bool:
+    """The person segmenter gives the foreground (``fg.method == "segment"``) of footage
+    without a clean plate, and the calibration may be refined in a second pass
+    (``refine_cameras``, ``background_passes`` >= 2): :func:`track_segmented`."""
+    tr = run.tracker
+    return (run.cues.fg.method == "segment" and tr.refine_cameras
+            and tr.background_passes >= 2 and not has_plate(capture))
+
+
+def track_segmented(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
+                    record: TomlTable | None = None, initial_pose: np.ndarray | None = None,
+                    progress: bool = True, resume: bool = False, force: bool = False,
+                    on_frame: OnFrame | None = None,
+                    live: LiveSink | None = None) -> TrackResult:
+    """Footage without a clean plate, segmented by the person segmenter: one pass, and a
+    second with the calibration refined from the first pass's masks when that moves a camera.
+
+    Pass 1 (``RUN/passes/1``) is the segmenter's one pass as it would run alone: the floor
+    and the stature estimated first, the same seed and automatic initial pose.  Its masks
+    and poses give each camera's image shift (:func:`_refine_cameras`, as after pass 3 on
+    rebuilt plates); when none is applied pass 1 is the result.  Otherwise pass 2 is tracked
+    with the refined calibration on the same masks, the same body and floor, and of the two
+    the pass with the higher mean ``fitness_final`` is kept (the foreground is the same, so
+    the fitness compares the calibrations); the refined calibration is the run's
+    (``RUN/calibration.toml``) only when pass 2 is kept (:func:`_write_refined`).  ``live``
+    sees every pass's frames, ``on_frame`` the kept pass's, once it is chosen.
+    """
+    from swarmcap.body import shape_from_height
+    from swarmcap.cues.rebuild import PlateCapture
+    from swarmcap.io.frames import resolve_range
+    from swarmcap.io.outdir import prepare_folder
+    from swarmcap.io.scaled import working_capture
+    from swarmcap.track.state import RUN_FOLDER_MARKERS
+    from swarmcap.track.support import with_estimated_floor
+    from swarmcap.track.tracking_pass import track_pass
+
+    config = run.tracker
+    out = Path(out_dir)
+    if resume and out.is_dir() and any(out.iterdir()) and not (out / "passes").is_dir():
+        raise InputError(f"--resume: {out} has no passes/ to continue from (use --force to "
+                         "start again there)")
+    prepare_folder(out, force=force, resume=resume, ours=(*RUN_FOLDER_MARKERS, "passes"),
+                   kind="run folder")
+    t0 = time.perf_counter()
+    work = working_capture(capture, config.work_scale or "auto")
+    inner = run.with_tracker(replace(config, work_scale=1.0, background_passes=1,
+                                     refine_cameras=False, overlay_every=0,
+                                     overlay_videos=False))
+    span = resolve_range(config.start, config.stop, int(work.n_frames), f"capture {work.root}")
+    extra: dict[str, Any] = dict(record or {})
+    inner, floor_table = with_estimated_floor(work, inner, span.start, span.stop)
+    if floor_table is not None:
+        extra["floor"] = floor_table
+    shape = work.shape
+    if config.estimate_body and work.info.height_source == "default":
+        from swarmcap.track.body_size import stature_by_tracking
+
+        height, body_report = stature_by_tracking(work, inner, out / "body", progress=progress)
+        shape = shape_from_height(height, work.info.mass, work.info.sex)
+        extra["body_estimate"] = {"method": "stature re-tracked over the first frames, best "
+                                  "mean fitness (de Leva proportions)",
+                                  "height_m": float(height), **body_report}
+    history: list[dict[str, Any]] = []
+    results: dict[int, TrackResult | _Result] = {}
+    work_of: dict[int, TrackCapture] = {}
+    refined: dict[str, Any] | None = None
+    refined_rig: Any = None
+    for k in (1, 2):
+        if k == 2:
+            assert refined is None
+            work, refined, refined_rig = _refine_cameras(capture, work, results[1], shape, out,
+                                                         config.work_scale, after=1)
+            if not any(c["applied"] for c in refined["cameras"].values()):
+                break  # nothing moved: pass 1 is the result
+        pdir = out / "passes" / str(k)
+        run_k = inner if k == 2 else inner.with_tracker(replace(inner.tracker, save_masks=True))
+        if (pdir / "run.toml").is_file() and resume:
+            from swarmcap.io.poses import read_poses_csv
+
+            frames, poses, _, _ = read_poses_csv(pdir / "poses.csv")
+            results[k] = _Result([int(f) for f in frames], poses)
+        else:
+            results[k] = track_pass(PlateCapture(work, None, shape), run_k, pdir,
+                                    initial_pose=initial_pose, progress=progress,
+                                    resume=resume and (pdir / "checkpoint.npz").exists(),
+                                    force=pdir.exists() and not resume,
+                                    label=f"pass {k}/2", live=live)
+        work_of[k] = work
+        history.append({"pass": k, "calibration": "as given" if k == 1 else "refined",
+                        "mean_fitness": mean_fitness(pdir)})
+    final = 1
+    if len(history) == 2 and history[1]["mean_fitness"] > history[0]["mean_fitness"]:
+        final = 2
+    if refined is not None:
+        _write_refined(out, refined, refined_rig, used=final == 2, first=2)
+        extra["cameras_refined"] = refined
+    bg = extra.get("background")
+    extra["background"] = {**(bg if isinstance(bg, dict) else {}), "passes": history,
+                           "final_pass": final,
+                           "chosen_by": "pass 2 (the refined calibration) when its mean "
+                           "fitness_final is higher, else pass 1"}
+    run = run.with_tracker(replace(run.tracker, floor_z=inner.tracker.floor_z))
+    return _finish(out, run, results[final], history, final,
+                   PlateCapture(work_of[final], None, shape), extra, t0, on_frame)
+
+
 def _refine_cameras(capture: TrackCapture, work: TrackCapture, result: TrackResult | _Result,
-                    shape: BodyShape, out: Path, work_scale: float,
+                    shape: BodyShape, out: Path, work_scale: float, after: int = REFINE_AFTER,
                     ) -> tuple[Any, dict[str, Any], Any]:
     """The working capture seen through the calibration refined from the masks of pass
-    :data:`REFINE_AFTER` (:mod:`swarmcap.track.camera_refine`), the ``[cameras_refined]``
-    record and the refined rig (footage resolution; :func:`_write_refined` writes it)."""
+    ``after`` (:mod:`swarmcap.track.camera_refine`), the ``[cameras_refined]`` record and the
+    refined rig (footage resolution; :func:`_write_refined` writes it)."""
     from swarmcap.io.images import frame_name, read_image
     from swarmcap.io.scaled import working_capture
     from swarmcap.track.camera_refine import RigCapture, measure_shifts, shifted_rig
 
-    masks = out / "passes" / str(REFINE_AFTER) / "masks"
+    masks = out / "passes" / str(after) / "masks"
     names = list(work.rig.names)
 
     def mask_of(c: int, frame: int) -> np.ndarray | None:
@@ -317,25 +434,25 @@ def _refine_cameras(capture: TrackCapture, work: TrackCapture, result: TrackResu
     refined = working_capture(RigCapture(capture, rig), work_scale or "auto")
     record: dict[str, Any] = {
         "method": "principal point moved by the median shift that lays the tracked body on "
-                  f"the foreground (the masks of pass {REFINE_AFTER}, every 5th frame)",
-        "after_pass": REFINE_AFTER,
+                  f"the foreground (the masks of pass {after}, every 5th frame)",
+        "after_pass": after,
         "cameras": {s.name: s.to_dict() for s in shifts}}
     return refined, record, rig
 
 
-def _write_refined(out: Path, record: dict[str, Any], rig: Any, *, used: bool) -> None:
+def _write_refined(out: Path, record: dict[str, Any], rig: Any, *, used: bool,
+                   first: int = REFINE_AFTER + 1) -> None:
     """Write the refined calibration where it belongs and say in ``record`` whether the kept
     pass was tracked with it.
 
-    When it was (a pass after :data:`REFINE_AFTER` is kept), it is the run's calibration,
-    ``RUN/calibration.toml``, which ``swarmcap evaluate`` and ``report`` then use.  When the
-    kept pass was tracked before the refinement, the run's calibration is the one given: the
-    refined one is kept beside the pass that used it (``passes/<k>/calibration.toml``) and
-    ``RUN/calibration.toml`` is absent.
+    When it was (pass ``first``, the first tracked with it, or a later one is kept), it is
+    the run's calibration, ``RUN/calibration.toml``, which ``swarmcap evaluate`` and
+    ``report`` then use.  When the kept pass was tracked before the refinement, the run's
+    calibration is the one given: the refined one is kept beside the pass that used it
+    (``passes/<first>/calibration.toml``) and ``RUN/calibration.toml`` is absent.
     """
     from swarmcap.io.calibration import write_toml
 
-    first = REFINE_AFTER + 1
     if used:
         write_toml(rig, out / "calibration.toml")
         record["file"] = "calibration.toml"
