@@ -125,9 +125,11 @@ def register(app: typer.Typer) -> None:
                                                     "footage."),
         refine_cameras: bool | None = typer.Option(None, "--refine-cameras/"
                                                    "--no-refine-cameras", help="Without a "
-                                                   "clean plate: after pass 3, shift each "
+                                                   "clean plate: after pass 3 (with the "
+                                                   "person segmenter: pass 1), shift each "
                                                    "camera's principal point to where the "
-                                                   "tracked body lies on its foreground "
+                                                   "tracked body lies on its foreground and "
+                                                   "track a pass with it "
                                                    "(RUN/calibration.toml; default on)."),
         save_masks: bool | None = typer.Option(None, "--save-masks", help="Also write the "
                                                "foreground masks the tracker used "
