@@ -220,6 +220,16 @@ def test_segmenter_pass_then_the_refined_calibration(fake_mediapipe: None, tmp_p
     _, kept, _, _ = read_poses_csv(run / "poses.csv")
     _, of_final, _, _ = read_poses_csv(run / "passes" / str(final) / "poses.csv")
     np.testing.assert_array_equal(kept, of_final)
+    # resumed when finished, or after losing pass 2 (stopped in it): the same result
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        again = track(cap, cfg, run, progress=False, resume=True)
+        np.testing.assert_array_equal(again.poses, kept)
+        shutil.rmtree(run / "passes" / "2")
+        (run / "run.toml").unlink()
+        again = track(cap, cfg, run, progress=False, resume=True)
+    np.testing.assert_array_equal(again.poses, kept)
+    assert tomllib.loads((run / "run.toml").read_text())["background"]["final_pass"] == final
 
 
 @pytest.mark.skipif(not segment.segmenter_available(),
