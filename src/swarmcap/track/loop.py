@@ -93,15 +93,10 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
             from swarmcap.track import passes
 
             run, record = passes.with_segmenter(capture, run, record)
-            if passes.needs_rebuilt_plates(capture, run.tracker, run.cues):
-                return passes.track_without_plate(capture, run, out, initial_pose=initial_pose,
-                                                  progress=progress, resume=resume, force=force,
-                                                  on_frame=on_frame, live=live)
-            if passes.needs_segmenter_passes(capture, run):
-                return passes.track_segmented(capture, run, out, record=record,
-                                              initial_pose=initial_pose, progress=progress,
-                                              resume=resume, force=force, on_frame=on_frame,
-                                              live=live)
+            if (in_passes := passes.in_passes(capture, run)) is not None:
+                return in_passes(capture, run, out, record=record, initial_pose=initial_pose,
+                                 progress=progress, resume=resume, force=force,
+                                 on_frame=on_frame, live=live)
         setup = open_pass(capture, run, out, initial_pose=initial_pose, resume=resume,
                           force=force, plates=plates)
         if plates is not None or run.cues.fg.method != "plate":  # no clean plate of its own

@@ -27,11 +27,12 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from swarmcap.body import BodyShape, joint_positions
+from swarmcap.camera import Rig
 from swarmcap.errors import InputError
 from swarmcap.io.runfiles import TomlTable
 from swarmcap.track.config import RunConfig, TrackerConfig
@@ -136,13 +137,15 @@ def _save_plates(folder: Path, names: list[str], plates: list[tuple[np.ndarray, 
 
 
 def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
+                        record: TomlTable | None = None,
                         initial_pose: np.ndarray | None = None, progress: bool = True,
                         resume: bool = False, force: bool = False,
                         on_frame: OnFrame | None = None,
                         live: LiveSink | None = None) -> TrackResult:
     """Track with passes on rebuilt plates (see the module docstring); ``live`` sees every
-    pass's frames, ``on_frame`` the chosen pass's, once it is chosen; returns the chosen
-    pass's :class:`~swarmcap.track.tracking_pass.TrackResult` with ``info["passes"]``."""
+    pass's frames, ``on_frame`` the chosen pass's, once it is chosen; ``record``: more tables
+    for ``run.toml``; returns the chosen pass's
+    :class:`~swarmcap.track.tracking_pass.TrackResult` with ``info["passes"]``."""
     from swarmcap.cues.rebuild import PlateCapture, RebuildConfig, plates_from_poses
     from swarmcap.io.outdir import prepare_folder
     from swarmcap.io.scaled import working_capture
@@ -175,7 +178,7 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     body_report: dict[str, Any] | None = None
     floor_table: dict[str, Any] | None = None
     refined: dict[str, Any] | None = None
-    refined_rig: Any = None
+    refined_rig: Rig | None = None
     work_of: dict[int, TrackCapture] = {}  # the working capture (calibration) of each pass
     for k in range(1, config.background_passes + 1):
         pdir = out / "passes" / str(k)
@@ -249,9 +252,9 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
         raise RuntimeError("no pass was tracked")
     final = choose_pass(history, config.background_choose)
     result = results[final]
-    if refined is not None:
-        _write_refined(out, refined, refined_rig, used=final > REFINE_AFTER)
-    extra: dict[str, Any] = {}
+    if refined is not None and refined_rig is not None:
+        refined = _write_refined(out, refined, refined_rig, used=final > REFINE_AFTER)
+    extra: dict[str, Any] = dict(record or {})
     if body_report is not None:
         extra["body_estimate"] = {"method": "stature re-tracked over the first frames, best "
                                   "mean fitness (de Leva proportions)",
@@ -271,8 +274,8 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
 
 
 def _finish(out: Path, run: RunConfig, result: TrackResult | _Result,
-            history: list[dict[str, Any]], final: int, chosen: TrackCapture,
-            extra: dict[str, Any], t0: float, on_frame: OnFrame | None) -> TrackResult:
+            history: Sequence[TomlTable], final: int, chosen: TrackCapture,
+            extra: TomlTable, t0: float, on_frame: OnFrame | None) -> TrackResult:
     """The kept pass's files copied to ``out`` (its masks with ``save_masks``), ``run.toml``
     written through ``chosen`` (the kept pass's calibration and body), ``on_frame`` replayed,
     the overlays drawn on ``chosen``'s images."""
@@ -292,7 +295,7 @@ def _finish(out: Path, run: RunConfig, result: TrackResult | _Result,
               "s_per_frame": total / max(1, len(result.frames))}
     write_run_toml(out, chosen, run, timing, extra)
     res = TrackResult(list(result.frames), np.asarray(result.poses), [], timing, out,
-                      {"passes": history})
+                      {"passes": list(history)})
     if on_frame is not None:
         for t, pose in zip(res.frames, res.poses, strict=True):
             on_frame(t, pose)
@@ -302,6 +305,27 @@ def _finish(out: Path, run: RunConfig, result: TrackResult | _Result,
         write_overlays(chosen, res.frames, res.poses, out / "overlays", config.overlay_every,
                        videos=config.overlay_videos)
     return res
+
+
+class PassesRunner(Protocol):
+    """:func:`track_without_plate` or :func:`track_segmented`."""
+
+    def __call__(self, capture: TrackCapture, run: RunConfig, out_dir: Path, *,
+                 record: TomlTable | None = None, initial_pose: np.ndarray | None = None,
+                 progress: bool = True, resume: bool = False, force: bool = False,
+                 on_frame: OnFrame | None = None,
+                 live: LiveSink | None = None) -> TrackResult: ...
+
+
+def in_passes(capture: TrackCapture, run: RunConfig) -> PassesRunner | None:
+    """How footage without a clean plate is tracked in passes: on rebuilt plates
+    (:func:`needs_rebuilt_plates`), or the segmenter's pass and one on the refined calibration
+    (:func:`needs_segmenter_passes`); None for one pass."""
+    if needs_rebuilt_plates(capture, run.tracker, run.cues):
+        return track_without_plate
+    if needs_segmenter_passes(capture, run):
+        return track_segmented
+    return None
 
 
 def needs_segmenter_passes(capture: TrackCapture, run: RunConfig) -> bool:
@@ -370,7 +394,7 @@ def track_segmented(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     results: dict[int, TrackResult | _Result] = {}
     work_of: dict[int, TrackCapture] = {}
     refined: dict[str, Any] | None = None
-    refined_rig: Any = None
+    refined_rig: Rig | None = None
     for k in (1, 2):
         if k == 2:
             assert refined is None
@@ -397,8 +421,8 @@ def track_segmented(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     final = 1
     if len(history) == 2 and history[1]["mean_fitness"] > history[0]["mean_fitness"]:
         final = 2
-    if refined is not None:
-        _write_refined(out, refined, refined_rig, used=final == 2, first=2)
+    if refined is not None and refined_rig is not None:
+        refined = _write_refined(out, refined, refined_rig, used=final == 2, first=2)
         extra["cameras_refined"] = refined
     bg = extra.get("background")
     extra["background"] = {**(bg if isinstance(bg, dict) else {}), "passes": history,
@@ -412,7 +436,7 @@ def track_segmented(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
 
 def _refine_cameras(capture: TrackCapture, work: TrackCapture, result: TrackResult | _Result,
                     shape: BodyShape, out: Path, work_scale: float, after: int = REFINE_AFTER,
-                    ) -> tuple[Any, dict[str, Any], Any]:
+                    ) -> tuple[Any, dict[str, Any], Rig]:
     """The working capture seen through the calibration refined from the masks of pass
     ``after`` (:mod:`swarmcap.track.camera_refine`), the ``[cameras_refined]`` record and the
     refined rig (footage resolution; :func:`_write_refined` writes it)."""
@@ -440,10 +464,10 @@ def _refine_cameras(capture: TrackCapture, work: TrackCapture, result: TrackResu
     return refined, record, rig
 
 
-def _write_refined(out: Path, record: dict[str, Any], rig: Any, *, used: bool,
-                   first: int = REFINE_AFTER + 1) -> None:
-    """Write the refined calibration where it belongs and say in ``record`` whether the kept
-    pass was tracked with it.
+def _write_refined(out: Path, record: TomlTable, rig: Rig, *, used: bool,
+                   first: int = REFINE_AFTER + 1) -> dict[str, Any]:
+    """Write the refined calibration where it belongs; ``record`` with where (``file``) and
+    whether the kept pass was tracked with it (``used_by_result``).
 
     When it was (pass ``first``, the first tracked with it, or a later one is kept), it is
     the run's calibration, ``RUN/calibration.toml``, which ``swarmcap evaluate`` and
@@ -454,13 +478,12 @@ def _write_refined(out: Path, record: dict[str, Any], rig: Any, *, used: bool,
     from swarmcap.io.calibration import write_toml
 
     if used:
-        write_toml(rig, out / "calibration.toml")
-        record["file"] = "calibration.toml"
+        where = "calibration.toml"
     else:
-        write_toml(rig, out / "passes" / str(first) / "calibration.toml")
+        where = f"passes/{first}/calibration.toml"
         (out / "calibration.toml").unlink(missing_ok=True)
-        record["file"] = f"passes/{first}/calibration.toml"
-    record["used_by_result"] = used
+    write_toml(rig, out / where)
+    return {**record, "file": where, "used_by_result": used}
 
 
 class _Result:
