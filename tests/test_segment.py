@@ -124,6 +124,10 @@ def test_track_chooses_the_segmenter_without_a_plate(fake_mediapipe: None, captu
     assert [q["pass"] for q in doc["background"]["passes"]] == [1]
     assert doc["background"]["final_pass"] == 1 and not doc["cameras_refined"]["used_by_result"]
     assert not (tmp_path / "run" / "calibration.toml").exists()
+    assert "file" not in doc["cameras_refined"] and not (tmp_path / "run" / "passes" / "2").exists()
+    from swarmcap.report.html import write_run_report
+
+    assert "no camera moved" in write_run_report(tmp_path / "run").read_text()
     assert doc["cues"]["fg"]["method"] == "segment"
     assert res.poses.shape == (4, 26) and _FakeGraph.calls
     import cv2

@@ -422,7 +422,11 @@ def track_segmented(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     if len(history) == 2 and history[1]["mean_fitness"] > history[0]["mean_fitness"]:
         final = 2
     if refined is not None and refined_rig is not None:
-        refined = _write_refined(out, refined, refined_rig, used=final == 2, first=2)
+        if len(history) == 2:
+            refined = _write_refined(out, refined, refined_rig, used=final == 2, first=2)
+        else:  # no camera moved: no second pass, no file
+            (out / "calibration.toml").unlink(missing_ok=True)
+            refined = {**refined, "used_by_result": False}
         extra["cameras_refined"] = refined
     bg = extra.get("background")
     extra["background"] = {**(bg if isinstance(bg, dict) else {}), "passes": history,
