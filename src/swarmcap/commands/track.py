@@ -32,16 +32,6 @@ def _print_errors(res: dict[str, Any], title: str) -> None:
                         f"150 mm: {res['frames_over_150mm']}")
 
 
-def _run_tables(run_dir: Path) -> dict[str, Any]:
-    """The tables of a finished run's ``run.toml`` (empty when it cannot be read)."""
-    import tomllib
-
-    try:
-        return tomllib.loads((run_dir / "run.toml").read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
-        return {}
-
-
 def _print_reference(doc: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -206,7 +196,10 @@ def register(app: typer.Typer) -> None:
                 view.close()
         typer.echo(f"wrote {out}: {len(res.frames)} frames, "
                    f"{res.timing['s_per_frame']:.3f} s/frame")
-        if refine_cameras and "cameras_refined" not in _run_tables(out):
+        from swarmcap.io.runfiles import read_toml_file
+
+        if refine_cameras and "cameras_refined" not in read_toml_file(out / "run.toml",
+                                                                      "run.toml"):
             import warnings
 
             from swarmcap.io.calibration import CalibrationWarning

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.body import shape_from_height
+from swarmcap.io.runfiles import TomlTable
 from swarmcap.track.config import RunConfig, TrackerConfig
 
 if TYPE_CHECKING:
@@ -104,3 +105,10 @@ def stature_by_tracking(capture: TrackCapture, config: RunConfig | TrackerConfig
     return chosen, {"scores": {f"{h:.3f}": v for h, v in sorted(scores.items())},
                     "best_tried": float(best), "frames": [start, stop],
                     "choice": "peak of a parabola through the scores within 10 cm of the best"}
+
+
+def body_estimate_table(height: float, report: TomlTable) -> dict[str, Any]:
+    """The ``[body_estimate]`` table of ``run.toml``: the stature chosen by
+    :func:`stature_by_tracking` and its ``report``."""
+    return {"method": "stature re-tracked over the first frames, best mean fitness (de Leva "
+                      "proportions)", "height_m": float(height), **report}

@@ -126,7 +126,7 @@ def _estimate_body(setup: PassSetup, progress: bool) -> TomlTable:
     Returns the ``[body_estimate]`` table of ``run.toml``."""
     from swarmcap.body import shape_from_height
     from swarmcap.cues.rebuild import PlateCapture
-    from swarmcap.track.body_size import stature_by_tracking
+    from swarmcap.track.body_size import body_estimate_table, stature_by_tracking
 
     cap = setup.capture
     height, report = stature_by_tracking(
@@ -134,6 +134,4 @@ def _estimate_body(setup: PassSetup, progress: bool) -> TomlTable:
         setup.out / "body", progress=progress)
     setup.capture = PlateCapture(cap, None, shape_from_height(height, cap.info.mass,
                                                               cap.info.sex))
-    return {"body_estimate": {
-        "method": "stature re-tracked over the first frames, best mean fitness (de Leva "
-                  "proportions)", "height_m": float(height), **report}}
+    return {"body_estimate": body_estimate_table(height, report)}

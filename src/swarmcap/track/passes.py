@@ -147,20 +147,11 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     for ``run.toml``; returns the chosen pass's
     :class:`~swarmcap.track.tracking_pass.TrackResult` with ``info["passes"]``."""
     from swarmcap.cues.rebuild import PlateCapture, RebuildConfig, plates_from_poses
-    from swarmcap.io.outdir import prepare_folder
     from swarmcap.io.scaled import working_capture
-    from swarmcap.track.state import RUN_FOLDER_MARKERS
-    from swarmcap.track.tracking_pass import track_pass
 
     config = run.tracker
 
-    out = Path(out_dir)
-    if resume and out.is_dir() and any(out.iterdir()) and not (out / "passes").is_dir():
-        raise InputError(f"--resume: {out} has no passes/ to continue from (use --force to "
-                         "start again there)")
-    prepare_folder(out, force=force, resume=resume,
-                   ours=(*RUN_FOLDER_MARKERS, "passes", "background"),
-                   kind="run folder")
+    out = _prepare_passes_folder(Path(out_dir), force, resume, "background")
     t0 = time.perf_counter()
     work = working_capture(capture, config.work_scale or "auto")
     inner = run.with_tracker(replace(config, work_scale=1.0, background_passes=1,
@@ -225,17 +216,8 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
         run_k = inner
         if k == REFINE_AFTER and config.refine_cameras:  # the refinement measures its masks
             run_k = inner.with_tracker(replace(inner.tracker, save_masks=True))
-        done = (pdir / "run.toml").is_file()
-        if done and resume:
-            from swarmcap.io.poses import read_poses_csv
-
-            frames, poses, _, _ = read_poses_csv(pdir / "poses.csv")
-            result = _Result([int(f) for f in frames], poses)
-        else:
-            result = track_pass(cap_k, run_k, pdir, initial_pose=pose0, progress=progress,
-                                resume=resume and (pdir / "checkpoint.npz").exists(),
-                                force=pdir.exists() and not resume,
-                                label=f"pass {k}/{config.background_passes}", live=live)
+        result = _pass(cap_k, run_k, pdir, pose0, progress, resume,
+                       f"pass {k}/{config.background_passes}", live)
         rec: dict[str, Any] = {"pass": k, "background": "temporal median" if k == 1
                                else "rebuilt from the previous pass", **plate_rec,
                                "mean_fitness": mean_fitness(pdir)}
@@ -256,9 +238,9 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
         refined = _write_refined(out, refined, refined_rig, used=final > REFINE_AFTER)
     extra: dict[str, Any] = dict(record or {})
     if body_report is not None:
-        extra["body_estimate"] = {"method": "stature re-tracked over the first frames, best "
-                                  "mean fitness (de Leva proportions)",
-                                  "height_m": float(shape.height), **body_report}
+        from swarmcap.track.body_size import body_estimate_table
+
+        extra["body_estimate"] = body_estimate_table(shape.height, body_report)
     if floor_table is not None:
         extra["floor"] = {**floor_table, "passes": "2 and later (on the rebuilt plates)"}
     extra["background"] = {"passes": history, "final_pass": final,
@@ -358,19 +340,11 @@ def track_segmented(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     from swarmcap.body import shape_from_height
     from swarmcap.cues.rebuild import PlateCapture
     from swarmcap.io.frames import resolve_range
-    from swarmcap.io.outdir import prepare_folder
     from swarmcap.io.scaled import working_capture
-    from swarmcap.track.state import RUN_FOLDER_MARKERS
     from swarmcap.track.support import with_estimated_floor
-    from swarmcap.track.tracking_pass import track_pass
 
     config = run.tracker
-    out = Path(out_dir)
-    if resume and out.is_dir() and any(out.iterdir()) and not (out / "passes").is_dir():
-        raise InputError(f"--resume: {out} has no passes/ to continue from (use --force to "
-                         "start again there)")
-    prepare_folder(out, force=force, resume=resume, ours=(*RUN_FOLDER_MARKERS, "passes"),
-                   kind="run folder")
+    out = _prepare_passes_folder(Path(out_dir), force, resume)
     t0 = time.perf_counter()
     work = working_capture(capture, config.work_scale or "auto")
     inner = run.with_tracker(replace(config, work_scale=1.0, background_passes=1,
@@ -383,51 +357,34 @@ def track_segmented(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
         extra["floor"] = floor_table
     shape = work.shape
     if config.estimate_body and work.info.height_source == "default":
-        from swarmcap.track.body_size import stature_by_tracking
+        from swarmcap.track.body_size import body_estimate_table, stature_by_tracking
 
         height, body_report = stature_by_tracking(work, inner, out / "body", progress=progress)
         shape = shape_from_height(height, work.info.mass, work.info.sex)
-        extra["body_estimate"] = {"method": "stature re-tracked over the first frames, best "
-                                  "mean fitness (de Leva proportions)",
-                                  "height_m": float(height), **body_report}
-    history: list[dict[str, Any]] = []
-    results: dict[int, TrackResult | _Result] = {}
-    work_of: dict[int, TrackCapture] = {}
-    refined: dict[str, Any] | None = None
-    refined_rig: Rig | None = None
-    for k in (1, 2):
-        if k == 2:
-            assert refined is None
-            work, refined, refined_rig = _refine_cameras(capture, work, results[1], shape, out,
-                                                         config.work_scale, after=1)
-            if not any(c["applied"] for c in refined["cameras"].values()):
-                break  # nothing moved: pass 1 is the result
-        pdir = out / "passes" / str(k)
-        run_k = inner if k == 2 else inner.with_tracker(replace(inner.tracker, save_masks=True))
-        if (pdir / "run.toml").is_file() and resume:
-            from swarmcap.io.poses import read_poses_csv
-
-            frames, poses, _, _ = read_poses_csv(pdir / "poses.csv")
-            results[k] = _Result([int(f) for f in frames], poses)
-        else:
-            results[k] = track_pass(PlateCapture(work, None, shape), run_k, pdir,
-                                    initial_pose=initial_pose, progress=progress,
-                                    resume=resume and (pdir / "checkpoint.npz").exists(),
-                                    force=pdir.exists() and not resume,
-                                    label=f"pass {k}/2", live=live)
-        work_of[k] = work
-        history.append({"pass": k, "calibration": "as given" if k == 1 else "refined",
-                        "mean_fitness": mean_fitness(pdir)})
-    final = 1
-    if len(history) == 2 and history[1]["mean_fitness"] > history[0]["mean_fitness"]:
-        final = 2
-    if refined is not None and refined_rig is not None:
-        if len(history) == 2:
-            refined = _write_refined(out, refined, refined_rig, used=final == 2, first=2)
-        else:  # no camera moved: no second pass, no file
-            (out / "calibration.toml").unlink(missing_ok=True)
-            refined = {**refined, "used_by_result": False}
-        extra["cameras_refined"] = refined
+        extra["body_estimate"] = body_estimate_table(height, body_report)
+    with_masks = inner.with_tracker(replace(inner.tracker, save_masks=True))
+    results: dict[int, TrackResult | _Result] = {
+        1: _pass(PlateCapture(work, None, shape), with_masks, out / "passes" / "1",
+                 initial_pose, progress, resume, "pass 1/2", live)}
+    work_of: dict[int, TrackCapture] = {1: work}
+    history: list[dict[str, Any]] = [{"pass": 1, "calibration": "as given",
+                                      "mean_fitness": mean_fitness(out / "passes" / "1")}]
+    work2, refined, refined_rig = _refine_cameras(capture, work, results[1], shape, out,
+                                                  config.work_scale, after=1)
+    if any(c["applied"] for c in refined["cameras"].values()):  # else pass 1 is the result
+        results[2] = _pass(PlateCapture(work2, None, shape), inner, out / "passes" / "2",
+                           initial_pose, progress, resume, "pass 2/2", live)
+        work_of[2] = work2
+        history.append({"pass": 2, "calibration": "refined",
+                        "mean_fitness": mean_fitness(out / "passes" / "2")})
+    if len(history) == 2:
+        final = 2 if history[1]["mean_fitness"] > history[0]["mean_fitness"] else 1
+        refined = _write_refined(out, refined, refined_rig, used=final == 2, first=2)
+    else:  # no camera moved: no second pass, no file
+        final = 1
+        (out / "calibration.toml").unlink(missing_ok=True)
+        refined = {**refined, "used_by_result": False}
+    extra["cameras_refined"] = refined
     bg = extra.get("background")
     extra["background"] = {**(bg if isinstance(bg, dict) else {}), "passes": history,
                            "final_pass": final,
@@ -436,6 +393,37 @@ def track_segmented(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     run = run.with_tracker(replace(run.tracker, floor_z=inner.tracker.floor_z))
     return _finish(out, run, results[final], history, final,
                    PlateCapture(work_of[final], None, shape), extra, t0, on_frame)
+
+
+def _prepare_passes_folder(out: Path, force: bool, resume: bool, *more: str) -> Path:
+    """The run folder of a run in passes, prepared (:func:`swarmcap.io.outdir.prepare_folder`;
+    ``passes/`` and ``more`` are ours); ``--resume`` needs the ``passes/`` to continue from."""
+    from swarmcap.io.outdir import prepare_folder
+    from swarmcap.track.state import RUN_FOLDER_MARKERS
+
+    if resume and out.is_dir() and any(out.iterdir()) and not (out / "passes").is_dir():
+        raise InputError(f"--resume: {out} has no passes/ to continue from (use --force to "
+                         "start again there)")
+    prepare_folder(out, force=force, resume=resume, ours=(*RUN_FOLDER_MARKERS, "passes", *more),
+                   kind="run folder")
+    return out
+
+
+def _pass(capture: TrackCapture, run: RunConfig, pdir: Path, initial_pose: np.ndarray | None,
+          progress: bool, resume: bool, label: str, live: LiveSink | None,
+          ) -> TrackResult | _Result:
+    """One pass in ``pdir``: tracked (continued from its checkpoint with ``resume``), or, when
+    resuming a pass that finished, its frames and poses read back."""
+    from swarmcap.track.tracking_pass import track_pass
+
+    if resume and (pdir / "run.toml").is_file():
+        from swarmcap.io.poses import read_poses_csv
+
+        frames, poses, _, _ = read_poses_csv(pdir / "poses.csv")
+        return _Result([int(f) for f in frames], poses)
+    return track_pass(capture, run, pdir, initial_pose=initial_pose, progress=progress,
+                      resume=resume and (pdir / "checkpoint.npz").exists(),
+                      force=pdir.exists() and not resume, label=label, live=live)
 
 
 def _refine_cameras(capture: TrackCapture, work: TrackCapture, result: TrackResult | _Result,
