@@ -435,3 +435,37 @@ def test_skin_learned_at_a_pose_in_a_later_frame(capture_dir: Path) -> None:
     for other in (default_skin_model(), shifted):
         h, m = rates(other)
         assert hit - miss > h - m + 0.1, (hit, miss, h, m)
+
+
+def test_segmenter_suggested_without_a_plate(capture_dir: Path, tmp_path: Path,
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """Footage without a clean plate and no segmenter installed: `swarmcap track` says that
+    the plates are rebuilt and how to install the segmenter; not with a plate, not when the
+    segmenter is there, not when auto_segment is off."""
+    from conftest import swarmcap_cli
+    from swarmcap.cues import segment
+    from swarmcap.track import RunConfig
+    from swarmcap.track.passes import segmenter_hint
+
+    bare_dir = _no_plates(capture_dir, tmp_path / "cap")
+    plain, bare = open_capture(capture_dir), open_capture(bare_dir)
+    installed = segment.segmenter_available()
+    monkeypatch.setattr(segment, "segmenter_available", lambda: False)
+    run = RunConfig()
+    assert segmenter_hint(plain, run) is None
+    hint = segmenter_hint(bare, run)
+    assert hint is not None and "pip install 'swarmcap[segment]'" in hint
+    assert f"({run.tracker.background_passes} passes)" in hint
+    off = replace(run, cues=replace(run.cues, fg=replace(run.cues.fg, auto_segment=False)))
+    assert segmenter_hint(bare, off) is None
+    monkeypatch.setattr(segment, "segmenter_available", lambda: True)
+    assert segmenter_hint(bare, run) is None
+    # as users run it (the segmenter is used instead where it is installed)
+    cfg = tmp_path / "quick.toml"
+    cfg.write_text("[tracker]\nestimate_body = false\nbackground_passes = 2\n"
+                   "background_tol_mm = 1e9\n")
+    p = swarmcap_cli("track", str(bare_dir), "--frames", "0:2", "--particles", "12",
+                     "--iterations", "1", "--overlay-every", "0", "--no-progress",
+                     "--config", str(cfg), "--out", str(tmp_path / "run"))
+    assert p.returncode == 0, p.stderr
+    assert ("pip install 'swarmcap[segment]'" in p.stderr) == (not installed), p.stderr

@@ -77,6 +77,24 @@ def with_segmenter(capture: TrackCapture, run: RunConfig, record: TomlTable | No
         "method": f"none: no clean plate, person segmentation ({SEGMENTER_NAME})"}}
 
 
+def segmenter_hint(capture: TrackCapture, run: RunConfig) -> str | None:
+    """A line for the user when the footage has no clean plate and the plates will be rebuilt
+    from it because the person segmenter is not installed (``auto_segment`` on, method
+    ``plate``): on such footage the segmenter's masks are the better foreground (README, "Real
+    footage").  ``None`` when it does not apply."""
+    fg = run.cues.fg
+    if fg.method != "plate" or not fg.auto_segment:
+        return None
+    from swarmcap.cues.segment import segmenter_available
+
+    if segmenter_available() or not needs_rebuilt_plates(capture, run.tracker, run.cues):
+        return None
+    return (f"no clean plate: the plates are rebuilt from the footage "
+            f"({run.tracker.background_passes} passes). The person segmenter usually gives "
+            "better masks on such footage: pip install 'swarmcap[segment]' (MediaPipe, "
+            "Python < 3.13)")
+
+
 def needs_rebuilt_plates(capture: TrackCapture, config: TrackerConfig,
                          cue_config: CueConfig | None) -> bool:
     """No camera has a clean plate, the cue method is ``plate`` and passes are allowed."""
