@@ -455,7 +455,7 @@ def test_segmenter_suggested_without_a_plate(capture_dir: Path, tmp_path: Path,
     assert segmenter_hint(plain, run) is None
     hint = segmenter_hint(bare, run)
     assert hint is not None and "pip install 'swarmcap[segment]'" in hint
-    assert f"({run.tracker.background_passes} passes)" in hint
+    assert f"(up to {run.tracker.background_passes} passes)" in hint
     off = replace(run, cues=replace(run.cues, fg=replace(run.cues.fg, auto_segment=False)))
     assert segmenter_hint(bare, off) is None
     monkeypatch.setattr(segment, "segmenter_available", lambda: True)

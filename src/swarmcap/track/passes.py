@@ -80,8 +80,8 @@ def with_segmenter(capture: TrackCapture, run: RunConfig, record: TomlTable | No
 def segmenter_hint(capture: TrackCapture, run: RunConfig) -> str | None:
     """A line for the user when the footage has no clean plate and the plates will be rebuilt
     from it because the person segmenter is not installed (``auto_segment`` on, method
-    ``plate``): on such footage the segmenter's masks are the better foreground (README, "Real
-    footage").  ``None`` when it does not apply."""
+    ``plate``): on such footage the segmenter's masks are the better foreground (README,
+    "Results": the two tables of the Pose2Sim trial).  ``None`` when it does not apply."""
     fg = run.cues.fg
     if fg.method != "plate" or not fg.auto_segment:
         return None
@@ -89,8 +89,8 @@ def segmenter_hint(capture: TrackCapture, run: RunConfig) -> str | None:
 
     if segmenter_available() or not needs_rebuilt_plates(capture, run.tracker, run.cues):
         return None
-    return (f"no clean plate: the plates are rebuilt from the footage "
-            f"({run.tracker.background_passes} passes). The person segmenter usually gives "
+    return (f"no clean plate: the plates are rebuilt from the footage (up to "
+            f"{run.tracker.background_passes} passes). The person segmenter usually gives "
             "better masks on such footage: pip install 'swarmcap[segment]' (MediaPipe, "
             "Python < 3.13)")
 
