@@ -182,11 +182,6 @@ def register(app: typer.Typer) -> None:
             plates, rep = plates_from_other_run(
                 working_capture(cap, cfg.tracker.work_scale or "auto"), background_from)
             record = {"background": {"method": "plates of another run, aligned", **rep}}
-        from swarmcap.track.passes import segmenter_hint
-
-        hint = segmenter_hint(cap, cfg) if plates is None else None
-        if hint is not None:
-            typer.echo(hint, err=True)
         view = None
         if live is not None:
             from swarmcap.report.live import LiveView

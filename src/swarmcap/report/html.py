@@ -187,13 +187,14 @@ def _tracking_section(run_dir: Path, run: dict[str, Any]) -> list[str]:
                                if isinstance(q, dict)]))
     refined = run.get("cameras_refined")
     if isinstance(refined, dict) and isinstance(refined.get("cameras"), dict):
+        if "file" not in refined:
+            where = "; no camera moved, the calibration is used as given"
+        else:
+            where = "; written to " + html.escape(str(refined["file"]))
+            if not refined.get("used_by_result", True):
+                where += "; not the run's calibration: the kept pass was tracked before it"
         out.append("<h2>Calibration refined from the silhouettes</h2><p>"
-                   + html.escape(str(refined.get("method", "")))
-                   + ("; written to " + html.escape(str(refined["file"])) if "file" in refined
-                      else "; no camera moved, the calibration is used as given")
-                   + ("" if refined.get("used_by_result", True) or "file" not in refined else
-                      "; not the run's calibration: the kept pass was tracked before it")
-                   + "</p>")
+                   + html.escape(str(refined.get("method", ""))) + where + "</p>")
         out.append(_table(["camera", "shift du, dv [px]", "frames agreeing", "IoU before",
                            "IoU after", "applied"],
                           [[html.escape(str(k)),

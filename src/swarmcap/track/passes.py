@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import shutil
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -65,25 +66,30 @@ def with_segmenter(capture: TrackCapture, run: RunConfig, record: TomlTable | No
     camera has a clean plate, the cue method is ``plate``, ``auto_segment`` is on and the person
     segmenter is installed (:mod:`swarmcap.cues.segment`: the foreground comes from it, in one
     pass); else both unchanged."""
-    fg = run.cues.fg
-    if fg.method != "plate" or not fg.auto_segment:
+    if not _auto_segment(run):
         return run, record
     from swarmcap.cues.segment import SEGMENTER_NAME, segmenter_available
 
     if not segmenter_available() or has_plate(capture):  # the cheap test first
         return run, record
-    run = replace(run, cues=replace(run.cues, fg=replace(fg, method="segment")))
+    run = replace(run, cues=replace(run.cues, fg=replace(run.cues.fg, method="segment")))
     return run, {**(record or {}), "background": {
         "method": f"none: no clean plate, person segmentation ({SEGMENTER_NAME})"}}
+
+
+def _auto_segment(run: RunConfig) -> bool:
+    """The run lets the person segmenter stand in for a missing clean plate (cue method
+    ``plate``, ``auto_segment`` on)."""
+    return run.cues.fg.method == "plate" and run.cues.fg.auto_segment
 
 
 def segmenter_hint(capture: TrackCapture, run: RunConfig) -> str | None:
     """A line for the user when the footage has no clean plate and the plates will be rebuilt
     from it because the person segmenter is not installed (``auto_segment`` on, method
     ``plate``): on such footage the segmenter's masks are the better foreground (README,
-    "Results": the two tables of the Pose2Sim trial).  ``None`` when it does not apply."""
-    fg = run.cues.fg
-    if fg.method != "plate" or not fg.auto_segment:
+    "Results": the two tables of the Pose2Sim trial).  ``None`` when it does not apply.
+    :func:`track_without_plate` warns with it (:class:`~swarmcap.cues.CueWarning`)."""
+    if not _auto_segment(run):
         return None
     from swarmcap.cues.segment import segmenter_available
 
@@ -168,7 +174,10 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     from swarmcap.io.scaled import working_capture
 
     config = run.tracker
+    if (hint := segmenter_hint(capture, run)) is not None:
+        from swarmcap.cues import CueWarning
 
+        warnings.warn(CueWarning(hint), stacklevel=2)
     out = _prepare_passes_folder(Path(out_dir), force, resume, "background")
     t0 = time.perf_counter()
     work = working_capture(capture, config.work_scale or "auto")
@@ -389,16 +398,15 @@ def track_segmented(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                                       "mean_fitness": mean_fitness(out / "passes" / "1")}]
     work2, refined, refined_rig = _refine_cameras(capture, work, results[1], shape, out,
                                                   config.work_scale, after=1)
-    if any(c["applied"] for c in refined["cameras"].values()):  # else pass 1 is the result
+    if any(c["applied"] for c in refined["cameras"].values()):
         results[2] = _pass(PlateCapture(work2, None, shape), inner, out / "passes" / "2",
                            initial_pose, progress, resume, "pass 2/2", live)
         work_of[2] = work2
         history.append({"pass": 2, "calibration": "refined",
                         "mean_fitness": mean_fitness(out / "passes" / "2")})
-    if len(history) == 2:
         final = 2 if history[1]["mean_fitness"] > history[0]["mean_fitness"] else 1
         refined = _write_refined(out, refined, refined_rig, used=final == 2, first=2)
-    else:  # no camera moved: no second pass, no file
+    else:  # no camera moved: pass 1 is the result, no second pass, no file
         final = 1
         (out / "calibration.toml").unlink(missing_ok=True)
         refined = {**refined, "used_by_result": False}
