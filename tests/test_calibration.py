@@ -22,6 +22,7 @@ from swarmcap.io.calibration import (
     CalibrationWarning,
     check_image_size,
     detect_format,
+    distortion_problem,
     load_rig,
     read_toml,
     write_toml,
@@ -73,8 +74,11 @@ def random_rig(rng: np.random.Generator, n: int = 3) -> Rig:
         f = rng.uniform(500, 2000)
         K = np.array([[f, 0, rng.uniform(300, 700)], [0, f * rng.uniform(0.99, 1.01),
                                                         rng.uniform(200, 500)], [0, 0, 1]])
-        cams.append(Camera(f"cam{i}", (int(rng.integers(640, 2000)), int(rng.integers(480, 2000))),
-                           K, rng.normal(0, 0.05, 5), R, -R @ C))
+        cam = Camera(f"cam{i}", (int(rng.integers(640, 2000)), int(rng.integers(480, 2000))),
+                     K, rng.normal(0, 0.05, 5), R, -R @ C)
+        while distortion_problem(cam) is not None:  # a lens that is plausible over the image
+            cam = Camera(cam.name, cam.size, cam.K, cam.dist * 0.5, cam.R, cam.t)
+        cams.append(cam)
     return Rig(tuple(cams))
 
 

@@ -24,7 +24,7 @@ from typing import Any
 import typer
 
 from swarmcap import __version__, tune_openmp
-from swarmcap.errors import InputError, Interrupted
+from swarmcap.errors import InputError, Interrupted, warning_line
 
 app = typer.Typer(
     name="swarmcap",
@@ -112,12 +112,6 @@ def escape_help(typer_app: typer.Typer) -> None:
 _register()
 
 
-def _one_line_warning(message: Warning | str, category: type[Warning], filename: str,
-                      lineno: int, line: str | None = None) -> str:
-    text = " ".join(str(message).split("\n"))
-    return f"warning: {text}\n"
-
-
 class _OncePerText:
     """``warnings.showwarning`` that prints each distinct message once per command.
 
@@ -179,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     import warnings
 
     tune_openmp()  # the process's one OpenMP setting, before any parallel work
-    warnings.formatwarning = _one_line_warning  # users see the message, not our source lines
+    warnings.formatwarning = warning_line  # users see the message, not our source lines
     old_show = warnings.showwarning
     warnings.showwarning = _OncePerText(old_show)
     _quiet_libraries()

@@ -24,7 +24,123 @@ from swarmcap.errors import InputError
 
 _T = TypeVar("_T")
 
-__all__ = ["DictMixin", "config_from_dict", "config_to_dict", "unknown_keys_message"]
+__all__ = ["NONNEG", "POSITIVE", "UNIT", "DictMixin", "Range", "RangeError", "check_fields",
+           "check_range", "config_from_dict", "config_to_dict", "unknown_keys_message"]
+
+
+def _num(x: float) -> str:
+    return str(x) if isinstance(x, int) else f"{x:g}"
+
+
+@dataclasses.dataclass(frozen=True)
+class Range:
+    """An allowed interval of a setting (``None``: unbounded on that side).
+
+    Attributes
+    ----------
+    lo, hi : float, optional
+        The bounds.
+    lo_open, hi_open : bool
+        The bound itself is excluded.
+    """
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def __contains__(self, value: object) -> bool:
+        if isinstance(value, bool) or not isinstance(value, int | float | np.integer
+                                                     | np.floating):
+            return False
+        v = float(value)
+        if not np.isfinite(v):
+            return False
+        if self.lo is not None and (v <= self.lo if self.lo_open else v < self.lo):
+            return False
+        return not (self.hi is not None and (v >= self.hi if self.hi_open else v > self.hi))
+
+    def text(self) -> str:
+        """``"1..10"`` (whole-number bounds), ``"in (0, 1]"``, ``">= 0"``, ``"< 1"`` or
+        ``"finite"``."""
+        lo, hi = self.lo, self.hi
+        if lo is not None and hi is not None:
+            if not (self.lo_open or self.hi_open) and isinstance(lo, int) and isinstance(hi, int):
+                return f"{lo}..{hi}"
+            return (f"in {'(' if self.lo_open else '['}{_num(lo)}, "
+                    f"{_num(hi)}{')' if self.hi_open else ']'}")
+        if lo is not None:
+            return f"{'>' if self.lo_open else '>='} {_num(lo)}"
+        if hi is not None:
+            return f"{'<' if self.hi_open else '<='} {_num(hi)}"
+        return "finite"
+
+
+NONNEG = Range(0.0)
+"""``>= 0``."""
+POSITIVE = Range(0.0, lo_open=True)
+"""``> 0``."""
+UNIT = Range(0.0, 1.0)
+"""``[0, 1]`` (a share or a probability)."""
+
+RangeLike = Range | tuple[float | None, float | None]
+"""A :class:`Range`, or ``(lo, hi)`` for the closed interval."""
+
+
+class RangeError(InputError):
+    """A setting outside its allowed range.
+
+    Its message names ``option`` (the command-line option that sets it) or else ``key``;
+    :func:`config_from_dict` re-words it with the file, the table and the key.
+
+    Attributes
+    ----------
+    key : str
+        The setting's name (the TOML key).
+    value : object
+        The refused value.
+    allowed : str
+        The allowed range, in words (:meth:`Range.text`).
+    option : str, optional
+        The command-line option of the same setting.
+    """
+
+    def __init__(self, key: str, value: object, allowed: str, option: str | None = None):
+        self.key, self.value, self.allowed, self.option = key, value, allowed, option
+        super().__init__(f"{option or key} must be {allowed}, got {value!r}")
+
+    def in_file(self, where: str) -> str:
+        """The message for a settings file: ``"<where> key = value: must be …"``."""
+        also = f" (as {self.option})" if self.option else ""
+        return f"{where} {self.key} = {self.value!r}: must be {self.allowed}{also}"
+
+
+def check_range(key: str, value: object, allowed: RangeLike, option: str | None = None,
+                integer: bool = False) -> None:
+    """Raise :class:`RangeError` unless ``value`` is a finite number in ``allowed``.
+
+    Parameters
+    ----------
+    key : str
+        The setting's name (the TOML key).
+    value : object
+        The value to check (a bool is not a number).
+    allowed : Range or (lo, hi)
+        The allowed interval; a tuple is closed.
+    option : str, optional
+        The command-line option that sets it (named in the message).
+    integer : bool
+        The value must also be a whole number.
+    """
+    r = allowed if isinstance(allowed, Range) else Range(*allowed)
+    if value not in r or (integer and not isinstance(value, int | np.integer)):
+        raise RangeError(key, value, ("a whole number " if integer else "") + r.text(), option)
+
+
+def check_fields(obj: object, rules: Mapping[str, RangeLike]) -> None:
+    """:func:`check_range` on each named attribute of ``obj`` (the key names the attribute)."""
+    for key, allowed in rules.items():
+        check_range(key, getattr(obj, key), allowed)
 
 
 def _plain(v: Any) -> Any:
@@ -87,10 +203,18 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
         if isinstance(value, tp):
             return value
         if isinstance(value, Mapping):
-            return config_from_dict(tp, value, where=where)
+            return config_from_dict(tp, value, where=_table_where(where))
     else:  # pragma: no cover - an annotation this helper does not know
         return value
     raise InputError(f"{where}: expected {_type_name(tp)}, got {value!r}")
+
+
+def _table_where(where: str) -> str:
+    """``"f.toml: [cues] fg"`` → ``"f.toml: [cues.fg]"`` (a nested table's name)."""
+    head, _, key = where.rpartition(" ")
+    if head.endswith("]"):
+        return f"{head[:-1]}.{key}]"
+    return f"{head} [{key}]" if head else f"[{key}]"
 
 
 def unknown_keys_message(where: str, unknown: list[str], known: list[str]) -> str:
@@ -141,9 +265,9 @@ def config_from_dict(cls: type[_T], d: Mapping[str, Any] | None, where: str = ""
     kw = {k: _coerce(v, hints[k], f"{where} {k}") for k, v in d.items()}
     try:
         return cls(**kw)
+    except RangeError as e:
+        raise InputError(e.in_file(where)) from e
     except (TypeError, ValueError) as e:
-        if isinstance(e, InputError):
-            raise
         raise InputError(f"{where}: {e}") from e
 
 

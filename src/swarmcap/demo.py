@@ -29,22 +29,34 @@ def run_demo(out: Path, *, frames: int = 48, particles: int | None = None,
         ``evaluation`` (see :func:`swarmcap.evaluate.run_eval.evaluate_run`) and ``timing``
         [s].
     """
-    from swarmcap.evaluate.run_eval import evaluate_run
-    from swarmcap.io.capture import open_capture
-    from swarmcap.io.outdir import prepare_folder, staged_folder
-    from swarmcap.report.html import write_run_report
-    from swarmcap.synth.capture_writer import write_capture
-    from swarmcap.synth.motion import build_motion
-    from swarmcap.synth.render import RenderSettings
-    from swarmcap.synth.rigs import paper_rig, parse_size
-    from swarmcap.track import TrackerConfig, track
+    from swarmcap.io.outdir import prepare_folder, writing
+    from swarmcap.synth.rigs import check_render_size, paper_rig, parse_size
+    from swarmcap.track import TrackerConfig
 
     if not 2 <= frames <= 10_000:
         raise InputError(f"--frames must be 2..10000, got {frames}")
     wh = parse_size(size)
+    check_render_size(paper_rig(wh), "--size")
     cfg = TrackerConfig(method="glpso", seed=seed, overlay_every=max(1, frames // 6))
     cfg = cfg.with_options(particles=particles, iterations=iterations)
-    out = prepare_folder(out, force=force, ours=("capture", "run"), kind="demo folder")
+    with writing(out):
+        return _demo(prepare_folder(out, force=force, kind="demo folder"), frames, cfg, wh,
+                     seed, progress)
+
+
+def _demo(out: Path, frames: int, cfg: Any, wh: tuple[int, int], seed: int,
+          progress: bool) -> dict[str, Any]:
+    """The demo's work in its prepared (and held) folder ``out``."""
+    from swarmcap.evaluate.run_eval import evaluate_run
+    from swarmcap.io.capture import open_capture
+    from swarmcap.io.outdir import staged_folder
+    from swarmcap.report.html import write_run_report
+    from swarmcap.synth.capture_writer import write_capture
+    from swarmcap.synth.motion import build_motion
+    from swarmcap.synth.render import RenderSettings
+    from swarmcap.synth.rigs import paper_rig
+    from swarmcap.track import track
+
     cap_dir, run_dir = out / "capture", out / "run"
     timing: dict[str, float] = {}
     t0 = time.perf_counter()

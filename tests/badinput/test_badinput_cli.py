@@ -62,6 +62,7 @@ class Case:
     rc: int = 2
     out: Callable[[Ctx], Path] = field(default=lambda c: c.out)
     usage: bool = False  # typer's usage message instead of our one-line "error:"
+    timeout: float = 120  # seconds: a case that would hang (a pipe nobody writes) fails
 
 
 def _nonempty(c: Ctx) -> Path:
@@ -294,7 +295,7 @@ CASES: list[Case] = [
     Case("track-config-sigma-5", lambda c: _track(c, "--config", _cfg(
         c, "[tracker]\nsigma = 5\n")), ("tracker.toml", "sigma")),
     Case("track-config-checkpoint-neg", lambda c: _track(c, "--config", _cfg(
-        c, "[tracker]\ncheckpoint_every = -3\n")), ("checkpoint-every",)),
+        c, "[tracker]\ncheckpoint_every = -3\n")), ("tracker.toml", "checkpoint_every", "-3")),
     Case("track-config-unknown", lambda c: _track(c, "--config", _cfg(
         c, "[tracker]\npartcles = 100\n")), ("tracker.toml", "partcles", "particles")),
     Case("track-config-nested-unknown", lambda c: _track(c, "--config", _cfg(
@@ -521,12 +522,17 @@ def test_at_least_60_cases() -> None:
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
 def test_bad_input(case: Case, tmp_path: Path, tiny_capture: Path, tiny_run: Path) -> None:
-    ctx = Ctx(tmp_path, tiny_capture, tiny_run)
+    check_case(case, Ctx(tmp_path, tiny_capture, tiny_run))
+
+
+def check_case(case: Case, ctx: Ctx) -> None:
+    """Run ``case`` in ``ctx`` and check what the user sees (the module docstring)."""
+    tiny_capture, tiny_run, tmp_path = ctx.cap, ctx.run, ctx.tmp
     out = case.out(ctx)
     args = case.args(ctx)
     before = snapshot(out)
     shared_before = (snapshot(tiny_capture), snapshot(tiny_run))
-    res = run_cli(args, cwd=tmp_path)
+    res = run_cli(args, cwd=tmp_path, timeout=case.timeout)
     where = f"swarmcap {' '.join(args)}\n--- stdout\n{res.out}\n--- stderr\n{res.err}"
     assert "Traceback" not in res.text, where
     assert res.rc == case.rc, where

@@ -21,10 +21,11 @@ on where it ran.
 from __future__ import annotations
 
 import json
-import shutil
+import logging
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Generic, TypeVar
 
 from swarmcap.errors import InputError
 
@@ -42,9 +43,13 @@ def finished(done: Path) -> dict[str, Any] | None:
 
 
 def fresh_folder(folder: Path) -> None:
-    """Remove what a task whose worker died left in ``folder`` (a retried task starts afresh)."""
+    """Remove what a task whose worker died left in ``folder`` (a retried task starts afresh):
+    only what swarmcap wrote there (:func:`swarmcap.io.outdir.clear_ours`; a folder holding
+    anything else is refused, naming it)."""
+    from swarmcap.io.outdir import clear_ours
+
     if folder.exists():
-        shutil.rmtree(folder)
+        clear_ours(folder, what="output", kind="run folder")
 
 
 def write_result(done: Path, doc: dict[str, Any]) -> None:
@@ -56,7 +61,8 @@ def write_result(done: Path, doc: dict[str, Any]) -> None:
 
 
 def check_scheduler(scheduler: str) -> str:
-    """Validate a ``--scheduler`` value (before any work); returns it stripped."""
+    """Validate a ``--scheduler`` value (before any work: an address must accept a
+    connection, :func:`_check_reachable`); returns it stripped."""
     s = scheduler.strip()
     if s.startswith("dask-local"):
         _, _, n = s.partition(":")
@@ -65,6 +71,8 @@ def check_scheduler(scheduler: str) -> str:
                              "worker processes, e.g. dask-local:2")
     elif not s:
         raise InputError("--scheduler: expected local, dask-local:N or a scheduler address")
+    elif s != "local":
+        _check_reachable(s)
     return s
 
 
@@ -106,22 +114,83 @@ def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], scheduler: Any = "local"
     if s.startswith("dask-local"):
         n = int(s.partition(":")[2])
         with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                          dashboard_address=None) as cluster, Client(cluster) as client:
+                          dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+                Client(cluster) as client:
             return _on_client(client, fn, tasks, on_result, retries)
     try:
         client = Client(s, timeout=30)
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputError(f"--scheduler {s}: cannot reach a Dask scheduler there ({exc})") \
             from None
+    except MemoryError:  # what answered sent a frame length no Dask scheduler would
+        raise InputError(f"--scheduler {s}: what listens there is not a Dask scheduler") \
+            from None
     with client:
         return _on_client(client, fn, tasks, on_result, retries)
+
+
+def quiet_dask() -> None:
+    """Keep Dask's own log lines (its loggers' warnings: a restarted worker, a large graph)
+    off the terminal."""
+    for name in ("distributed", "dask"):
+        logging.getLogger(name).setLevel(logging.ERROR)
+
+
+@dataclass(frozen=True)
+class _OnWorker(Generic[T, R]):
+    """``fn`` run on a Dask worker with :func:`quiet_dask` in force and Python warnings in
+    swarmcap's one-line ``warning:`` form (a worker's stderr is the terminal's too); picklable.
+    """
+
+    fn: Callable[[T], R]
+
+    def __call__(self, task: T) -> R:
+        import warnings
+
+        from swarmcap.errors import warning_line
+
+        quiet_dask()
+        warnings.formatwarning = warning_line
+        return self.fn(task)
+
+
+CONNECT_PROBE_S = 3.0
+"""How long a scheduler address may take to accept a TCP connection before it is refused."""
+
+
+def _check_reachable(address: str) -> None:
+    """Refuse a ``tcp://`` or ``tls://`` address that accepts no connection within
+    :data:`CONNECT_PROBE_S` (at once when it is refused) instead of after Dask's 30 s connect
+    timeout; other protocols are left to Dask."""
+    import socket
+    from urllib.parse import urlsplit
+
+    url = urlsplit(address if "://" in address else f"tcp://{address}")
+    if url.scheme not in ("tcp", "tls"):
+        return
+    try:
+        host, port = url.hostname, url.port or 8786
+    except ValueError:
+        host = port = None
+    if not host or port is None:
+        raise InputError(f"--scheduler {address}: expected local, dask-local:N or a scheduler "
+                         "address such as tcp://host:8786")
+    try:
+        with socket.create_connection((host, port), timeout=CONNECT_PROBE_S):
+            pass
+    except OSError as exc:
+        why = exc.strerror or str(exc) or type(exc).__name__
+        raise InputError(f"--scheduler {address}: cannot reach a Dask scheduler there "
+                         f"({why}); start one (dask scheduler) or use --scheduler local or "
+                         "dask-local:N") from None
 
 
 def _on_client(client: Any, fn: Callable[[T], R], tasks: Sequence[T],
                on_result: Callable[[R], None] | None, retries: int) -> list[R]:
     from distributed import as_completed
 
-    futures = [client.submit(fn, t, retries=retries, pure=False) for t in tasks]
+    quiet_dask()
+    futures = [client.submit(_OnWorker(fn), t, retries=retries, pure=False) for t in tasks]
     index = {f.key: i for i, f in enumerate(futures)}
     out: list[Any] = [None] * len(futures)
     try:

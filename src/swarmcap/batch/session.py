@@ -28,7 +28,8 @@ from swarmcap.errors import InputError
 if TYPE_CHECKING:
     from swarmcap.track import RunConfig
 
-__all__ = ["BatchTask", "find_trials", "run_batch", "run_trial", "write_summary"]
+__all__ = ["BatchTask", "check_rerun", "find_trials", "run_batch", "run_trial",
+           "task_settings", "write_summary"]
 
 DONE = "batch.json"
 
@@ -41,27 +42,48 @@ class BatchTask:
     name: str
     out: str  # the run folder OUT/<trial>
     config: RunConfig
+    calibration: str | None = None  # --calibration: the file every trial uses
 
 
-def find_trials(session: Path) -> list[Path]:
-    """The subfolders of ``session`` that are captures or trials, sorted by name."""
-    from swarmcap.io.layouts import find_layout
+def find_trials(session: Path, calibration: Path | None = None) -> list[Path]:
+    """The trials of ``session``, sorted by name: its subfolders with footage that
+    :func:`swarmcap.io.layouts.find_layout` reads as ``swarmcap track`` opens them (a swarmcap
+    capture, a Pose2Sim trial, a FreeMoCap recording, an anipose trial with ``videos-raw/``),
+    or the session itself when it is one trial (Pose2Sim's single-trial demo).
+
+    A subfolder without footage (``calibration/``, even holding a ``calibration.toml``) is
+    not a trial; one with footage that cannot be read gives a warning naming it.
+
+    Raises
+    ------
+    InputError
+        No trial, naming what was expected and why the folders with footage were refused.
+    """
+    from swarmcap.io.layouts import LayoutWarning, find_layout, footage_in
 
     if not session.is_dir():
         raise InputError(f"{session}: session folder not found")
-    trials = []
+    trials, refused = [], []
     for d in sorted(p for p in session.iterdir() if p.is_dir()):
+        if not footage_in(d):
+            continue
         try:
             with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                find_layout(d)
-        except InputError:
+                warnings.simplefilter("ignore")  # said again when the trial is opened
+                find_layout(d, calibration)
+        except InputError as exc:
+            refused.append(str(exc))
+            warnings.warn(f"{d}: not tracked ({exc})", LayoutWarning, stacklevel=2)
             continue
         trials.append(d)
+    if not trials and not refused and footage_in(session):
+        find_layout(session, calibration)  # the session is one trial (or says why not)
+        return [session]
     if not trials:
+        why = f" ({refused[0]})" if refused else ""
         raise InputError(f"{session}: no trial or capture folder in it (expected subfolders "
-                         "with videos/ or images/ and a calibration, as Pose2Sim sessions or "
-                         "swarmcap captures have)")
+                         "with videos/, videos-raw/ or images/ and a calibration, as Pose2Sim "
+                         f"and anipose sessions or swarmcap captures have){why}")
     return trials
 
 
@@ -72,10 +94,11 @@ def run_trial(task: BatchTask) -> dict[str, Any]:
     if (earlier := finished(done)) is not None:
         return earlier
     from swarmcap.io.capture import open_capture
+    from swarmcap.io.outdir import adding_to
     from swarmcap.track import track
 
     cfg = task.config
-    cap = open_capture(task.trial)
+    cap = open_capture(task.trial, task.calibration)
     fresh_folder(out)
     t0 = time.perf_counter()
     res = track(cap, cfg, out, progress=False, force=True)
@@ -86,31 +109,83 @@ def run_trial(task: BatchTask) -> dict[str, Any]:
                            "mean_fitness": float(np.nanmean(fit)) if fit.size else None,
                            "lost_frames": int(lost), "wall_s": wall,
                            "s_per_frame": res.timing["s_per_frame"],
-                           "mean_error_mm": None, "sigma_mm": None}
-    if cap.truth_markers() is not None:
-        from swarmcap.evaluate.run_eval import evaluate_run
+                           "mean_error_mm": None, "sigma_mm": None,
+                           "settings": task_settings(task)}
+    with adding_to(out):
+        if cap.truth_markers() is not None:
+            from swarmcap.evaluate.run_eval import evaluate_run
 
-        ev = evaluate_run(out, plots=False)
-        doc["mean_error_mm"], doc["sigma_mm"] = ev["mean_error_mm"], ev["sigma_mm"]
-    write_result(done, doc)
+            ev = evaluate_run(out, plots=False)
+            doc["mean_error_mm"], doc["sigma_mm"] = ev["mean_error_mm"], ev["sigma_mm"]
+        write_result(done, doc)
     return doc
+
+
+def task_settings(task: BatchTask) -> str:
+    """What a trial's result depends on (:func:`swarmcap.track.state.fingerprint`: the trial
+    and every setting the poses depend on, and the last frame), recorded in its
+    ``batch.json``."""
+    import json
+
+    from swarmcap.track.state import fingerprint
+
+    doc = json.loads(fingerprint(task.trial, task.config))
+    doc["tracker"]["stop"] = task.config.tracker.stop
+    return json.dumps(doc, sort_keys=True, default=str)
+
+
+def check_rerun(tasks: list[BatchTask]) -> None:
+    """Refuse a rerun into an output whose finished trials were tracked with other settings
+    (their results would be tabulated as this run's).
+
+    Raises
+    ------
+    InputError
+        Naming the trial's folder and up to four settings that differ.
+    """
+    from swarmcap.track.state import fingerprint_differences
+
+    for t in tasks:
+        done = Path(t.out) / DONE
+        try:
+            earlier = finished(done)
+        except (OSError, ValueError) as exc:
+            raise InputError(f"{done}: not a readable result ({exc}); remove that trial's "
+                             "folder to track it again") from None
+        if earlier is None:
+            continue
+        old = earlier.get("settings")
+        new = task_settings(t)
+        if old != new:
+            diffs = (fingerprint_differences(str(old), new) if isinstance(old, str)
+                     else ["(its settings were not recorded)"])
+            raise InputError(f"--out {Path(t.out).parent}: trial {t.name} there was tracked "
+                             "with other settings (" + "; ".join(diffs[:4])
+                             + (" …" if len(diffs) > 4 else "") + "); use another --out "
+                             "(finished trials are reused, never mixed with other settings)")
 
 
 def run_batch(session: Path, out: Path, config: RunConfig, scheduler: Any = "local", *,
               on_result: Callable[[dict[str, Any]], None] | None = None,
-              ) -> list[dict[str, Any]]:
+              calibration: Path | None = None) -> list[dict[str, Any]]:
     """Track every trial of ``session`` with ``config`` (a RunConfig) into ``out/<trial>/``;
     finished trials are skipped; writes ``out/summary.{csv,md}``; returns the trials' rows
-    (``on_result(row)`` is called for each trial run now, as it finishes)."""
+    (``on_result(row)`` is called for each trial run now, as it finishes); ``calibration``
+    (``--calibration``) is the file every trial uses, as ``swarmcap track --calibration``."""
     from swarmcap.batch.schedule import run_tasks
+    from swarmcap.io.outdir import check_apart, writing
 
-    trials = find_trials(session)
-    tasks = [BatchTask(str(t.resolve()), t.name, str((out / t.name).resolve()), config)
+    check_apart(out, [session])
+    trials = find_trials(session, calibration)
+    calib = None if calibration is None else str(Path(calibration).resolve())
+    tasks = [BatchTask(str(t.resolve()), t.name, str((out / t.name).resolve()), config, calib)
              for t in trials]
-    todo = [t for t in tasks if not (Path(t.out) / DONE).is_file()]
-    run_tasks(run_trial, todo, scheduler, on_result=on_result)
-    rows = [run_trial(t) for t in tasks]
-    write_summary(rows, out)
+    check_rerun(tasks)
+    with writing(out):
+        todo = [t for t in tasks if not (Path(t.out) / DONE).is_file()]
+        run_tasks(run_trial, todo, scheduler, on_result=on_result)
+        rows = [run_trial(t) for t in tasks]
+        write_summary(rows, out)
     return rows
 
 

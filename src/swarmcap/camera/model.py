@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from swarmcap.camera.projection import distort_and_project
 from swarmcap.errors import InputError
+from swarmcap.paths import name_problem
 from swarmcap.rotations import axis_rotation, matrix_to_rodrigues
 from swarmcap.rotations import rodrigues_to_matrix as rodrigues_to_matrix  # re-exported
 
@@ -86,6 +87,10 @@ class Camera:
 
     def __post_init__(self) -> None:
         where = f"camera {self.name!r}"
+        if (problem := name_problem(self.name)) is not None:
+            raise CalibrationError(f"{where}: {problem}; camera names become file names "
+                                   "(videos/NAME.mp4, overlays/NAME.mp4), so such a name would "
+                                   "write outside the output (rename the camera)")
         try:
             fw, fh = (float(v) for v in self.size)
             w, h = int(fw), int(fh)

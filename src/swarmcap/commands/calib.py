@@ -106,8 +106,33 @@ def plot_rig_top(rig: Rig, out: Path, title: str = "") -> None:
     ax.set_ylabel("world Y [m]")
     ax.set_title(title or f"{len(rig)} cameras, top view (Z up)", fontsize=10)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", bbox_inches="tight")
+    fig.savefig(buf, format="png", bbox_inches="tight", metadata={"Software": PNG_SOFTWARE})
     atomic_write_bytes(out, buf.getvalue())
+
+
+PNG_SOFTWARE = "swarmcap calib show"
+"""The PNG ``Software`` text of the rig plot: an existing file with it may be replaced."""
+
+
+def is_rig_plot(path: Path) -> bool:
+    """Whether ``path`` is a rig plot an earlier ``calib show`` wrote (a PNG whose text chunks,
+    before the image data, name :data:`PNG_SOFTWARE`)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(64 * 1024)
+    except OSError:
+        return False
+    end = head.find(b"IDAT")
+    return head.startswith(b"\x89PNG\r\n\x1a\n") and PNG_SOFTWARE.encode() in head[:end]
+
+
+def _inputs(path: Path) -> list[Path]:
+    """The files a calibration is read from (a folder's files, an EasyMocap pair)."""
+    if path.is_dir():
+        return [p for p in path.rglob("*") if p.is_file()]
+    if path.name.lower() in ("intri.yml", "extri.yml", "intri.yaml", "extri.yaml"):
+        return [path.with_name("intri.yml"), path.with_name("extri.yml")]
+    return [path]
 
 
 @app.command("show")
@@ -121,17 +146,20 @@ def show(
     size: str | None = _SIZE_OPT,
     qca_distortion: str = _QCA_OPT,
     units: str = _UNITS_OPT,
+    force: bool = typer.Option(False, help="Replace an existing --png file that is not an "
+                               "earlier rig plot (never the calibration itself)."),
 ) -> None:
     """Print a table of the rig's cameras and write a top-view PNG of the rig."""
     from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
-    from swarmcap.io.outdir import check_writable
+    from swarmcap.io.outdir import check_new_file
 
     out = None if no_png else (png if png is not None else default_png_path(path))
     if out is not None:
-        check_writable(out, folder=False, what="--png")
+        check_new_file(out, what="--png", force=force, inputs=_inputs(path),
+                       ours=is_rig_plot(out))
     rig = _load(path, size, qca_distortion, units)
     centroid = rig.centers.mean(axis=0)
     table = Table(title=escape(f"{path} — {len(rig)} cameras (world Z up, m)"))
@@ -170,20 +198,25 @@ def convert(
     size: str | None = _SIZE_OPT,
     qca_distortion: str = _QCA_OPT,
     units: str = _UNITS_OPT,
+    force: bool = typer.Option(False, help="Replace an existing output file (never the "
+                               "input)."),
 ) -> None:
     """Convert a calibration to Pose2Sim Calib.toml or EasyMocap intri/extri.yml (metres)."""
     from swarmcap.io.calib_formats import write_easymocap
     from swarmcap.io.calibration import write_toml
-    from swarmcap.io.outdir import check_writable
+    from swarmcap.io.outdir import check_new_file, check_writable
 
     kind = _output_kind(dst)
     check_writable(dst, folder=kind == "easymocap-dir", what="output")
+    folder = dst.parent if kind == "easymocap-file" else dst
+    targets = [dst] if kind == "toml" else [folder / "intri.yml", folder / "extri.yml"]
+    for t in targets:
+        check_new_file(t, what="output", force=force, inputs=_inputs(src))
     rig = _load(src, size, qca_distortion, units)
     written: Any
     if kind == "toml":
         write_toml(rig, dst)
         written = dst
     else:
-        folder = dst.parent if kind == "easymocap-file" else dst
         written = " and ".join(str(p) for p in write_easymocap(rig, folder))
     typer.echo(f"wrote {written} ({len(rig)} cameras)")

@@ -80,11 +80,12 @@ def cues_command(
 
     from swarmcap.cues import METHODS, CueConfig, CueExtractor, CueWarning
     from swarmcap.io.capture import open_capture
-    from swarmcap.io.outdir import check_writable, staged_folder
+    from swarmcap.io.outdir import check_apart, check_writable, staged_folder
 
     if method not in METHODS:
         raise InputError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
     out = Path(out) if out is not None else Path(capture) / "cues"
+    check_apart(out, [capture, calibration, poses])
     check_writable(out, folder=True, what="--out")
     cap = open_capture(capture, calibration)
     cfg = CueConfig()
@@ -99,7 +100,7 @@ def cues_command(
     elif cap.initial_pose is not None:
         prior_poses = {0: np.asarray(cap.initial_pose, np.float64)}
     n_warn = 0
-    with staged_folder(out, force=force, ours=("timing.json",), kind="cue folder") as stage, \
+    with staged_folder(out, force=force, kind="cue folder") as stage, \
             warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CueWarning)
         ext = CueExtractor.from_capture(cap, cfg)

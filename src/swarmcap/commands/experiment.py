@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from swarmcap.errors import InputError
+from swarmcap.errors import InputError, Interrupted
 from swarmcap.io.frames import parse_range
 
 SCHEDULER_HELP = ("local (in this process, one run after another), dask-local:N (a Dask "
@@ -64,7 +64,7 @@ def paper(
     fig5.png).  Finished runs are not recomputed: rerun the same command to resume."""
     from swarmcap.batch.schedule import check_scheduler
     from swarmcap.evaluate.experiment import grid, run_experiment
-    from swarmcap.io.outdir import check_writable
+    from swarmcap.io.outdir import check_apart, check_writable
 
     for c in captures:
         if not c.is_dir():
@@ -72,6 +72,7 @@ def paper(
     if any(t < 1 for t in threads):
         raise InputError(f"--threads: expected counts >= 1, got {threads}")
     scheduler = check_scheduler(scheduler)
+    check_apart(out, captures)
     check_writable(out, folder=True, what="--out")
     specs = grid(captures, out, seeds=seeds, particles=particles, iterations=iterations,
                  methods=methods, frames=parse_range(frames), threads=threads)
@@ -103,6 +104,9 @@ def register(root: typer.Typer) -> None:
         scheduler: str = typer.Option("local", "--scheduler", help=SCHEDULER_HELP),
         config: Path | None = typer.Option(None, help="TOML with [tracker], [cues] and "
                                            "[fitness] tables (e.g. a run's run.toml)."),
+        calibration: Path | None = typer.Option(None, help="Calibration file every trial "
+                                                "uses (when the session has several, as "
+                                                "swarmcap track --calibration)."),
         method: str | None = typer.Option(None, help="glpso (default), pso or apf."),
         particles: int | None = typer.Option(None, help="Particles (default 300)."),
         iterations: int | None = typer.Option(None, help="Iterations per stage (default 20)."),
@@ -116,10 +120,11 @@ def register(root: typer.Typer) -> None:
         skipped: rerun to resume); writes OUT/<trial>/ and OUT/summary.csv, summary.md."""
         from swarmcap.batch.schedule import check_scheduler
         from swarmcap.batch.session import run_batch
-        from swarmcap.io.outdir import check_writable
+        from swarmcap.io.outdir import check_apart, check_writable
         from swarmcap.track import RunConfig
 
         sched = check_scheduler(scheduler)
+        check_apart(out, [session])
         check_writable(out, folder=True, what="--out")
         base = RunConfig.from_file(config) if config is not None else RunConfig()
         start, stop = parse_range(frames)
@@ -131,5 +136,10 @@ def register(root: typer.Typer) -> None:
             typer.echo(f"{r['trial']}: {r['frames']} frames, {r['lost_frames']} lost, "
                        f"{r['wall_s']:.1f} s", err=True)
 
-        run_batch(session, out, cfg, sched, on_result=said)
+        try:
+            run_batch(session, out, cfg, sched, on_result=said, calibration=calibration)
+        except Interrupted as exc:
+            raise exc.instead(f"batch has no --resume: the trials finished so far are kept in "
+                              f"{out}; run the same command again to track the others (the "
+                              "interrupted trial starts afresh)") from None
         typer.echo(f"wrote {out / 'summary.csv'} and {out / 'summary.md'}")

@@ -35,12 +35,13 @@ def register(app: typer.Typer) -> None:
         from swarmcap.io.bvh import read_bvh, retarget_bvh
         from swarmcap.io.frames import check_range
         from swarmcap.io.markers import read_markers
-        from swarmcap.io.outdir import check_writable, staged_folder
+        from swarmcap.io.outdir import check_apart, check_writable, staged_folder
 
         if up_axis is not None and up_axis.lower() not in ("x", "y", "z"):
             raise InputError(f"--up-axis must be x, y or z, got {up_axis!r}")
         if height is not None:
             check_range("--height", height, 0.5, 2.5)
+        check_apart(out, [markers, static])
         check_writable(out, folder=True, what="--out")
         is_bvh = markers.suffix.lower() == ".bvh"
         if is_bvh and static is not None:
@@ -51,8 +52,7 @@ def register(app: typer.Typer) -> None:
         data = None if is_bvh else read_markers(markers, up_axis=c3d_up)
         st = read_markers(static) if static is not None else None
         console = Console(stderr=True)
-        with staged_folder(out, force=force, ours=("ik.json", "poses.csv"),
-                           kind="IK folder") as folder:
+        with staged_folder(out, force=force, kind="IK folder") as folder:
             with Progress(TextColumn("{task.description}"), BarColumn(),
                           TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
                           console=console, transient=False) as bar:

@@ -49,9 +49,9 @@ def synth(
     turn: float = typer.Option(0.0, "--turn", help="Gait total heading change [deg]."),
     backgrounds: str = typer.Option("none", "--backgrounds", help="Folder of background photos "
                                     "to composite, or 'none' for the procedural room."),
-    occluders: int = typer.Option(0, "--occluders", min=0, help="Static boxes (clutter) placed "
-                                  "around the capture area that can hide the body; they are in "
-                                  "the clean plates too."),
+    occluders: int = typer.Option(0, "--occluders", min=0, help="Static boxes (clutter), at "
+                                  "most 50, placed around the capture area that can hide the "
+                                  "body; they are in the clean plates too."),
     force: bool = typer.Option(False, "--force", help="Replace an existing capture in --out "
                                "(the old one is kept until the new one is complete)."),
     threads: int = typer.Option(2, "--threads", min=1, max=256, help="PNG writer threads."),
@@ -66,12 +66,12 @@ def synth(
     import numpy as np
     from rich.console import Console
 
-    from swarmcap.io.outdir import check_writable, staged_folder
-    from swarmcap.synth.background import list_photos, readable_photos
+    from swarmcap.io.outdir import check_apart, check_writable, staged_folder
+    from swarmcap.synth.background import check_photos
     from swarmcap.synth.capture_writer import in_view, random_occluders, write_capture
     from swarmcap.synth.motion import build_motion
     from swarmcap.synth.render import RenderSettings
-    from swarmcap.synth.rigs import parse_size, rig_from_spec
+    from swarmcap.synth.rigs import check_render_size, parse_size, rig_from_spec
 
     console = Console(stderr=True)
     check_range("--fps", fps, 1.0, 1000.0)
@@ -82,20 +82,18 @@ def synth(
     check_range("--turn", turn, -3600.0, 3600.0)
     if height != 0.0:
         check_range("--height", height, 0.5, 2.5)
+    check_apart(out, [Path(p) for p in (motion, rig, backgrounds) if p and Path(p).exists()])
     check_writable(out, folder=True, what="--out")
     wh = parse_size(size) if size else None
     the_rig = rig_from_spec(rig, wh)
+    check_render_size(the_rig, "--size" if wh is not None else f"--rig {rig}")
+    boxes = random_occluders(occluders, np.random.default_rng([seed, 7])) if occluders else ()
     bg_dir: Path | None = None
     if backgrounds.strip().lower() not in ("", "none"):
         bg_dir = Path(backgrounds)
         if not bg_dir.is_dir():
             raise InputError(f"--backgrounds {backgrounds!r}: not a folder")
-        if not readable_photos(bg_dir):
-            n = len(list_photos(bg_dir))
-            raise InputError(f"--backgrounds {bg_dir}: no readable image of at least 16×16 px "
-                             f"in it ({n} image file{'s' if n != 1 else ''} found, none could "
-                             "be decoded); give a folder of photos, or 'none' for the "
-                             "procedural room")
+        check_photos(bg_dir)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         mot = build_motion(motion, frames, fps, height=height if height > 0 else None,
@@ -112,13 +110,11 @@ def synth(
             console.print(f"[yellow]warning:[/yellow] camera {name!r}: the person is not fully "
                           f"in view in {bad.size} of {mot.n_frames} frames "
                           f"({_ranges(bad)}); see truth/visibility.csv")
-    boxes = random_occluders(occluders, np.random.default_rng([seed, 7])) if occluders else ()
     settings = RenderSettings(shadows=shadows, noise_sigma=noise, blur_sigma=blur,
                               occluders=boxes)
     from swarmcap.progress import progress_bar
-    from swarmcap.synth.capture_writer import CAPTURE_MARKERS
 
-    with staged_folder(out, force=force, ours=CAPTURE_MARKERS, kind="capture folder") as stage, \
+    with staged_folder(out, force=force, kind="capture folder") as stage, \
             progress_bar("synth", console=console, disable=not progress) as bar:
         task = bar.add_task("", total=mot.n_frames)
 

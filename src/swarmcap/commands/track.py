@@ -8,7 +8,7 @@ from typing import Any
 
 import typer
 
-from swarmcap.errors import InputError
+from swarmcap.errors import InputError, Interrupted
 from swarmcap.io.frames import parse_range
 
 
@@ -61,6 +61,25 @@ def _print_reference(doc: dict[str, Any]) -> None:
             t.add_row(n, *(f"{v[k]:.1f}" if v[k] is not None else "–"
                            for k in ("median_px", "mean_px")), str(v["n"]))
         con.print(t)
+
+
+def _run_inputs(run: Path, *more: Path | None) -> list[Path]:
+    """The files a command reads from a run folder (and ``more``), which an output must never
+    be."""
+    files = [p for p in run.rglob("*") if p.is_file()] if run.is_dir() else []
+    return files + [p for p in more if p is not None and p.is_file()]
+
+
+def _our_json(path: Path) -> bool:
+    """An existing ``--json`` file that an earlier ``swarmcap evaluate`` wrote (it may be
+    replaced): a JSON object with the keys of an evaluation or a comparison."""
+    import json
+
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError):
+        return False
+    return isinstance(doc, dict) and bool({"mean_error_mm", "3d", "2d"} & set(doc))
 
 
 def register(app: typer.Typer) -> None:
@@ -146,12 +165,18 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Track a capture frame by frame; write poses, markers, joints, fitness, overlays."""
         from swarmcap.io.capture import open_capture
-        from swarmcap.io.outdir import check_writable
+        from swarmcap.io.outdir import check_apart, check_writable
         from swarmcap.track import RunConfig, track
 
         if resume and force:
             raise InputError("--resume and --force exclude each other (continue the run, or "
                              "replace it)")
+        if live is not None:
+            from swarmcap.config import check_range
+            from swarmcap.report.live import PORTS
+
+            check_range("port", live, PORTS, option="--live", integer=True)
+        check_apart(out, [capture, calibration, config, background_from])
         check_writable(out, folder=True, what="--out")
         base = RunConfig.from_file(config) if config is not None else RunConfig()
         start, stop = parse_range(frames)
@@ -208,14 +233,16 @@ def register(app: typer.Typer) -> None:
                           "without a clean plate (in 4 passes or more on rebuilt plates, or "
                           "in 2 with the person segmenter); this run used it as it is",
                           CalibrationWarning, stacklevel=1)
+        from swarmcap.io.outdir import adding_to
         from swarmcap.report.html import write_run_report
 
-        if truth is not None:
-            from swarmcap.evaluate.run_eval import evaluate_run
+        with adding_to(out):
+            if truth is not None:
+                from swarmcap.evaluate.run_eval import evaluate_run
 
-            ev = evaluate_run(out)
-            _print_errors(ev, f"{cfg.tracker.label()} vs truth")
-        typer.echo(f"report: {write_run_report(out)}")
+                ev = evaluate_run(out)
+                _print_errors(ev, f"{cfg.tracker.label()} vs truth")
+            typer.echo(f"report: {write_run_report(out)}")
 
     @app.command("evaluate")
     def evaluate_cmd(
@@ -241,19 +268,22 @@ def register(app: typer.Typer) -> None:
         """Errors of a run in mm: against marker truth (paper eq. 2 and 3; evaluation.json,
         plots) or against others' keypoints (--reference, --reference-2d; reference.json)."""
         from swarmcap.evaluate.reference import KEYPOINT_MODELS
-        from swarmcap.io.outdir import check_writable
+        from swarmcap.io.outdir import adding_to, check_new_file
 
+        if json_out is not None:
+            check_new_file(json_out, what="--json", inputs=_run_inputs(run, truth, reference,
+                                                                      reference_2d),
+                           ours=_our_json(json_out))
         if reference is None and reference_2d is None:
             from swarmcap.evaluate.run_eval import evaluate_run
 
-            res = evaluate_run(run, truth, json_out)
+            with adding_to(run):
+                res = evaluate_run(run, truth, json_out)
             _print_errors(res, f"{run}")
             return
         if keypoints != "auto" and keypoints not in KEYPOINT_MODELS:
             raise InputError(f"--keypoints: expected auto or one of "
                              f"{', '.join(KEYPOINT_MODELS)}, got {keypoints!r}")
-        if json_out is not None:
-            check_writable(json_out, folder=False, what="--json")
         from swarmcap.evaluate.reference import compare_2d, compare_3d
         from swarmcap.io.calibration import atomic_write_bytes
         from swarmcap.io.runfiles import json_text
@@ -265,7 +295,8 @@ def register(app: typer.Typer) -> None:
             doc["2d"] = compare_2d(run, reference_2d, confidence, keypoints,
                                    offset=reference_offset)
         text = json_text(doc)
-        atomic_write_bytes(run / "reference.json", text.encode())
+        with adding_to(run):
+            atomic_write_bytes(run / "reference.json", text.encode())
         if json_out is not None:
             atomic_write_bytes(json_out, text.encode())
         _print_reference(doc)
@@ -278,27 +309,33 @@ def register(app: typer.Typer) -> None:
                                    "storage: the 26 DOF and joint angles), json or csv."),
         out: Path | None = typer.Option(None, "--out", help="File to write (default "
                                         "RUN/export/<capture>.<ext>)."),
-        units: str = typer.Option("m", "--units", help="BVH length unit: m or cm."),
+        units: str = typer.Option("m", "--units", help="BVH length unit: m or cm (the other "
+                                  "formats have fixed units: cm with them is refused)."),
+        force: bool = typer.Option(False, help="Replace an existing --out file (never a file "
+                                   "of the run)."),
     ) -> None:
         """Write a run for other tools: BVH (Y up), TRC, C3D, MOT, JSON or CSV."""
-        from swarmcap.io.exports import FORMATS, export
-        from swarmcap.io.outdir import check_writable
+        from swarmcap.io.exports import check_export_options, export
+        from swarmcap.io.outdir import adding_to, check_new_file
 
-        if format not in FORMATS:
-            raise InputError(f"--format: expected one of {', '.join(FORMATS)}, got {format!r}")
+        check_export_options(format, units)
         if out is not None:
-            check_writable(out, folder=False, what="--out")
-        for p in export(run, format, out, units):
-            typer.echo(f"wrote {p}")
+            check_new_file(out, what="--out", force=force,
+                           inputs=_run_inputs(run, None, None, None))
+        with adding_to(run):
+            for p in export(run, format, out, units):
+                typer.echo(f"wrote {p}")
 
     @app.command("report")
     def report_cmd(run: Path = typer.Argument(..., help="Run folder.")) -> None:
         """Write RUN/report.html (tables, plots, overlays, config)."""
+        from swarmcap.io.outdir import adding_to
         from swarmcap.report.html import write_run_report
 
         if not (run / "run.toml").exists():
             raise InputError(f"{run}: not a run folder (no run.toml)")
-        typer.echo(f"wrote {write_run_report(run)}")
+        with adding_to(run):
+            typer.echo(f"wrote {write_run_report(run)}")
 
     @app.command("demo")
     def demo_cmd(
@@ -315,8 +352,13 @@ def register(app: typer.Typer) -> None:
         """Generate a 4-camera walking scene, track it with GLPSO, print errors, write a report."""
         from swarmcap.demo import run_demo
 
-        res = run_demo(out, frames=frames, particles=particles, iterations=iterations,
-                       size=size, seed=seed, force=force)
+        try:
+            res = run_demo(out, frames=frames, particles=particles, iterations=iterations,
+                           size=size, seed=seed, force=force)
+        except Interrupted as exc:
+            raise exc.instead(f"the demo has no --resume: run it again with --force to start "
+                              f"afresh, or finish its run with swarmcap track {out / 'capture'} "
+                              f"--out {out / 'run'} --resume") from None
         tr = res["tracker"]
         _print_errors(res["evaluation"], f"demo: GLPSO {tr.particles}×{tr.iterations} vs truth")
         typer.echo(f"report: {res['report']}")

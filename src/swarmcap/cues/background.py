@@ -69,8 +69,14 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from swarmcap.config import NONNEG, UNIT, Range, check_fields, check_range
 from swarmcap.cues.masks import BoolImage, U8Image, bbox, fill_holes, grabcut, px_at_rows
 from swarmcap.cues.prior import PriorConfig, prior_foreground
+
+GAIN = Range(0.0, 100.0, lo_open=True)
+"""Allowed range of a threshold in units of the noise level."""
+KERNEL_PX = Range(0, 200)
+"""Allowed range of a morphology kernel or a dilation [px at 540 rows]."""
 
 METHODS = ("plate", "median", "mog2", "knn", "prior", "given", "segment")
 
@@ -178,14 +184,18 @@ class ForegroundConfig:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"foreground method must be one of {METHODS}, got {self.method!r}")
-        if not 0.0 < float(self.segment_threshold) < 1.0:
-            raise ValueError(f"segment_threshold must be in (0, 1), got {self.segment_threshold}")
+        check_fields(self, {
+            "k_cand": GAIN, "k_cd": GAIN, "k_br": GAIN, "tan_cd": (0.0, 10.0),
+            "bright_tol": (0.0, 10.0), "shadow_lo": UNIT, "shadow_deep": UNIT,
+            "floor_z": (-5.0, 5.0), "floor_open_px": KERNEL_PX, "sigma_min": (0.0, 255.0),
+            "open_px": KERNEL_PX, "close_px": KERNEL_PX, "min_area_frac": UNIT,
+            "min_blob_frac": UNIT, "near_frac": (0.0, 100.0), "min_prior_overlap": UNIT,
+            "min_prior_px": NONNEG, "hole_frac": UNIT, "grabcut_iters": (1, 100),
+            "median_frames": (1, 10_000), "mog_history": (1, 1_000_000),
+            "segment_threshold": Range(0.0, 1.0, lo_open=True, hi_open=True)})
         if self.segment_complexity not in (0, 1):
             raise ValueError(f"segment_complexity must be 0 or 1, got {self.segment_complexity}")
-        if isinstance(self.segment_dilate_px, bool) or not isinstance(
-                self.segment_dilate_px, int) or not 0 <= self.segment_dilate_px <= 16:
-            raise ValueError(f"segment_dilate_px must be a whole number 0..16, got "
-                             f"{self.segment_dilate_px!r}")
+        check_range("segment_dilate_px", self.segment_dilate_px, (0, 16), integer=True)
 
 
 @dataclass

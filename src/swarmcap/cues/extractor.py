@@ -54,7 +54,9 @@ from numpy.typing import NDArray
 
 from swarmcap.body import JOINT_NAMES, SEGMENTS, BodyShape, joint_positions
 from swarmcap.camera import Rig
+from swarmcap.config import UNIT, Range, RangeError, check_fields
 from swarmcap.cues.background import (
+    KERNEL_PX,
     BackgroundModel,
     ForegroundConfig,
     as_bgr,
@@ -209,6 +211,10 @@ class FrameCues:
                        frame=int(z["frame"]))
 
 
+CANNY = Range(0.0, 2040.0)
+"""Allowed Canny thresholds: the largest 3×3 Sobel L1 gradient of 8-bit images is 2040."""
+
+
 @dataclass(frozen=True)
 class CueConfig:
     """Settings of all cues.
@@ -268,6 +274,17 @@ class CueConfig:
     black_level: float = 8.0
     saturated_frac: float = 0.6
     keep_edges: bool = True
+
+    def __post_init__(self) -> None:
+        check_fields(self, {
+            "skin_threshold": UNIT, "skin_min_bin_frac": Range(0.0, 1.0, hi_open=True),
+            "leg_frac": UNIT, "knee_frac": UNIT, "hip_offset": (-0.5, 0.5),
+            "canny_low": CANNY, "canny_high": CANNY, "edge_dilate_px": KERNEL_PX,
+            "edge_cap_px": (1, CAP), "prior_px": KERNEL_PX, "roi_pad": (-1.0, 10.0),
+            "black_level": (0.0, 255.0), "saturated_frac": UNIT})
+        if self.canny_high < self.canny_low:
+            raise RangeError("canny_high", self.canny_high,
+                             f">= canny_low ({self.canny_low:g})")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (JSON-able)."""

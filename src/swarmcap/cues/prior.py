@@ -39,6 +39,7 @@ import cv2
 import numpy as np
 
 from swarmcap.camera import Camera
+from swarmcap.config import UNIT, Range, check_fields
 from swarmcap.cues.masks import BoolImage, U8Image, disk, fill_holes, grabcut, px_at_rows
 
 SKELETON_EDGES_BODY25B = (
@@ -97,6 +98,14 @@ class PriorConfig:
     grabcut: bool = False
     grabcut_iters: int = 5
     max_rows: int = 720
+
+    def __post_init__(self) -> None:
+        px = (0, 200)
+        check_fields(self, {"dilate_px": px, "blur_px": px, "inpaint_px": px,
+                            "k_ring": Range(0.0, 100.0, lo_open=True), "k_noise": (0.0, 100.0),
+                            "open_px": px, "close_px": px, "min_model_overlap": UNIT,
+                            "hole_frac": UNIT, "grabcut_iters": (1, 100),
+                            "max_rows": (0, 100_000)})
 
 
 def image_noise(gray: np.ndarray, where: np.ndarray | None = None) -> float:

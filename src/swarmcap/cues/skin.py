@@ -222,10 +222,12 @@ class SkinModel:
 
         buf = io.BytesIO()
         np.save(buf, self.prob.astype(np.float32))
-        atomic_write_bytes(path, buf.getvalue())
         meta = {"threshold": self.threshold, "min_sum": self.min_sum, "bins": BINS,
                 "space": "rg chromaticity, rows r, cols g, P(skin | bin)"}
+        # the sidecar first: a model file (what a cache looks for) always has its own
+        # (an interrupt between the two must not leave a model read with the default min_sum)
         atomic_write_bytes(str(path) + ".json", json.dumps(meta, indent=1).encode())
+        atomic_write_bytes(path, buf.getvalue())
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> SkinModel:

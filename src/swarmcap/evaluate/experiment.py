@@ -144,7 +144,10 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     t0 = time.perf_counter()
     res = track(cap, cfg, run, progress=False, force=True)
     wall = time.perf_counter() - t0
-    ev = evaluate_run(run, plots=False)
+    from swarmcap.io.outdir import adding_to
+
+    with adding_to(run):
+        ev = evaluate_run(run, plots=False)
     pm = ev["per_marker"]
     poses = np.ascontiguousarray(res.poses, dtype=np.float64)
     doc = {**asdict(spec), "label": spec.label,
@@ -169,12 +172,42 @@ def run_experiment(specs: Sequence[RunSpec], out: Path, scheduler: Any = "local"
     Returns every run's result (finished before or now), in ``specs`` order.
     """
     from swarmcap.batch.schedule import run_tasks
+    from swarmcap.io.outdir import check_apart, writing
 
-    todo = [s for s in specs if not (Path(s.out) / RESULT).is_file()]
-    run_tasks(run_one, todo, scheduler, on_result=on_result)
-    rows = [run_one(s) for s in specs]  # all finished now: read back
-    write_tables(rows, Path(out) / "tables")
+    check_apart(out, [s.capture for s in specs])
+    check_rerun(specs)
+    with writing(out):
+        todo = [s for s in specs if not (Path(s.out) / RESULT).is_file()]
+        run_tasks(run_one, todo, scheduler, on_result=on_result)
+        rows = [run_one(s) for s in specs]  # all finished now: read back
+        write_tables(rows, Path(out) / "tables")
     return rows
+
+
+def check_rerun(specs: Sequence[RunSpec]) -> None:
+    """Refuse a rerun whose finished runs were made with other settings (another frame range,
+    coarse fraction, capture …): their results would be tabulated as this grid's.
+
+    Raises
+    ------
+    InputError
+        Naming the run's folder and the settings that differ.
+    """
+    for spec in specs:
+        done = Path(spec.out) / RESULT
+        try:
+            earlier = finished(done)
+        except (OSError, ValueError) as exc:
+            raise InputError(f"{done}: not a readable result ({exc}); remove that run's "
+                             "folder to run it again") from None
+        if earlier is None:
+            continue
+        diffs = [f"{k}: {earlier.get(k, '(not recorded)')!r} → {v!r}"
+                 for k, v in asdict(spec).items() if earlier.get(k) != v]
+        if diffs:
+            raise InputError(f"{Path(spec.out)}: a finished run of other settings ("
+                             + "; ".join(diffs[:4]) + "); use another --out (finished runs "
+                             "are reused, never mixed with other settings)")
 
 
 def _agg(values: Sequence[Any]) -> dict[str, float]:

@@ -278,8 +278,10 @@ def compare_2d(run_dir: Path, detections: Path, threshold: float = 0.3,
 def _count_keypoints(path: Path) -> int:
     import json
 
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8-sig"))
+    from swarmcap.io.text import read_text
+
+    try:  # an unreadable file (InputError is a ValueError) is refused where it is read
+        doc = json.loads(read_text(path, "OpenPose JSON", encoding="utf-8-sig"))
         for p in doc.get("people", []):
             kp = p.get("pose_keypoints_2d") or []
             if kp:

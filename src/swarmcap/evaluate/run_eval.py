@@ -123,6 +123,9 @@ def _evaluate_run(run_dir: Path, truth: Path | None, json_out: Path | None,
         if md is None:
             raise InputError(f"{src.root}: the capture has no truth/markers.trc; give --truth "
                              "MARKERS.trc|.c3d")
+    elif truth.is_dir():
+        raise InputError(f"--truth {truth}: a folder without truth/ (give a marker file "
+                         ".trc|.c3d, or a capture folder with truth/markers.trc)")
     else:
         from swarmcap.io.markers import read_markers
 

@@ -75,6 +75,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.body.skeleton import SEG
+from swarmcap.config import UNIT, Range, check_fields
+
+WEIGHT = Range(0.0, 100.0)
+"""Allowed range of a fitness weight (0 switches the term off)."""
 
 MODES = ("full", "legs", "arms")
 """Evaluation modes: which terms count (see the module docstring)."""
@@ -179,17 +183,19 @@ class FitnessConfig:
     neutral_sigma_deg: float = 25.0
 
     def __post_init__(self) -> None:
-        for name in ("w1", "w2", "w3", "part_weight", "edge_trunc", "edge_step", "near",
-                     "floor_weight", "floor_tolerance", "floor_z", "neutral_weight",
-                     "neutral_sigma_deg"):
-            v = float(getattr(self, name))
-            if not np.isfinite(v):
-                raise ValueError(f"FitnessConfig.{name} must be finite, got {v}")
-        if not 0.0 <= self.part_weight <= 1.0:
-            raise ValueError(f"FitnessConfig.part_weight must be in [0, 1], got {self.part_weight}")
-        if self.edge_trunc <= 0 or self.edge_step < 0.5 or self.near <= 0:
-            raise ValueError("FitnessConfig: edge_trunc and near must be > 0 and edge_step "
-                             f">= 0.5 px, got {self.edge_trunc}, {self.near}, {self.edge_step}")
+        check_fields(self, {"w1": WEIGHT, "w2": WEIGHT, "w3": WEIGHT, "part_weight": UNIT,
+                            "edge_trunc": Range(0.0, 255.0, lo_open=True),
+                            "edge_step": (0.5, 100.0), "near": Range(0.0, 10.0, lo_open=True),
+                            "floor_weight": (0.0, 1000.0), "floor_tolerance": (0.0, 1.0),
+                            "floor_z": (-5.0, 5.0), "neutral_weight": WEIGHT,
+                            "neutral_sigma_deg": Range(0.0, 180.0, lo_open=True)})
+        terms = (self.w1 * self.use_f1, self.w2 * self.use_f2, self.w3 * self.use_f3)
+        if not any(terms):
+            raise ValueError("w1, w2, w3 and use_f1, use_f2, use_f3: every term of the fitness "
+                             "is off or weighs 0 (got w1 = {}, w2 = {}, w3 = {}, use_f1 = {}, "
+                             "use_f2 = {}, use_f3 = {}); at least one of them must count".format(
+                                 self.w1, self.w2, self.w3, *(str(u).lower() for u in (
+                                     self.use_f1, self.use_f2, self.use_f3))))
         for name in ("leg_segments", "skin_segments"):
             segs = tuple(getattr(self, name))
             unknown = [s for s in segs if s not in SEG]
@@ -201,8 +207,6 @@ class FitnessConfig:
         bad = [d for d in self.neutral_dofs if d not in DOF_NAMES]
         if bad:
             raise ValueError(f"FitnessConfig.neutral_dofs: unknown DOF {bad}")
-        if self.neutral_sigma_deg <= 0:
-            raise ValueError("FitnessConfig.neutral_sigma_deg must be > 0")
         object.__setattr__(self, "neutral_dofs", tuple(self.neutral_dofs))
 
     def terms(self, mode: str) -> tuple[bool, bool, bool]:

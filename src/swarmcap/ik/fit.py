@@ -532,7 +532,8 @@ def fit_markers(data: MarkerData, static: MarkerData | None = None, height: floa
     ------
     InputError
         If fewer than 3 markers can be placed on the pelvis (or its hip centres) from their
-        names, i.e. an unknown marker set.
+        names, i.e. an unknown marker set; a ``static`` trial of another marker set or subject
+        (:func:`swarmcap.ik.static.check_static_trial`).
     """
     t_start = time.perf_counter()
     names, xyz, sxyz = _merge_static(data, static)
@@ -542,6 +543,10 @@ def fit_markers(data: MarkerData, static: MarkerData | None = None, height: floa
     mp, nominal = _map_markers(names, allxyz, height, shape, maps)
     mapped = np.array([m.method != "unmapped" for m in mp])
     pri = _priors(names, mp, allxyz, nominal, weights, anatomical_priors)
+    if static is not None:
+        from swarmcap.ik.static import check_static_trial
+
+        check_static_trial(data, static, np.where(mapped, pri.seg, -1))
     model0 = IKModel(pri.lengths.copy(), tuple(names), pri.seg, pri.offset.copy())
     _check_pelvis(model0, mapped, mp, names, data.source)
     key = _key_frames(_valid_frames(allxyz, pri.seg, mapped), T, n_key, data.source)

@@ -47,6 +47,7 @@ from swarmcap.io.calibration import (
     scale_rig_translation,
 )
 from swarmcap.io.text import read_text
+from swarmcap.paths import check_name
 
 __all__ = [
     "BOUGUET_DEFAULT_SIZE",
@@ -206,6 +207,7 @@ def _fs_names(fs: Any, path: Path) -> list[str]:
             names.append(str(int(item.real())))
         else:
             raise _err(path, None, "names", f"item {i} is not a string")
+        check_name(names[-1], f"{path}: names: camera")
     return names
 
 
@@ -216,7 +218,13 @@ def _easymocap_pair(path: Path) -> tuple[Path, Path]:
             intri, extri = path / f"intri{ext}", path / f"extri{ext}"
             if intri.exists() and extri.exists():
                 return intri, extri
-        raise CalibrationError(f"{path}: folder has no intri.yml + extri.yml pair")
+        for ext in (".yml", ".yaml"):
+            intri, extri = path / f"intri{ext}", path / f"extri{ext}"
+            if intri.exists() or extri.exists():
+                path = intri if intri.exists() else extri  # the pair check below names it
+                break
+        else:
+            raise CalibrationError(f"{path}: folder has no intri.yml + extri.yml pair")
     name = path.name
     if "intri" in name:
         intri, extri = path, path.with_name(name.replace("intri", "extri"))
@@ -354,8 +362,8 @@ def write_easymocap(rig: Rig, folder: str | os.PathLike[str]) -> tuple[Path, Pat
 
 
 def _sniff_easymocap(path: Path) -> bool:
-    if path.is_dir():
-        return any((path / f"intri{e}").exists() and (path / f"extri{e}").exists()
+    if path.is_dir():  # one of the pair is enough: the reader names the missing one
+        return any((path / f"{n}{e}").exists() for n in ("intri", "extri")
                    for e in (".yml", ".yaml"))
     if path.suffix.lower() not in (".yml", ".yaml"):
         return False

@@ -324,6 +324,68 @@ def _load_plugins() -> None:
                 raise
 
 
+MAX_CAMERA_DISTANCE_M = 10_000.0
+"""Farthest plausible camera centre from the world origin [m] (farther: a unit error)."""
+MAX_DISTORTION_SQUEEZE = 4.0
+"""Largest plausible ratio of the undistorted to the distorted radius at the image corner
+(barrel distortion: a wide lens squeezes the periphery into the image)."""
+MAX_DISTORTION_STRETCH = 2.0
+"""Largest plausible ratio of the distorted to the undistorted radius at the image corner
+(pincushion distortion is a few per cent in real lenses; a corner stretched more than 2× is a
+broken calibration, not a lens the pinhole model with (k1, k2, p1, p2, k3) describes)."""
+
+
+def distortion_problem(cam: Camera) -> str | None:
+    """Why the camera's distortion is implausible over its image (None: it is plausible).
+
+    The radial model ``r_d = r (1 + k1 r² + k2 r⁴ + k3 r⁶)`` must grow monotonically from the
+    centre until it reaches the image's farthest corner (normalised radius ``r_c``), and the
+    ray that lands on that corner must lie within :data:`MAX_DISTORTION_SQUEEZE` (inside)
+    and :data:`MAX_DISTORTION_STRETCH` (outside) of it.
+    """
+    k1, k2, p1, p2, k3 = (float(v) for v in cam.dist)
+    if max(abs(p1), abs(p2)) > 0.5:
+        return f"tangential coefficients (p1, p2) = ({p1:g}, {p2:g}) are implausible (|p| > 0.5)"
+    (fx, _, cx), (_, fy, cy) = cam.K[0], cam.K[1]
+    w, h = cam.size
+    corners = np.array([[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]])
+    rc = float(np.max(np.hypot((corners[:, 0] - cx) / fx, (corners[:, 1] - cy) / fy)))
+    r = np.linspace(0.0, MAX_DISTORTION_SQUEEZE * rc, 4001)
+    r2 = r * r
+    rd = r * (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3)))
+    reach = np.flatnonzero(rd >= rc)
+    end = int(reach[0]) if reach.size else len(r)
+    coeffs = f"(k1, k2, k3) = ({k1:g}, {k2:g}, {k3:g})"
+    if np.any(np.diff(rd[:end]) <= 0) or not reach.size:
+        return (f"radial distortion {coeffs} is not monotonic over the image (it folds back "
+                f"before the image corner, normalised radius {rc:.3g})")
+    if rc > MAX_DISTORTION_STRETCH * r[end]:
+        return (f"radial distortion {coeffs} is implausible: it maps a ray at normalised "
+                f"radius {r[end]:.3g} to the image corner at {rc:.3g} (more than "
+                f"{MAX_DISTORTION_STRETCH:g}× stretched)")
+    return None
+
+
+def check_plausible(cam: Camera, path: Path | str) -> None:
+    """Refuse a camera whose distortion is absurd over its image or which stands farther than
+    :data:`MAX_CAMERA_DISTANCE_M` from the world origin (translations in metres).
+
+    Raises
+    ------
+    CalibrationError
+        Naming the file and the camera.
+    """
+    problem = distortion_problem(cam)
+    if problem is not None:
+        raise _err(path, cam.name, "distortions", problem)
+    far = float(np.linalg.norm(cam.center))
+    if not far <= MAX_CAMERA_DISTANCE_M:
+        raise _err(path, cam.name, "translation",
+                   f"the camera centre is {far:.3g} m from the world origin (at most "
+                   f"{MAX_CAMERA_DISTANCE_M:g} m is plausible: a wrong unit or a broken "
+                   "calibration)")
+
+
 def _call_reader(reader: Reader, path: Path, options: dict[str, Any]) -> Rig:
     params = inspect.signature(reader).parameters.values()
     if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
@@ -364,5 +426,9 @@ def load_rig(path: str | os.PathLike[str], *, size: Sequence[int] | None = None,
     fmt = detect_format(path)
     options: dict[str, Any] = {"size": size, "qca_distortion": qca_distortion, "units": units}
     if fmt == "toml":
-        return read_toml(path, units=units)
-    return _call_reader(READERS[fmt], path, options)
+        rig = read_toml(path, units=units)
+    else:
+        rig = _call_reader(READERS[fmt], path, options)
+    for cam in rig:
+        check_plausible(cam, path)
+    return rig

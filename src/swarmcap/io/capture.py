@@ -41,7 +41,7 @@ from swarmcap.errors import InputError
 from swarmcap.io.calibration import atomic_write_bytes
 from swarmcap.io.images import FrameSource, ImageSequence, VideoFile, frame_name, read_image
 from swarmcap.io.poses import read_poses_csv
-from swarmcap.io.text import parse_toml
+from swarmcap.io.text import given, parse_toml, read_text
 
 if TYPE_CHECKING:
     from swarmcap.io.markers import MarkerData
@@ -325,29 +325,40 @@ class Capture:
         return [self.frame(c, i) for c in range(len(self.rig))]
 
     def background(self, cam: int | str) -> NDArray[np.uint8] | None:
-        """Clean plate of camera ``cam`` (``background/<cam>.png``), or None."""
+        """Clean plate of camera ``cam`` (``background/<cam>.png``), or None without one.
+
+        Raises
+        ------
+        InputError
+            The plate is there but cannot be read (empty, not an image, not a regular file)
+            or is not of the camera's size.
+        """
         c = self._cam(cam)
         p = self.root / "background" / f"{self.rig[c].name}.png"
-        if not p.is_file():
+        if not given(p):
             return None
-        img = read_image(p)
+        try:
+            img = read_image(p)
+        except InputError as exc:
+            raise InputError(f"camera {self.rig[c].name!r}: clean plate {exc} (remove it to "
+                             "track without a plate)") from None
         w, h = self.rig[c].size
         if img.shape[:2] != (h, w):
-            raise InputError(f"{p}: background is {img.shape[1]}×{img.shape[0]}, calibration "
-                             f"says {w}×{h}")
+            raise InputError(f"{p}: camera {self.rig[c].name!r}: clean plate is "
+                             f"{img.shape[1]}×{img.shape[0]}, calibration says {w}×{h}")
         return img
 
     @cached_property
     def initial_pose(self) -> FloatArray | None:
         """``initial_pose.toml`` → (26,) (m, rad), or None."""
         p = self.root / INITIAL_POSE_TOML
-        return read_initial_pose(p) if p.is_file() else None
+        return read_initial_pose(p) if given(p) else None
 
     # -------------------------------------------------------------- truth
     def truth_poses(self) -> FloatArray | None:
         """``truth/poses.csv`` → (T, 26) (m, rad), or None."""
         p = self.root / "truth" / "poses.csv"
-        return read_poses_csv(p)[1] if p.is_file() else None
+        return read_poses_csv(p)[1] if given(p) else None
 
     def truth_extra(self) -> FloatArray | None:
         """The renderer's extra freedoms from ``truth/poses.csv`` → (T, 7) (rad), or None.
@@ -359,7 +370,7 @@ class Capture:
         from swarmcap.synth.motion_record import EXTRA_DOFS
 
         p = self.root / "truth" / "poses.csv"
-        if not p.is_file():
+        if not given(p):
             return None
         _, poses, extra, names = read_poses_csv(p)
         out = np.zeros((poses.shape[0], len(EXTRA_DOFS)))
@@ -373,17 +384,17 @@ class Capture:
         from swarmcap.io.markers import read_c3d, read_trc
 
         trc = self.root / "truth" / "markers.trc"
-        if trc.is_file():
+        if given(trc):
             return read_trc(trc)
         c3d = self.root / "truth" / "markers.c3d"
-        return read_c3d(c3d) if c3d.is_file() else None
+        return read_c3d(c3d) if given(c3d) else None
 
     def recorded_markers(self) -> MarkerData | None:
         """The markers that drove a marker-driven synthetic capture, or None."""
         from swarmcap.io.markers import read_trc
 
         p = self.root / "truth" / "recorded_markers.trc"
-        return read_trc(p) if p.is_file() else None
+        return read_trc(p) if given(p) else None
 
     def _truth_image(self, kind: str, cam: int | str, i: int) -> NDArray[np.uint8] | None:
         c = self._cam(cam)
@@ -414,10 +425,11 @@ class Capture:
     def truth_visibility(self) -> NDArray[np.bool_] | None:
         """``truth/visibility.csv`` → ``(T, C)`` bool, True where the person is fully in view."""
         p = self.root / "truth" / "visibility.csv"
-        if not p.is_file():
+        if not given(p):
             return None
+        text = read_text(p, "visibility table")
         try:
-            rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
+            rows = list(csv.reader(io.StringIO(text)))
             header = rows[0]
             cols = [header.index(n) for n in self.rig.names]
             return np.array([[r[c].strip() == "1" for c in cols] for r in rows[1:] if r],
@@ -644,6 +656,8 @@ def open_capture(path: str | os.PathLike[str],
         except InputError as exc:
             raise InputError(f"camera {cam.name!r} frame 0: {exc} (the first frame of every "
                              "camera must be readable)") from None
+        if isinstance(src, VideoFile):
+            src.check_complete()  # a video cut short is refused, not tracked as empty cues
         h, w = first.shape[:2]
         cams.append(_fit_size(cam, (w, h), fp, calib))
         sources.append(src)
@@ -670,6 +684,8 @@ def open_capture(path: str | os.PathLike[str],
                            cameras=tuple(rig.names), n_frames=counts[0], footage=footage_kind)
     cap = Capture(root, info, rig, sources)
     cap.layout = layout
+    for c in range(len(rig)):  # a plate that is there must be usable: read it now
+        cap.background(c)
     return cap
 
 

@@ -40,6 +40,10 @@ WORLD_TO_Y_UP = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
 """``v_file = WORLD_TO_Y_UP @ v_world``: file (X, Y, Z) = world (Y, Z, X) (det +1)."""
 
 FORMATS = ("bvh", "c3d", "trc", "mot", "json", "csv")
+_FIXED_UNITS = {"c3d": "mm", "trc": "metres (its Units header says m)",
+                "mot": "metres and degrees", "json": "metres and radians",
+                "csv": "metres and radians"}
+"""The length units of the formats that do not take ``--units`` (what the message says)."""
 
 
 @dataclass(frozen=True)
@@ -302,13 +306,14 @@ def csv_text(data: RunData) -> str:
 
 
 # ------------------------------------------------------------------------------- dispatch
-def export(run_dir: Path, fmt: str, out: Path | None = None, units: str = "m",
-           ) -> list[Path]:
-    """Write the run in ``fmt`` (one of :data:`FORMATS`); returns the files written.
+def check_export_options(fmt: str, units: str) -> None:
+    """Refuse a format not in :data:`FORMATS`, or a unit the format does not take.
 
-    ``out`` defaults to ``RUN/export/<capture>.<ext>``; TRC writes the markers and the joints
-    (``<out stem>_markers.trc``, ``<out stem>_joints.trc``), MOT the DOF and the joint angles
-    (``<out stem>.mot``, ``<out stem>_angles.mot``).
+    Raises
+    ------
+    InputError
+        ``fmt`` unknown; ``units`` not ``m`` or ``cm``; ``cm`` for a format other than BVH
+        (whose units are fixed, :data:`_FIXED_UNITS`): refused rather than ignored.
     """
     from swarmcap.errors import InputError
 
@@ -316,6 +321,22 @@ def export(run_dir: Path, fmt: str, out: Path | None = None, units: str = "m",
         raise InputError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
     if units not in ("m", "cm"):
         raise InputError(f"--units: expected m or cm, got {units!r}")
+    if units != "m" and fmt != "bvh":
+        raise InputError(f"--units {units}: only BVH takes a length unit; {fmt} files are "
+                         f"written in {_FIXED_UNITS[fmt]} (leave --units out)")
+
+
+def export(run_dir: Path, fmt: str, out: Path | None = None, units: str = "m",
+           ) -> list[Path]:
+    """Write the run in ``fmt`` (one of :data:`FORMATS`); returns the files written.
+
+    ``units`` (``m`` or ``cm``) is BVH's length unit; the other formats have a fixed one
+    (:data:`_FIXED_UNITS`), and ``units="cm"`` with them is refused rather than ignored.
+    ``out`` defaults to ``RUN/export/<capture>.<ext>``; TRC writes the markers and the joints
+    (``<out stem>_markers.trc``, ``<out stem>_joints.trc``), MOT the DOF and the joint angles
+    (``<out stem>.mot``, ``<out stem>_angles.mot``).
+    """
+    check_export_options(fmt, units)
     data = load_run(run_dir)
     target = Path(out) if out is not None else Path(run_dir) / "export" / f"{data.name}.{fmt}"
     written: list[Path] = []

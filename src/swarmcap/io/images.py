@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
 from swarmcap.io.calibration import atomic_write_bytes
+from swarmcap.io.text import check_regular_file, read_bytes
 
 U8 = NDArray[np.uint8]
 
@@ -61,13 +62,16 @@ def read_image(path: str | os.PathLike[str], grey: bool = False) -> U8:
     Raises
     ------
     InputError
-        Missing or unreadable file (the message names it).
+        Missing, not a regular file, empty or not a decodable image (the message names it).
     """
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"{p}: image file not found")
-    data = np.fromfile(str(p), dtype=np.uint8)
-    img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE if grey else cv2.IMREAD_COLOR)
+    data = np.frombuffer(read_bytes(p, "image"), dtype=np.uint8)
+    if data.size == 0:
+        raise InputError(f"{p}: not a readable image (the file is empty: 0 bytes)")
+    try:
+        img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE if grey else cv2.IMREAD_COLOR)
+    except cv2.error:  # e.g. a header that promises more than OpenCV will allocate
+        img = None
     if img is None:
         raise InputError(f"{p}: not a readable image")
     return np.asarray(img, dtype=np.uint8)
@@ -122,6 +126,11 @@ class ImageSequence:
         pass
 
 
+COUNT_SLACK = 2
+"""Frames a video's stated count may exceed the frames that decode (an estimate of the
+container's) before :meth:`VideoFile.check_complete` takes it for a truncated file."""
+
+
 class VideoFile:
     """A video read frame by frame with ``cv2.VideoCapture``.
 
@@ -133,11 +142,15 @@ class VideoFile:
     def __init__(self, path: str | os.PathLike[str], what: str = "", cache: int = 4) -> None:
         self.path = Path(path)
         self.what = what or str(self.path)
-        if not self.path.is_file():
-            raise InputError(f"{self.path}: video file not found ({self.what})")
+        check_regular_file(self.path, f"video ({self.what})")
+        if self.path.stat().st_size == 0:
+            raise InputError(f"{self.path}: cannot open video: the file is empty, 0 bytes "
+                             f"({self.what})")
         self._cap = cv2.VideoCapture(str(self.path))
         if not self._cap.isOpened():
-            raise InputError(f"{self.path}: cannot open video ({self.what})")
+            raise InputError(f"{self.path}: cannot open video: its container cannot be read "
+                             "(damaged, not a video, or cut short: an MP4 copied or recorded "
+                             f"only in part lacks its index, the 'moov' atom) ({self.what})")
         self._next = 0
         self._cache: OrderedDict[int, U8] = OrderedDict()
         self._cache_n = max(1, int(cache))
@@ -147,8 +160,46 @@ class VideoFile:
             while self._cap.grab():
                 n += 1
             self._reopen()
+        if n <= 0:
+            raise InputError(f"{self.path}: cannot establish the number of frames: the "
+                             f"container does not say and no frame decodes ({self.what})")
         self._n = n
         self.fps = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
+
+    def check_complete(self) -> None:
+        """Check that the video can be read to its end: its last frame decodes.
+
+        A video cut short whose container states the frame count up front (an MP4 with its
+        index first) opens, and its first frames decode; without this check the frames past
+        the cut would be tracked as empty cues, each with a warning.  One seek and one
+        decode; sequential reading then starts again from frame 0.  Containers that estimate
+        their frame count from the duration (Matroska, WebM) may promise one or two frames
+        too many: when one of the :data:`COUNT_SLACK` frames before the last decodes, the
+        count is cut there, with a warning.
+
+        Raises
+        ------
+        InputError
+            Naming the file, the camera, the frame count and the last frame.
+        """
+        import warnings
+
+        n = self._n
+        for last in range(n - 1, max(-1, n - 2 - COUNT_SLACK), -1):
+            try:
+                self.read(last)
+            except InputError:
+                continue
+            if last < n - 1:
+                warnings.warn(f"{self.path}: the video says it has {n} frames, the last "
+                              f"{n - 1 - last} do not decode; using its {last + 1} frames "
+                              f"({self.what})", stacklevel=2)
+                self._n = last + 1
+            self._reopen()
+            return
+        raise InputError(f"{self.path}: the video says it has {n} frames, but its last frame "
+                         f"({n - 1}) cannot be decoded: the file is truncated or damaged "
+                         f"({self.what})")
 
     def _reopen(self) -> None:
         self._cap.release()

@@ -14,7 +14,8 @@ Layouts
     A trial folder with ``videos/`` (or ``images/`` / ``videos_*`` image folders), the
     calibration in the trial's ``calibration/`` or in the session's (``../calibration/``, and
     ``../../calibration/`` for a participant level): ``Calib*.toml`` (any Pose2Sim/anipose
-    TOML) or a Qualisys ``.qca.txt``, converted on the fly.  ``Config.toml`` of the trial or a
+    TOML), a Qualisys ``.qca.txt`` or an EasyMocap ``intri.yml`` + ``extri.yml`` pair,
+    converted on the fly.  ``Config.toml`` of the trial or a
     level above gives ``frame_rate`` and ``participant_height`` when they are numbers.
 ``freemocap``
     A recording folder with ``synchronized_videos/`` and a ``*camera_calibration.toml``
@@ -159,7 +160,9 @@ def _calibrations_in(folder: Path) -> list[Path]:
                    and p.name.lower().startswith("calib"))
     qcas = sorted(p for p in folder.iterdir() if p.is_file()
                   and p.name.lower().endswith(".qca.txt"))
-    return tomls + qcas
+    pair = [p for p in (folder / f"{n}{e}" for n in ("intri", "extri") for e in (".yml", ".yaml"))
+            if p.is_file()][:1]  # EasyMocap: the reader finds (or names the missing) other file
+    return tomls + qcas + pair
 
 
 def _pick_calibration(cands: list[Path], where: str) -> Path:
@@ -175,6 +178,8 @@ def _pick_calibration(cands: list[Path], where: str) -> Path:
     if len(qcas) > 1:
         raise InputError(f"{where}: several Qualisys calibrations "
                          f"({', '.join(p.name for p in qcas)}); choose one with --calibration")
+    if cands:  # an EasyMocap intri.yml/extri.yml
+        return cands[0]
     raise InputError(f"{where}: no calibration found")
 
 
@@ -281,7 +286,8 @@ def find_layout(path: str | os.PathLike[str], calibration: str | os.PathLike[str
                              "capture folder needs calibration.toml)")
         if chosen is None:
             raise InputError(f"{root}: no calibration found (expected calibration.toml, or as "
-                             "in a Pose2Sim trial Calib*.toml or *.qca.txt in calibration/ of "
+                             "in a Pose2Sim trial Calib*.toml, *.qca.txt or EasyMocap "
+                             "intri.yml + extri.yml in calibration/ of "
                              "the trial or of the levels above; or give --calibration FILE)")
     elif kind == "freemocap":
         if chosen is None:

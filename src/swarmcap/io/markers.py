@@ -47,7 +47,7 @@ from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
 from swarmcap.io.calibration import atomic_write_bytes
-from swarmcap.io.text import read_text_lenient
+from swarmcap.io.text import check_regular_file, read_text_lenient
 
 FloatArray = NDArray[np.float64]
 
@@ -360,10 +360,9 @@ def _c3d_layout(p: Path) -> _C3dLayout:
     """
     import struct
 
+    check_regular_file(p, "C3D file")
     try:
         size = p.stat().st_size
-        if p.is_dir():
-            raise IsADirectoryError(21, "is a folder")
         with p.open("rb") as fh:
             head = fh.read(_C3D_BLOCK)
             if len(head) < _C3D_BLOCK:

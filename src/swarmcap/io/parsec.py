@@ -349,9 +349,13 @@ class ParsecSequence:
 
     def _read(self, kind: str, cam: int, i: int) -> NDArray[np.uint8]:
         p = self._path(kind, cam, i)
-        img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE)
-        if img is None:
-            raise InputError(f"{p}: camera {cam + 1} frame {i}: cannot read the image")
+        from swarmcap.io.images import read_image
+
+        try:
+            img = read_image(p, grey=True)
+        except InputError as exc:
+            raise InputError(f"camera {cam + 1} frame {i}: cannot read the image: {exc}"
+                             ) from None
         w, h = self.rig[cam].size
         if img.shape != (h, w):
             raise InputError(f"{p}: camera {cam + 1} frame {i}: image is {img.shape[1]}x"

@@ -82,7 +82,8 @@ def read_poses_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.int64],
     Raises
     ------
     InputError
-        Unreadable file, missing columns, a cell that is not a number (line given).
+        Unreadable file, missing columns, a cell that is not a number (line given); no data
+        row (a header alone); a frame listed twice or out of order (frames must increase).
     """
     p = Path(path)
     text = read_text(p, "poses", encoding="utf-8-sig")
@@ -119,7 +120,25 @@ def read_poses_csv(path: str | os.PathLike[str]) -> tuple[NDArray[np.int64],
         raise InputError(f"{p}: data row {int(bad_f[0]) + 1}: column 'frame' must be a whole "
                          f"number, got {fcol[bad_f[0]]!r}")
     frames = fcol.astype(np.int64)
+    _check_frames(p, frames)
     poses = a[:, [header.index(n) for n in DOF_NAMES]]
     ex_cols = [i for i, h in enumerate(header) if h.startswith(EXTRA_PREFIX)]
     extra = a[:, ex_cols] if ex_cols else None
     return frames, poses, extra, [header[i][len(EXTRA_PREFIX):] for i in ex_cols]
+
+
+def _check_frames(p: Path, frames: NDArray[np.int64]) -> None:
+    """Refuse a table without rows, or whose ``frame`` column repeats or goes back.
+
+    Every writer lists each frame once, in increasing order; a table that does otherwise was
+    edited or pasted together, and its rows would be matched to the wrong frames.
+    """
+    if frames.size == 0:
+        raise InputError(f"{p}: no data rows, only the header (expected one row per frame)")
+    steps = np.diff(frames)
+    bad = np.flatnonzero(steps <= 0)
+    if bad.size:
+        k = int(bad[0]) + 1
+        what = "is listed twice" if steps[k - 1] == 0 else (
+            f"comes after frame {int(frames[k - 1])} (frames must increase)")
+        raise InputError(f"{p}: data row {k + 1}: frame {int(frames[k])} {what}")

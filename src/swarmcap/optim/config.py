@@ -42,7 +42,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmcap.config import UNIT, Range, check_fields, check_range
 from swarmcap.config import DictMixin as _DictMixin
+
+OPEN_UNIT = Range(0.0, 1.0, lo_open=True)
+"""``(0, 1]``."""
 
 
 def _check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
@@ -101,10 +105,12 @@ class PSOConfig(_DictMixin):
         _check_choice("topology", self.topology, ("global", "ring"))
         _check_choice("bounds", self.bounds, ("reflect", "clamp"))
         _check_choice("init_velocity", self.init_velocity, ("zero", "uniform"))
-        if not 0.0 < self.vmax_fraction <= 1.0:
-            raise ValueError(f"vmax_fraction must be in (0, 1], got {self.vmax_fraction}")
-        if self.ring_k < 1:
-            raise ValueError(f"ring_k must be >= 1, got {self.ring_k}")
+        check_fields(self, {"chi": OPEN_UNIT, "w_start": (0.0, 1.5), "w_end": (0.0, 1.5),
+                            "vmax_fraction": OPEN_UNIT, "init_velocity_scale": UNIT})
+        check_range("ring_k", self.ring_k, (1, 100_000), integer=True)
+        for name in ("c1", "c2"):
+            if getattr(self, name) is not None:  # None: the scheme's default
+                check_range(name, getattr(self, name), (0.0, 5.0))
 
     def accelerations(self) -> tuple[float, float]:
         """``(c1, c2)`` with the scheme's defaults filled in."""
@@ -171,12 +177,11 @@ class SigmaConfig(_DictMixin):
     scale: float = 1.0
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if not (isinstance(v, int | float) and np.isfinite(v) and v >= 0):
-                raise ValueError(f"{f.name} must be a finite number >= 0, got {v!r}")
-        if self.reference_fps <= 0:
-            raise ValueError(f"reference_fps must be > 0, got {self.reference_fps}")
+        for f in dataclasses.fields(self):  # σ of a metre or of 90° per frame is no tracking
+            limit = 1.0 if f.name.endswith("_m") else 90.0
+            check_range(f.name, getattr(self, f.name), (0.0, limit))
+        check_range("reference_fps", self.reference_fps, Range(0.0, 1000.0, lo_open=True))
+        check_range("scale", self.scale, (0.0, 100.0))
 
     def vector(self, fps: float | None = None) -> NDArray[np.float64]:
         """σ per DOF ``(26,)`` in SI units (m, rad), scaled to ``fps`` (``None`` = reference).
@@ -273,12 +278,8 @@ class GLPSOConfig(_DictMixin):
         return max(0, min(n, int(iterations) - 1))
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.coarse_fraction < 1.0:
-            raise ValueError(f"coarse_fraction must be in [0, 1), got {self.coarse_fraction}")
-        if self.predicted_sigma_scale < 0:
-            raise ValueError("predicted_sigma_scale must be >= 0")
-        if not 0.0 <= self.predict_joints <= 1.0:
-            raise ValueError(f"predict_joints must be in [0, 1], got {self.predict_joints}")
+        check_fields(self, {"coarse_fraction": Range(0.0, 1.0, hi_open=True),
+                            "predicted_sigma_scale": (0.0, 10.0), "predict_joints": UNIT})
 
 
 @dataclass(frozen=True)
@@ -313,7 +314,6 @@ class APFConfig(_DictMixin):
 
     def __post_init__(self) -> None:
         _check_choice("schedule", self.schedule, ("geometric", "parsec"))
-        if not 0.0 < self.survival <= 1.0:
-            raise ValueError(f"survival must be in (0, 1], got {self.survival}")
-        if not 0.0 < self.decay <= 1.0:
-            raise ValueError(f"decay must be in (0, 1], got {self.decay}")
+        _check_choice("mode", self.mode, ("full", "legs", "arms"))
+        check_fields(self, {"survival": OPEN_UNIT, "decay": OPEN_UNIT,
+                            "beta_tol": Range(0.0, 0.1, lo_open=True)})

@@ -31,7 +31,11 @@ from numpy.typing import NDArray
 
 from swarmcap.body import BodyShape
 from swarmcap.camera import Rig
+from swarmcap.config import check_range
 from swarmcap.errors import InputError
+
+PORTS = (0, 65535)
+"""TCP ports (0: any free one)."""
 
 PAGE = b"""<!doctype html><html><head><meta charset="utf-8"><title>swarmcap live</title>
 <style>body{background:#111;color:#ddd;font:14px sans-serif;margin:0;text-align:center}
@@ -139,6 +143,7 @@ class LiveView:
                 except (BrokenPipeError, ConnectionResetError):
                     return
 
+        check_range("port", port, PORTS, option="--live", integer=True)
         try:
             self._server = ThreadingHTTPServer((host, int(port)), Handler)
         except OSError as exc:

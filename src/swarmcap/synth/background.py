@@ -46,6 +46,37 @@ def list_photos(photos_dir: Path | str | None) -> list[Path]:
                   and p.name not in PHOTOS_WITH_PEOPLE)
 
 
+def check_photos(photos_dir: Path) -> None:
+    """Refuse a ``--backgrounds`` folder with an image the user gave that cannot be used.
+
+    Every image file of the folder (:func:`list_photos`) must decode as a colour image of at
+    least 16×16 px: one that does not (empty, damaged, not an image) is named rather than
+    skipped without a word.
+
+    Raises
+    ------
+    InputError
+        No image file in the folder, or the first unusable one (its name and why).
+    """
+    from swarmcap.errors import InputError
+    from swarmcap.io.images import read_image
+
+    photos = list_photos(photos_dir)
+    if not photos:
+        raise InputError(f"--backgrounds {photos_dir}: no readable image in it (no "
+                         f"{', '.join(_IMAGE_EXT)} file); give a folder of photos, or 'none' "
+                         "for the procedural room")
+    for p in photos:
+        try:
+            im = read_image(p)
+        except InputError as exc:
+            raise InputError(f"--backgrounds: {exc} (every image in the folder is used as a "
+                             "background: remove or replace it)") from None
+        if min(im.shape[:2]) < 16:
+            raise InputError(f"--backgrounds: {p}: a readable image of at least 16×16 px was "
+                             f"expected, it is {im.shape[1]}×{im.shape[0]}")
+
+
 def readable_photos(photos_dir: Path | str | None) -> list[NDArray[np.uint8]]:
     """The photos of ``photos_dir`` that decode as colour images of at least 16×16 px."""
     images: list[NDArray[np.uint8]] = []

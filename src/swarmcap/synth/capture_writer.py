@@ -16,7 +16,6 @@ MP4 footage is lossy and not byte-stable across OpenCV builds.
 
 from __future__ import annotations
 
-import shutil
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
@@ -49,10 +48,6 @@ if TYPE_CHECKING:  # the renderer pulls in numba kernels: imported where it is u
     from swarmcap.synth.render import Box, RenderSettings
 
 U8 = NDArray[np.uint8]
-_OWNED = ("images", "videos", "background", "truth")
-_OWNED_FILES = (CAPTURE_TOML, CALIBRATION_TOML, INITIAL_POSE_TOML, "contact_sheet.png")
-CAPTURE_MARKERS = (CAPTURE_TOML, CALIBRATION_TOML)
-"""Files of which one marks a folder as a capture (``synth --force`` replaces only those)."""
 
 
 @dataclass(frozen=True)
@@ -68,18 +63,17 @@ class CaptureSummary:
 
 
 def prepare_folder(out: Path, overwrite: bool) -> None:
-    """Make ``out`` ready: refuse a non-empty folder unless ``overwrite`` (then remove only
-    the capture's own files and subfolders)."""
+    """Make ``out`` ready: refuse a non-empty folder unless ``overwrite``, and then remove
+    only what swarmcap wrote there (:func:`swarmcap.io.outdir.clear_ours`: a folder holding
+    anything else is refused)."""
+    from swarmcap.io.outdir import clear_ours
+
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: exists and is not a folder")
     if out.is_dir() and any(out.iterdir()):
         if not overwrite:
             raise InputError(f"{out}: folder is not empty (use --force to overwrite a capture)")
-        for name in _OWNED:
-            if (out / name).is_dir():
-                shutil.rmtree(out / name)
-        for name in _OWNED_FILES:
-            (out / name).unlink(missing_ok=True)
+        clear_ours(out, what="capture", kind="capture folder")
     out.mkdir(parents=True, exist_ok=True)
 
 
@@ -104,13 +98,26 @@ def in_view(rig: Rig, motion: Motion, masks: list[NDArray[np.bool_]] | None = No
     return out
 
 
+MAX_OCCLUDERS = 50
+"""Most static boxes :func:`random_occluders` places: some 40 of them (0.2 m² each on
+average) already cover the 8.5 m² ring they stand in, and each costs render time in every
+camera."""
+
+
 def random_occluders(n: int, rng: np.random.Generator, inner: float = 1.3,
                      outer: float = 2.1) -> tuple[Box, ...]:
     """``n`` static boxes (clutter that can hide the body) on the floor around the capture area.
 
     Each box is 0.3-0.6 m wide and deep and 0.4-1.1 m high, centred ``inner``-``outer`` m from
     the capture centre (between the walking area and the cameras), in a grey-brown colour.
+
+    Raises
+    ------
+    InputError
+        ``n`` outside 0..:data:`MAX_OCCLUDERS`.
     """
+    if not 0 <= int(n) <= MAX_OCCLUDERS:
+        raise InputError(f"--occluders: expected 0..{MAX_OCCLUDERS} boxes, got {n}")
     from swarmcap.synth.render import Box
     from swarmcap.synth.rigs import CAPTURE_CENTRE
 

@@ -77,6 +77,7 @@ from swarmcap.body import (
 )
 from swarmcap.body.skeleton import SEG
 from swarmcap.errors import InputError
+from swarmcap.io.text import check_regular_file, given
 from swarmcap.synth.contact import _contact_points, _noslip_steps, pelvis_path
 from swarmcap.synth.exercises import EXERCISES, procedural_exercise
 from swarmcap.synth.motion_record import EXTRA, N_EXTRA, Motion
@@ -488,8 +489,7 @@ def motion_from_file(path: str | os.PathLike[str], fps: float, n_frames: int | N
     if p.suffix.lower() not in MOTION_FILE_TYPES:
         raise InputError(f"{p}: unknown motion file type {p.suffix!r} "
                          f"(supported: {', '.join(MOTION_FILE_TYPES)})")
-    if not p.is_file():
-        raise InputError(f"{p}: motion file not found")
+    check_regular_file(p, "motion file")
     from swarmcap.synth.motion_files import load_motion_file
 
     params = inspect.signature(load_motion_file).parameters
@@ -577,9 +577,12 @@ def build_motion(spec: str, frames: int, fps: float, *, height: float | None = N
             raise InputError(f"--motion {spec!r}: not 'gait' or an exercise ("
                              f"{', '.join(EXERCISES)}) {what} (expected one of those or a "
                              f"{kinds} file)")
-        if not path.is_file():
-            raise InputError(f"--motion {spec!r}: file not found"
-                             f"{' (it is a folder)' if path.is_dir() else ''}")
+        if not given(path):
+            raise InputError(f"--motion {spec!r}: file not found")
+        try:
+            check_regular_file(path, "motion file")
+        except InputError as exc:
+            raise InputError(f"--motion {spec!r}: {exc}") from None
         kw = {"height": height} if height else {}
         if not (math.isfinite(float(start)) and start >= 0):
             raise InputError(f"--start: expected seconds ≥ 0, got {start!r}")

@@ -102,6 +102,40 @@ def ring_rig(n: int, radius: float = 4.0, height: float = 2.2,
 
 MAX_SIDE = 8192
 """Largest image side [px] ``--size`` accepts (8K video is 7680 wide)."""
+MAX_CAMERA_PIXELS = 7680 * 4320
+"""Largest image [px] of one camera ``synth`` renders (8K; the renderer holds some 350 bytes
+per pixel of the camera it draws: about 12 GB at this size)."""
+MAX_FRAME_PIXELS = 64_000_000
+"""Largest sum over the cameras of their image sizes [px]: one frame of every camera is held
+(images, masks, part labels, shadows) while it is written."""
+
+
+def check_render_size(rig: Rig, what: str) -> None:
+    """Refuse a rig whose images ``synth`` cannot render within bounded memory.
+
+    Parameters
+    ----------
+    rig : Rig
+    what : str
+        Where the sizes came from, for the message (``"--size"``, ``"--rig FILE"``).
+
+    Raises
+    ------
+    InputError
+        A camera larger than :data:`MAX_CAMERA_PIXELS`, or all cameras together larger than
+        :data:`MAX_FRAME_PIXELS` (the message gives the sizes and the limit).
+    """
+    for cam in rig:
+        if cam.width * cam.height > MAX_CAMERA_PIXELS:
+            raise InputError(f"{what}: camera {cam.name!r} is {cam.width}×{cam.height} = "
+                             f"{cam.width * cam.height / 1e6:.1f} Mpx; synth renders at most "
+                             f"{MAX_CAMERA_PIXELS / 1e6:.1f} Mpx per camera (7680×4320)")
+    total = sum(cam.width * cam.height for cam in rig)
+    if total > MAX_FRAME_PIXELS:
+        raise InputError(f"{what}: {len(rig)} cameras of {total / 1e6:.1f} Mpx together; synth "
+                         f"renders at most {MAX_FRAME_PIXELS / 1e6:.1f} Mpx per frame (all "
+                         "cameras; e.g. 30 at 1920×1080): use fewer cameras or a smaller "
+                         "--size")
 
 
 def parse_size(text: str) -> tuple[int, int]:

@@ -7,8 +7,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
+from swarmcap.config import NONNEG, check_range
 from swarmcap.config import DictMixin as _DictMixin
 from swarmcap.errors import InputError
 from swarmcap.io.runfiles import TomlTable
@@ -158,34 +157,31 @@ class TrackerConfig(_DictMixin):
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
-            raise InputError(f"tracker method must be one of {', '.join(METHODS)}, "
+            raise InputError(f"method must be one of {', '.join(METHODS)}, "
                              f"got {self.method!r}")
         _at_least("particles", self.particles, 3, MAX_PARTICLES)
         _at_least("iterations", self.iterations, 1, MAX_ITERATIONS)
-        _at_least("apf-layers", self.apf_layers, 1, MAX_ITERATIONS)
+        _at_least("apf_layers", self.apf_layers, 1, MAX_ITERATIONS)
         for name in ("legs_particles", "arms_particles"):
             v = getattr(self, name)
             if v is not None:
-                _at_least(name.replace("_", "-"), v, 0, MAX_PARTICLES)
+                _at_least(name, v, 0, MAX_PARTICLES)
         if self.global_particles is not None:
-            _at_least("global-particles", self.global_particles, 2, MAX_PARTICLES)
+            _at_least("global_particles", self.global_particles, 2, MAX_PARTICLES)
         _at_least("seed", self.seed, 0, 2**63 - 1)
         if self.threads is not None:
             _at_least("threads", self.threads, 1, 1024)
-        _at_least("overlay-every", self.overlay_every, 0, 2**31)
-        _at_least("checkpoint-every", self.checkpoint_every, 1, 2**31)
-        _at_least("start", self.start, 0, 2**31)
-        _at_least("background-passes", self.background_passes, 1, 10)
+        _at_least("overlay_every", self.overlay_every, 0, 2**31)
+        _at_least("checkpoint_every", self.checkpoint_every, 1, 2**31, option=None)
+        _at_least("start", self.start, 0, 2**31, option="--frames")
+        _at_least("background_passes", self.background_passes, 1, 10, option=None)
         if self.background_choose not in BACKGROUND_CHOICES:
             raise InputError(f"background_choose must be one of "
                              f"{', '.join(BACKGROUND_CHOICES)}, got {self.background_choose!r}")
-        if not (np.isfinite(self.floor_z) and -5.0 <= self.floor_z <= 5.0):
-            raise InputError(f"--floor-z must be -5..5 m, got {self.floor_z}")
-        if not (np.isfinite(self.background_tol_mm) and self.background_tol_mm >= 0):
-            raise InputError(f"background_tol_mm must be >= 0, got {self.background_tol_mm}")
-        if not (self.work_scale == 0.0 or 1 / 16 <= self.work_scale <= 1.0):
-            raise InputError(f"--work-scale must be 0 (automatic) or 1/16..1, got "
-                             f"{self.work_scale}")
+        check_range("floor_z", self.floor_z, (-5.0, 5.0), option="--floor-z")
+        check_range("background_tol_mm", self.background_tol_mm, NONNEG)
+        if self.work_scale != 0.0:
+            check_range("work_scale", self.work_scale, (1 / 16, 1.0), option="--work-scale")
         if self.stop is not None and self.stop <= self.start:
             raise InputError(f"--frames {self.start}:{self.stop}: the range is empty "
                              "(B must be larger than A)")
@@ -233,11 +229,12 @@ MAX_PARTICLES = 100_000
 MAX_ITERATIONS = 10_000
 
 
-def _at_least(name: str, value: OptionValue, lo: int, hi: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InputError(f"--{name}: expected a whole number, got {value!r}")
-    if not lo <= value <= hi:
-        raise InputError(f"--{name} must be {lo}..{hi}, got {value}")
+def _at_least(key: str, value: OptionValue, lo: int, hi: int, option: str | None = "") -> None:
+    """A whole-number setting in ``lo..hi``, named by its key and by the option that sets it
+    (``""``: ``--key``; ``None``: none does)."""
+    if option == "":
+        option = "--" + key.replace("_", "-")
+    check_range(key, value, (lo, hi), option=option, integer=True)
 
 
 RUN_RECORD_TABLES = ("swarmcap", "capture", "seed", "timing", "versions", "body",
@@ -323,9 +320,8 @@ class RunConfig:
         InputError
             Outside ``[0, 0.9]``.
         """
+        check_range("coarse_fraction", fraction, (0.0, 0.9), option="--coarse-fraction")
         f = float(fraction)
-        if not 0.0 <= f <= 0.9:
-            raise InputError(f"--coarse-fraction must be in [0, 0.9], got {fraction}")
         t = self.tracker
         return self.with_tracker(replace(t, glpso=replace(t.glpso, coarse_fraction=f)))
 
@@ -365,6 +361,9 @@ class RunConfig:
         tracker = TrackerConfig.from_dict(table("tracker"), where=f"{where}: [tracker]")
         cues = config_from_dict(CueConfig, table("cues"), where=f"{where}: [cues]")
         fitness = config_from_dict(FitnessConfig, table("fitness"), where=f"{where}: [fitness]")
+        if cues.edge_cap_px <= fitness.edge_trunc:  # distances are stored up to the cap
+            raise InputError(f"{where}: [cues] edge_cap_px = {cues.edge_cap_px} must exceed "
+                             f"[fitness] edge_trunc = {fitness.edge_trunc:g}")
         return cls.of(tracker, cues, fitness)
 
     @classmethod
@@ -375,7 +374,7 @@ class RunConfig:
 
         doc = read_toml_file(path, "tracker config")
         if not any(k in doc for k in SETTINGS_TABLES):
-            return cls.of(TrackerConfig.from_dict(doc, where=str(path)))
+            return cls.of(TrackerConfig.from_dict(doc, where=f"{path}:"))
         return cls.from_dict(doc, where=str(path))
 
     def write_toml(self, path: Path) -> None:

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
+from swarmcap.io.outdir import check_apart, writing
 from swarmcap.io.runfiles import TomlTable
 from swarmcap.threads import numba_threads
 from swarmcap.track.config import RunConfig, TrackerConfig
@@ -88,7 +89,8 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
     else:
         run = RunConfig.of(config, cue_config, fitness_config)
     out = Path(out_dir)
-    with numba_threads(run.tracker.threads):
+    check_apart(out, [capture.root])
+    with writing(out), numba_threads(run.tracker.threads):
         if plates is None:  # footage without a clean plate: segmented, or tracked in passes
             from swarmcap.track import passes
 

@@ -142,13 +142,19 @@ def choose_pass(history: Sequence[Mapping[str, float]], how: str) -> int:
     return int(max(narrow, key=lambda r: (r["mean_fitness"], -r["pass"]))["pass"])
 
 
-def _load_plates(folder: Path, names: list[str]) -> list[np.ndarray] | None:
+def _load_plates(folder: Path, names: list[str]
+                 ) -> tuple[list[np.ndarray], dict[str, float]] | None:
+    """The plates :func:`_save_plates` wrote (a resumed run), with each camera's share of
+    pixels never seen (``unknown_background`` of ``run.toml``, as when they were rebuilt);
+    None unless every file is there (each is written whole, by temp file and rename)."""
     from swarmcap.io.images import read_image
 
-    paths = [folder / f"{n}.png" for n in names]
-    if not all(p.is_file() for p in paths):
+    paths = [(folder / f"{n}.png", folder / f"{n}_unknown.png") for n in names]
+    if not all(p.is_file() and u.is_file() for p, u in paths):
         return None
-    return [read_image(p) for p in paths]
+    unknown = {n: float(np.mean(read_image(u, grey=True) > 127))
+               for n, (_, u) in zip(names, paths, strict=True)}
+    return [read_image(p) for p, _ in paths], unknown
 
 
 def _save_plates(folder: Path, names: list[str], plates: list[tuple[np.ndarray, np.ndarray]],
@@ -178,9 +184,11 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
         from swarmcap.cues import CueWarning
 
         warnings.warn(CueWarning(hint), stacklevel=2)
-    out = _prepare_passes_folder(Path(out_dir), force, resume, "background")
-    t0 = time.perf_counter()
     work = working_capture(capture, config.work_scale or "auto")
+    if resume:
+        check_pass_checkpoints(Path(out_dir), work, config)
+    out = _prepare_passes_folder(Path(out_dir), force, resume)
+    t0 = time.perf_counter()
     inner = run.with_tracker(replace(config, work_scale=1.0, background_passes=1,
                                      refine_cameras=False,
                                      overlay_every=0, overlay_videos=False))
@@ -209,18 +217,20 @@ def track_without_plate(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                                                          config.work_scale)
         if k > 1 and result is not None:
             bg_dir = out / "background" / f"pass{k}"
-            loaded = _load_plates(bg_dir, names) if resume else None
-            if loaded is None:
-                # pass 1 tracked on the temporal median: a wide exclusion; later passes
-                # tracked on rebuilt plates: a narrow one (RebuildConfig.for_poses)
-                rebuild = RebuildConfig(floor_z=config.floor_z).for_poses(k > 2)
+            # pass 1 tracked on the temporal median: a wide exclusion; later passes
+            # tracked on rebuilt plates: a narrow one (RebuildConfig.for_poses)
+            rebuild = RebuildConfig(floor_z=config.floor_z).for_poses(k > 2)
+            kept = _load_plates(bg_dir, names) if resume else None
+            if kept is None:
                 plates = plates_from_poses(work, result.frames, result.poses, shape, rebuild)
-                plate_rec = {
-                    "unknown_background": {n: float(np.mean(~kn)) for n, (_, kn)
-                                           in zip(names, plates, strict=True)},
-                    "exclusion_m": {"margin": rebuild.margin, "column": rebuild.column}}
+                unknown = {n: float(np.mean(~kn)) for n, (_, kn)
+                           in zip(names, plates, strict=True)}
                 _save_plates(bg_dir, names, plates)
                 loaded = [p for p, _ in plates]
+            else:  # resumed: the plates rebuilt before the interrupt, and their record
+                loaded, unknown = kept
+            plate_rec = {"unknown_background": unknown,
+                         "exclusion_m": {"margin": rebuild.margin, "column": rebuild.column}}
             if k == 2 and inner.tracker.estimate_floor and inner.tracker.floor_z == 0.0:
                 # the support height, on the first rebuilt plates (the median plate of pass 1
                 # swallows a standing foot)
@@ -371,9 +381,11 @@ def track_segmented(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
     from swarmcap.track.support import with_estimated_floor
 
     config = run.tracker
+    work = working_capture(capture, config.work_scale or "auto")
+    if resume:
+        check_pass_checkpoints(Path(out_dir), work, config)
     out = _prepare_passes_folder(Path(out_dir), force, resume)
     t0 = time.perf_counter()
-    work = working_capture(capture, config.work_scale or "auto")
     inner = run.with_tracker(replace(config, work_scale=1.0, background_passes=1,
                                      refine_cameras=False, overlay_every=0,
                                      overlay_videos=False))
@@ -421,17 +433,37 @@ def track_segmented(capture: TrackCapture, run: RunConfig, out_dir: Path, *,
                    PlateCapture(work_of[final], None, shape), extra, t0, on_frame)
 
 
-def _prepare_passes_folder(out: Path, force: bool, resume: bool, *more: str) -> Path:
-    """The run folder of a run in passes, prepared (:func:`swarmcap.io.outdir.prepare_folder`;
-    ``passes/`` and ``more`` are ours); ``--resume`` needs the ``passes/`` to continue from."""
-    from swarmcap.io.outdir import prepare_folder
-    from swarmcap.track.state import RUN_FOLDER_MARKERS
+def check_pass_checkpoints(out: Path, work: TrackCapture, config: TrackerConfig) -> None:
+    """Before a resumed run in passes writes anything: every pass's checkpoint
+    (``passes/<k>/``) and the stature search's (``body/<height>/``) readable, with finite
+    poses and frames in the run's range (:func:`swarmcap.track.state.check_checkpoints`).
 
-    if resume and out.is_dir() and any(out.iterdir()) and not (out / "passes").is_dir():
+    Raises
+    ------
+    InputError
+        Naming the checkpoint refused.
+    """
+    from swarmcap.io.frames import resolve_range
+    from swarmcap.track.state import check_checkpoints
+
+    n = int(work.n_frames)
+    span = resolve_range(config.start, config.stop, n, f"capture {work.root}")
+    check_checkpoints(out / "passes", span.start, span.stop,
+                      f"the frames {span.start}..{span.stop - 1} of this run of capture "
+                      f"{work.root} ({n} frames)")
+    check_checkpoints(out / "body", span.start, n, f"capture {work.root} ({n} frames)")
+
+
+def _prepare_passes_folder(out: Path, force: bool, resume: bool) -> Path:
+    """The run folder of a run in passes, prepared (:func:`swarmcap.io.outdir.prepare_folder`);
+    ``--resume`` needs the ``passes/`` to continue from."""
+    from swarmcap.io.outdir import prepare_folder
+
+    if (resume and out.is_dir() and any(out.iterdir()) and not (out / "passes").is_dir()
+            and not (out / "body").is_dir()):  # track_segmented searches the stature first
         raise InputError(f"--resume: {out} has no passes/ to continue from (use --force to "
                          "start again there)")
-    prepare_folder(out, force=force, resume=resume, ours=(*RUN_FOLDER_MARKERS, "passes", *more),
-                   kind="run folder")
+    prepare_folder(out, force=force, resume=resume, kind="run folder")
     return out
 
 

@@ -1,8 +1,9 @@
 """A run's state and its checkpoint: frames, poses, fitness rows, the generator, the carried
 optimiser state.
 
-Every ``checkpoint_every`` frames (and on Ctrl-C, and at the end) :meth:`RunState.save`
-writes ``checkpoint.npz`` by temp-file-and-rename, so a kill leaves a consistent state, and
+When a run starts, every ``checkpoint_every`` frames, on Ctrl-C and at the end
+:meth:`RunState.save` writes ``checkpoint.npz`` by temp-file-and-rename (the state as of the
+end of the last finished frame), so a kill leaves a consistent state, and
 :meth:`RunState.open` with ``resume=True`` continues to the bit-identical result.  The
 checkpoint holds the run's *fingerprint*: the JSON of the capture, the settings the poses
 depend on (:meth:`swarmcap.track.config.RunConfig.fingerprint_dict`: the thread count and the
@@ -95,9 +96,19 @@ class RunState:
         Their ``fitness.csv`` rows.
     carried : APFState or None
         The optimiser's carried state (:meth:`swarmcap.optim.frame.FrameOptimizer.carried`)
-        as of the last save or load.
+        as of the end of the last frame added (a copy), or as loaded.
     from_checkpoint : bool
         Loaded from a checkpoint (which may hold no frame yet).
+
+    Notes
+    -----
+    :meth:`save` writes the *snapshot* taken by the last :meth:`add` (or when the state was
+    made or loaded): the frames up to then, the generator's state and a copy of the carried
+    optimiser state at the end of that frame.  An interrupt lands anywhere in a frame, after
+    the generator and the optimiser have moved on; the checkpoint written then is the state
+    after the last finished frame (before the first one: the generator as seeded or
+    restored, before the automatic initial pose drew from it), so the resumed run repeats
+    the unfinished frame exactly as an uninterrupted run does.
     """
 
     out: Path
@@ -108,6 +119,17 @@ class RunState:
     rows: list[dict[str, float]] = field(default_factory=list)
     carried: APFState | None = None
     from_checkpoint: bool = False
+    _done: int = field(default=0, init=False, repr=False)
+    _rng_state: str = field(default="", init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.carried = _copied(self.carried)
+        self._snapshot()
+
+    def _snapshot(self) -> None:
+        """Take the state to save: the frames recorded so far and the generator now."""
+        self._rng_state = json.dumps(self.rng.bit_generator.state)
+        self._done = min(len(self.frames), len(self.poses), len(self.rows))
 
     @classmethod
     def open(cls, out: Path, fingerprint: str, seed: int, resume: bool) -> RunState:
@@ -150,25 +172,76 @@ class RunState:
             return initial, None
         return self.poses[-1], self.poses[-2] if len(self.poses) > 1 else None
 
-    def add(self, t: int, pose: FloatArray, row: dict[str, float]) -> None:
-        """Record frame ``t``."""
+    def add(self, t: int, pose: FloatArray, row: dict[str, float],
+            carried: APFState | None = None) -> None:
+        """Record frame ``t``, finished: its pose, its ``fitness.csv`` row and the optimiser's
+        state carried to the next frame (copied); the snapshot :meth:`save` writes."""
+        pose = np.array(pose, np.float64)  # copies: the caller's arrays may change
+        kept = _copied(carried)
         self.frames.append(t)
-        self.poses.append(np.asarray(pose, np.float64))
+        self.poses.append(pose)
         self.rows.append(row)
+        self.carried = kept
+        self._snapshot()
 
-    def save(self, carried: APFState | None) -> None:
-        """Write ``checkpoint.npz`` (temp file and rename)."""
-        self.carried = carried
+    @property
+    def saved_frames(self) -> list[int]:
+        """The frames :meth:`save` writes (those finished; see the class notes)."""
+        return self.frames[:self._done]
+
+    def save(self) -> None:
+        """Write ``checkpoint.npz`` (temp file and rename): the state as of the end of the
+        last finished frame (see the class notes), whatever has been drawn since."""
+        n, carried = self._done, self.carried
         buf = io.BytesIO()
-        np.savez(buf, frames=np.array(self.frames, np.int64),
-                 poses=np.array(self.poses, np.float64).reshape(-1, N_DOF),
-                 rows=np.array(json.dumps(self.rows)),
-                 rng=np.array(json.dumps(self.rng.bit_generator.state)),
+        np.savez(buf, frames=np.array(self.frames[:n], np.int64),
+                 poses=np.array(self.poses[:n], np.float64).reshape(-1, N_DOF),
+                 rows=np.array(json.dumps(self.rows[:n])),
+                 rng=np.array(self._rng_state),
                  apf_particles=carried.particles if carried is not None
                  else np.zeros((0, N_DOF)),
                  apf_weights=carried.weights if carried is not None else np.zeros(0),
                  fingerprint=np.array(self.fingerprint))
         atomic_write_bytes(self.out / CHECKPOINT, buf.getvalue())
+
+    def check_frames(self, start: int, stop: int, what: str) -> None:
+        """Refuse a checkpoint whose frames are not ``start, start+1, …`` below ``stop``.
+
+        Raises
+        ------
+        InputError
+            Naming the checkpoint, its frames and the range ``what`` (e.g. ``"the capture's
+            frames 0..11"``).
+        """
+        if not self.frames:
+            return
+        first, last = self.frames[0], self.frames[-1]
+        if first != start or last >= stop:
+            raise InputError(f"{self.out / CHECKPOINT}: holds frames {first}..{last}, expected "
+                             f"frames from {start} up to {stop - 1} ({what}); resume with the "
+                             "same frames, or start again with --force")
+
+
+def check_checkpoints(folder: Path, start: int, stop: int, what: str) -> None:
+    """Check every ``folder/*/checkpoint.npz`` (the passes' or the stature search's runs,
+    continued later by ``--resume``) before anything is written: readable, finite poses,
+    frames from ``start`` below ``stop`` (``what``: that range, for the message).
+
+    Raises
+    ------
+    InputError
+        Naming the first checkpoint refused.
+    """
+    if not folder.is_dir():
+        return
+    for path in sorted(folder.glob(f"*/{CHECKPOINT}")):
+        load_checkpoint(path).check_frames(start, stop, what)
+
+
+def _copied(state: APFState | None) -> APFState | None:
+    if state is None:
+        return None
+    return APFState(np.array(state.particles, np.float64), np.array(state.weights, np.float64))
 
 
 def load_checkpoint(path: Path, out: Path | None = None) -> RunState:
@@ -197,5 +270,10 @@ def load_checkpoint(path: Path, out: Path | None = None) -> RunState:
             or any(b - a != 1 for a, b in zip(frames, frames[1:], strict=False))):
         raise InputError(f"{path}: inconsistent checkpoint ({len(frames)} frames, "
                          f"{len(poses)} poses, {len(rows)} rows)")
+    bad = [f for f, p in zip(frames, poses, strict=True) if not np.all(np.isfinite(p))]
+    if bad:
+        raise InputError(f"{path}: the pose of frame {bad[0]} is not finite (NaN or inf; "
+                         f"{len(bad)} such frame(s)); a checkpoint holds finite poses: start "
+                         "again with --force")
     return RunState(out if out is not None else path.parent, fp, rng, frames, poses, rows,
                     APFState(apf_p, apf_w) if apf_p.shape[0] else None, from_checkpoint=True)

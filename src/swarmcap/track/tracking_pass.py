@@ -40,7 +40,7 @@ from swarmcap.track.config import RunConfig
 from swarmcap.track.outputs import RunWriter
 from swarmcap.track.prefetch import FramePrefetcher, Images
 from swarmcap.track.protocols import TrackCapture
-from swarmcap.track.state import CHECKPOINT, RUN_FOLDER_MARKERS, RunState, fingerprint
+from swarmcap.track.state import CHECKPOINT, RunState, check_checkpoints, fingerprint
 
 if TYPE_CHECKING:  # imported where used: `import swarmcap.track` stays free of OpenCV
     from swarmcap.body import BodyShape
@@ -146,8 +146,15 @@ def open_pass(capture: TrackCapture, run: RunConfig, out: Path, *,
         initial_pose = capture.initial_pose  # read (and checked) before anything is written
     state = RunState.open(out, fingerprint(capture.root, run, initial_pose), run.tracker.seed,
                           resume)
-    prepare_folder(out, force=force, resume=state.from_checkpoint, ours=RUN_FOLDER_MARKERS,
+    state.check_frames(span.start, span.stop, f"the frames {span.start}..{span.stop - 1} of "
+                       f"this run of capture {capture.root} ({capture.n_frames} frames)")
+    if resume:  # the stature search's runs, which are continued before this one
+        check_checkpoints(out / "body", span.start, int(capture.n_frames),
+                          f"capture {capture.root} ({capture.n_frames} frames)")
+    prepare_folder(out, force=force, resume=state.from_checkpoint,
                    kind="run folder")
+    if not state.from_checkpoint:  # resumable from here on: a checkpoint of no frame yet
+        state.save()  # (the stature search and the floor come first, the setup, a kill -9)
     return PassSetup(capture, run, out, span.start, span.stop, initial_pose, state, t_start)
 
 
@@ -188,11 +195,12 @@ def run_pass(setup: PassSetup, *, progress: bool = True, on_frame: OnFrame | Non
     from swarmcap.progress import progress_bar
 
     s, tr, state = setup, setup.run.tracker, setup.state
-    work, t_cue_setup, t_init = _prepare(setup)
     first = state.frames[-1] + 1 if state.resumed else s.start
-    loop_t0 = time.perf_counter()
+    work: _Frame | None = None
     done = 0
     try:
+        work, t_cue_setup, t_init = _prepare(setup)
+        loop_t0 = time.perf_counter()
         with (FramePrefetcher(lambda t: work.extractor.read_images(s.capture, t), first,
                               s.stop) as reader,
               progress_bar("track", disable=not progress) as bar):
@@ -206,17 +214,20 @@ def run_pass(setup: PassSetup, *, progress: bool = True, on_frame: OnFrame | Non
                     on_frame(t, state.poses[-1])
                 done += 1
                 if len(state.poses) % tr.checkpoint_every == 0:
-                    state.save(work.optimizer.carried())
+                    state.save()
                 bar.update(task, advance=1)
     except KeyboardInterrupt:
-        state.save(work.optimizer.carried())
-        saved = (f"frames {state.frames[0]}..{state.frames[-1]} saved" if state.frames
-                 else "no frame finished")
-        raise Interrupted(f"at frame {state.frames[-1] + 1 if state.frames else first} ("
+        # the state as of the end of the last finished frame (RunState.save), not the
+        # generator and optimiser as the interrupt found them in the unfinished one
+        state.save()
+        kept = state.saved_frames
+        saved = f"frames {kept[0]}..{kept[-1]} saved" if kept else "no frame finished"
+        raise Interrupted(f"at frame {kept[-1] + 1 if kept else first} ("
                           f"{saved} in {s.out / CHECKPOINT}); continue with --resume") from None
     finally:
-        work.extractor.close()
-    state.save(work.optimizer.carried())
+        if work is not None:
+            work.extractor.close()
+    state.save()
     return _finish(work, done, time.perf_counter() - loop_t0,
                    {"cue_setup_s": t_cue_setup, "auto_init_s": t_init}, record)
 
@@ -301,8 +312,9 @@ def _one_frame(w: _Frame, t: int, reader: FramePrefetcher) -> Images:
     row["valid"] = float(res.valid)
     if t == s.start:
         row.update(w.rows_info)
-    state.add(t, est, row)
-    w.writer.frame(t, images, cues, state.poses[-1])
+    pose = np.array(est, np.float64)
+    w.writer.frame(t, images, cues, pose)  # the frame's files first: a frame recorded is done
+    state.add(t, pose, row, w.optimizer.carried())
     return images
 
 
