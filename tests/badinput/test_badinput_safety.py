@@ -241,15 +241,21 @@ def test_force_after_evaluate_report_export_still_knows_its_files(tmp_path: Path
     assert res.rc == 0, res.text
 
 
+def _slow_track(tmp: Path, frames: int) -> list[str]:
+    """``swarmcap track`` of a new 320×240 capture of ``frames`` frames into ``tmp/run`` at a
+    budget slow enough (about a second a frame) to act while it runs."""
+    cap = tmp / "cap"
+    assert run_cli([*SYNTH[:4], "320x240", "--frames", str(frames), "--no-progress", "--out",
+                    str(cap)]).rc == 0
+    return ["track", str(cap), "--particles", "200", "--iterations", "5", "--no-progress",
+            "--overlay-every", "0", "--out", str(tmp / "run")]
+
+
 def test_force_after_kill_9_replaces_the_unfinished_run(tmp_path: Path) -> None:
     """A run killed before it could list its files: what it wrote is still known as its own
-    (new since it claimed the folder), and the user's file put there before is not."""
-    cap = tmp_path / "cap"
-    assert run_cli([*SYNTH[:4], "320x240", "--frames", "8", "--no-progress", "--out",
-                    str(cap)]).rc == 0
+    (new since it claimed the folder, not there before)."""
+    args = _slow_track(tmp_path, 8)
     out = tmp_path / "run"
-    args = ["track", str(cap), "--particles", "200", "--iterations", "5", "--no-progress",
-            "--overlay-every", "0", "--out", str(out)]
     p = subprocess.Popen([swarmcap_command(), *args], stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
@@ -403,38 +409,64 @@ def test_export_never_overwrites_the_run_or_a_users_file(tmp_path: Path, tiny_ru
 
 
 # --------------------------------------------------------------------------- one writer
+def _held_lock(lock: Path) -> subprocess.Popen[bytes]:
+    """A live process whose lock ``lock`` is (as a swarmcap command writes it)."""
+    import socket
+
+    holder = subprocess.Popen(["sleep", "60"])
+    start = Path(f"/proc/{holder.pid}/stat").read_text().rsplit(")", 1)[1].split()[19]
+    lock.write_text(json.dumps({"pid": holder.pid, "host": socket.gethostname(),
+                                "start": start, "since": "now"}))
+    return holder
+
+
+@pytest.mark.parametrize("cmd", [*MAKERS, "batch", "evaluate"])
+def test_one_writer_per_folder(cmd: str, tmp_path: Path, tiny_capture: Path,
+                               tiny_run: Path) -> None:
+    """While another live swarmcap writes a folder, every command into it stops (exit 2,
+    naming the process) and changes nothing."""
+    out = tmp_path / "out"
+    if cmd == "batch":
+        shutil.copytree(tiny_capture, tmp_path / "session" / "t1")
+        args = ["batch", str(tmp_path / "session"), "--out", str(out), "--particles", "6",
+                "--iterations", "1"]
+    elif cmd == "evaluate":
+        shutil.copytree(tiny_run, out)
+        args = ["evaluate", str(out)]
+    else:
+        args = MAKERS[cmd](tiny_capture, out, tmp_path)
+    lock = tmp_path / ".out.swarmcap-lock"
+    holder = _held_lock(lock)
+    try:
+        before = snapshot(out)
+        for extra in ([], ["--force"]) if cmd in MAKERS else ([],):
+            _one_error(run_cli([*args, *extra]), "another swarmcap", str(holder.pid))
+            assert snapshot(out) == before
+    finally:
+        holder.kill()
+        holder.wait()
+    assert lock.exists()  # the other's lock is not ours to remove while it lives
+
+
 def test_two_runs_into_one_folder_at_once(tmp_path: Path) -> None:
-    cap = tmp_path / "cap"
-    assert run_cli([*SYNTH[:4], "320x240", "--frames", "10", "--no-progress", "--out",
-                    str(cap)]).rc == 0
-    out = tmp_path / "run"
-    args = ["track", str(cap), "--particles", "200", "--iterations", "5", "--no-progress",
-            "--overlay-every", "0", "--out", str(out)]
+    """Two real commands: the second into the folder the first is writing stops."""
+    args = _slow_track(tmp_path, 60)
     p = subprocess.Popen([swarmcap_command(), *args], stdout=subprocess.DEVNULL,
                          stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.time() + 60
         lock = tmp_path / ".run.swarmcap-lock"
-        while not lock.exists() and time.time() < deadline:
-            time.sleep(0.02)
-        assert lock.exists()
-        for extra in ([], ["--seed", "3"], ["--resume"], ["--force"]):
+        while not lock.exists() and time.time() < deadline and p.poll() is None:
+            time.sleep(0.01)
+        assert lock.exists(), "the run ended before it could be joined"
+        for extra in (["--seed", "3"], ["--resume"]):
             res = run_cli([*args, *extra])
             _one_error(res, "another swarmcap", str(p.pid))
     finally:
+        p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=300)
-    assert p.returncode == 0, err
+    assert p.returncode in (0, 130), err
     assert not (tmp_path / ".run.swarmcap-lock").exists()
-    two = tmp_path / "cap2"
-    s1 = subprocess.Popen([swarmcap_command(), *SYNTH[:4], "640x480", "--frames", "40",
-                           "--no-progress", "--out", str(two)], stdout=subprocess.DEVNULL,
-                          stderr=subprocess.DEVNULL)
-    while not (tmp_path / ".cap2.swarmcap-lock").exists() and s1.poll() is None:
-        time.sleep(0.02)
-    res = run_cli([*SYNTH, "--out", str(two)])
-    s1.wait(timeout=300)
-    _one_error(res, "another swarmcap")
-    assert s1.returncode == 0
 
 
 def test_a_stale_lock_is_taken_over(tmp_path: Path, tiny_capture: Path) -> None:

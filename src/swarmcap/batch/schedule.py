@@ -32,7 +32,8 @@ from swarmcap.errors import InputError
 T = TypeVar("T")
 R = TypeVar("R")
 
-__all__ = ["check_scheduler", "finished", "fresh_folder", "run_tasks", "write_result"]
+__all__ = ["check_scheduler", "earlier_result", "finished", "fresh_folder", "run_tasks",
+           "write_result"]
 
 
 def finished(done: Path) -> dict[str, Any] | None:
@@ -40,6 +41,16 @@ def finished(done: Path) -> dict[str, Any] | None:
     if not done.is_file():
         return None
     return dict(json.loads(done.read_text(encoding="utf-8")))
+
+
+def earlier_result(done: Path, what: str) -> dict[str, Any] | None:
+    """:func:`finished`, for a rerun's check: an unreadable result is an :class:`InputError`
+    naming the file (``what``: the task's kind, ``"trial"`` or ``"run"``)."""
+    try:
+        return finished(done)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{done}: not a readable result ({exc}); remove that {what}'s "
+                         "folder to make it again") from None
 
 
 def fresh_folder(folder: Path) -> None:

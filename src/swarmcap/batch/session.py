@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from swarmcap.batch.schedule import finished, fresh_folder, write_result
+from swarmcap.batch.schedule import earlier_result, finished, fresh_folder, write_result
 from swarmcap.errors import InputError
 
 if TYPE_CHECKING:
@@ -131,6 +131,7 @@ def task_settings(task: BatchTask) -> str:
 
     doc = json.loads(fingerprint(task.trial, task.config))
     doc["tracker"]["stop"] = task.config.tracker.stop
+    doc["calibration"] = task.calibration
     return json.dumps(doc, sort_keys=True, default=str)
 
 
@@ -146,12 +147,7 @@ def check_rerun(tasks: list[BatchTask]) -> None:
     from swarmcap.track.state import fingerprint_differences
 
     for t in tasks:
-        done = Path(t.out) / DONE
-        try:
-            earlier = finished(done)
-        except (OSError, ValueError) as exc:
-            raise InputError(f"{done}: not a readable result ({exc}); remove that trial's "
-                             "folder to track it again") from None
+        earlier = earlier_result(Path(t.out) / DONE, "trial")
         if earlier is None:
             continue
         old = earlier.get("settings")

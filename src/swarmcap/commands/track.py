@@ -216,6 +216,11 @@ def register(app: typer.Typer) -> None:
         try:
             res = track(cap, cfg, out, progress=progress, resume=resume, force=force,
                         plates=plates, record=record, live=view)
+        except KeyboardInterrupt:  # between the frames' loops (setup, floor, stature search)
+            if any(out.rglob("checkpoint.npz")):
+                raise Interrupted(f"while setting up {out} (what was finished is kept in its "
+                                  "checkpoints); continue with --resume") from None
+            raise
         finally:
             if view is not None:
                 view.close()

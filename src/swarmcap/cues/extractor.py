@@ -222,8 +222,10 @@ class CueConfig:
     Attributes
     ----------
     fg : ForegroundConfig
+    skin : bool
+        Detect skin (off for grey footage, which has no chromaticity: no pixel is skin).
     skin_threshold : float
-        Back-projected skin probability threshold.
+        Back-projected skin probability threshold, in [0, 1].
     skin_min_bin_frac : float
         Skin bins with less of the sample are dropped (see :mod:`swarmcap.cues.skin`).
     leg_frac : float
@@ -258,6 +260,7 @@ class CueConfig:
     """
 
     fg: ForegroundConfig = field(default_factory=ForegroundConfig)
+    skin: bool = True
     skin_threshold: float = 0.5
     skin_min_bin_frac: float = 0.01
     leg_frac: float = 0.5
@@ -725,7 +728,8 @@ class CueExtractor:
         org = win[:2]
         X0, Y0, X1, Y1 = win
         img_w = img[Y0:Y1, X0:X1]
-        skin = self.skin.detect(img_w, fg, box)
+        skin = (self.skin.detect(img_w, fg, box) if cfg.skin
+                else np.zeros(fg.shape, bool))
         cam = self.rig[c] if self.rig is not None else None
         if cfg.skin_above_knees and skin.any():
             skin &= ~below_knees(fg, cam, self.knees(pose), cfg.knee_frac, box, org)
@@ -1113,7 +1117,7 @@ def bare_segments(ext: CueExtractor, capture: CaptureLike, pose: np.ndarray | No
     """Which of :data:`BARE_SEGMENTS` show skin at ``pose`` in ``frame``: the share of the
     segment's projected pixels on the foreground whose back-projected skin probability reaches
     the model's threshold, pooled over the cameras, is at least :data:`BARE_SHARE`."""
-    if ext.rig is None or ext.shape is None or pose is None:
+    if ext.rig is None or ext.shape is None or pose is None or not ext.config.skin:
         return ()
     hits = dict.fromkeys(BARE_SEGMENTS, 0)
     tots = dict.fromkeys(BARE_SEGMENTS, 0)

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from swarmcap.batch.schedule import finished, fresh_folder, write_result
+from swarmcap.batch.schedule import earlier_result, finished, fresh_folder, write_result
 from swarmcap.errors import InputError
 
 __all__ = ["PAPER_ITERATIONS", "PAPER_PARTICLES", "RunSpec", "grid", "run_experiment",
@@ -194,12 +194,7 @@ def check_rerun(specs: Sequence[RunSpec]) -> None:
         Naming the run's folder and the settings that differ.
     """
     for spec in specs:
-        done = Path(spec.out) / RESULT
-        try:
-            earlier = finished(done)
-        except (OSError, ValueError) as exc:
-            raise InputError(f"{done}: not a readable result ({exc}); remove that run's "
-                             "folder to run it again") from None
+        earlier = earlier_result(Path(spec.out) / RESULT, "run")
         if earlier is None:
             continue
         diffs = [f"{k}: {earlier.get(k, '(not recorded)')!r} → {v!r}"

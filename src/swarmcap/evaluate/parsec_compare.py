@@ -287,7 +287,7 @@ def parsec_benchmark(root: Path, out_dir: Path, seeds: Sequence[int] = (0, 1),
                        "iterations": int(iterations), "seeds": [int(s) for s in seeds],
                        "fps_assumed": float(fps), "foreground": "PARSEC FG maps (given)",
                        "edges": "ours (Canny distance map of the grey images)",
-                       "skin": "off (grey images; use_f3=False, skin_threshold > 1)",
+                       "skin": "off (grey images; use_f3=False, [cues] skin = false)",
                        "init_refine": True, "frames": int(capture.n_frames)}
     runs: dict[str, Any] = {}
     for seed in seeds:

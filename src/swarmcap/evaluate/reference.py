@@ -74,7 +74,9 @@ def run_joints(run_dir: Path) -> tuple[NDArray[np.int64], FloatArray, Any]:
     from swarmcap.io.poses import read_poses_csv
 
     cap = _run_capture(run_dir)
-    if not (run_dir / "poses.csv").is_file():
+    from swarmcap.io.text import given
+
+    if not given(run_dir / "poses.csv"):  # what is there is read (and a pipe refused)
         raise InputError(f"{run_dir / 'poses.csv'}: missing (the run folder is incomplete)")
     frames, poses, _, _ = read_poses_csv(run_dir / "poses.csv")
     ok = np.all(np.isfinite(poses), axis=1)

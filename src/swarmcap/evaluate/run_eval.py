@@ -106,7 +106,9 @@ def _evaluate_run(run_dir: Path, truth: Path | None, json_out: Path | None,
 
         check_writable(json_out, folder=False, what="--json")
     cap = _run_capture(run_dir)
-    if not (run_dir / "poses.csv").is_file():
+    from swarmcap.io.text import given
+
+    if not given(run_dir / "poses.csv"):  # what is there is read (and a pipe refused)
         raise InputError(f"{run_dir / 'poses.csv'}: missing (the run folder is incomplete)")
     frames, poses, _, _ = read_poses_csv(run_dir / "poses.csv")
     shape = run_shape(run_dir, cap)

@@ -31,6 +31,7 @@ import numpy as np
 import tomli_w
 
 from swarmcap.camera import CalibrationError, Camera, Rig, rodrigues_to_matrix
+from swarmcap.errors import InputError
 from swarmcap.io.text import parse_toml
 
 
@@ -267,6 +268,10 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
         os.replace(tmp, path)
+    except OSError as exc:  # a full disk, a quota: the message names the file and the cause
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise InputError(f"{path}: cannot write it ({exc.strerror or exc})") from None
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -423,6 +428,10 @@ def load_rig(path: str | os.PathLike[str], *, size: Sequence[int] | None = None,
     path = Path(path)
     if not path.exists():
         raise CalibrationError(f"{path}: calibration file not found")
+    if not path.is_dir():  # a named pipe or a device is refused before a sniffer opens it
+        from swarmcap.io.text import check_regular_file
+
+        check_regular_file(path, "calibration file", CalibrationError)
     fmt = detect_format(path)
     options: dict[str, Any] = {"size": size, "qca_distortion": qca_distortion, "units": units}
     if fmt == "toml":

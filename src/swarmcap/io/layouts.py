@@ -89,8 +89,10 @@ def _norm(name: str) -> str:
 
 
 def _videos(folder: Path) -> list[Path]:
+    """The video files of ``folder``; anything named like one that is not a folder is kept
+    (a named pipe then is refused by the reader, naming it, rather than skipped)."""
     return sorted(p for p in folder.iterdir()
-                  if p.is_file() and p.suffix.lower() in VIDEO_EXTENSIONS
+                  if not p.is_dir() and p.suffix.lower() in VIDEO_EXTENSIONS
                   and not p.name.startswith("."))
 
 

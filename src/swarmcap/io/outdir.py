@@ -94,6 +94,15 @@ def check_writable(path: str | os.PathLike[str], *, folder: bool, what: str = "o
         parents, a read-only or full file system, no permission, a loop of symbolic links.
     """
     p = Path(path)
+    for q in (p, *p.parents):  # a link that leads nowhere, or round in a loop
+        if q.is_symlink() and not q.exists():
+            try:
+                os.stat(q)
+                why = "cannot be followed"
+            except OSError as exc:
+                why = ("a loop of symbolic links" if exc.errno == errno.ELOOP else
+                       f"a symbolic link to {os.readlink(q)}, which does not exist")
+            raise InputError(f"{what} {p}: {q} is {why}; give a real folder")
     try:
         if folder and p.exists() and not p.is_dir():
             raise InputError(f"{what} {p}: exists and is not a folder")
@@ -439,16 +448,20 @@ def _take_lock(lock: Path, target: Path, what: str) -> None:
 
 
 @contextlib.contextmanager
-def writing(path: str | os.PathLike[str], *, what: str = "--out") -> Iterator[Path]:
+def writing(path: str | os.PathLike[str], *, what: str = "--out",
+            inputs: Iterable[str | os.PathLike[str] | None] = ()) -> Iterator[Path]:
     """Hold ``path`` as this process's output for the block: a lock file beside it (refused
     while another live swarmcap holds it), and on the way out the manifest of every folder
     claimed in the block (:func:`prepare_folder`) lists what was written.  Re-entrant.
+    ``inputs``: the command's inputs, which ``path`` must neither be nor hold
+    (:func:`check_apart`).
 
     Yields
     ------
     Path
         ``path`` with symbolic links resolved.
     """
+    check_apart(path, inputs, what=what)
     real = _real(path)
     held = _HELD.get(real)
     if held is not None:
@@ -503,19 +516,22 @@ def adding_to(folder: str | os.PathLike[str], *, what: str = "run folder") -> It
     """
     root = Path(folder)
     with writing(root, what=what):
-        t0 = time.time_ns() - 1_000_000_000
+        seen = _scan(root) if root.is_dir() else ({}, {})
+        before = {rel: (st.st_size, st.st_mtime_ns) for rel, st in seen[0].items()}
         try:
             yield root
         finally:
             m = _read_manifest(root)
             if m is not None and root.is_dir():
                 files, dirs = _scan(root)
-                for rel, st in files.items():
-                    if rel not in m.foreign and st.st_mtime_ns >= t0:
-                        m.files[rel] = st.st_size
-                m.dirs |= {rel for rel, st in dirs.items()
-                           if rel not in m.foreign and st.st_mtime_ns >= t0}
-                _write_manifest(root, m)
+                new = {rel: st.st_size for rel, st in files.items() if rel not in m.foreign
+                       and before.get(rel) != (st.st_size, st.st_mtime_ns)}
+                new_dirs = {rel for rel in dirs if rel not in m.foreign
+                            and rel not in m.dirs and rel not in seen[1]}
+                if new or new_dirs:  # a refused command leaves the folder as it was
+                    m.files.update(new)
+                    m.dirs |= new_dirs
+                    _write_manifest(root, m)
 
 
 def _holder(real: Path) -> tuple[Path, _Held] | None:

@@ -542,18 +542,14 @@ def open_parsec_capture(root: str | os.PathLike[str], fps: float = DEFAULT_FPS,
     return ParsecCapture(Path(root), fps=fps, sex=sex)
 
 
-NO_SKIN_THRESHOLD = 2.0
-"""Skin threshold above any back-projected probability (≤ 1): no pixel is skin."""
-
-
 def cue_config() -> Any:
     """Cue settings for a :class:`ParsecCapture`: foreground ``"given"`` (PARSEC's FG maps),
-    and no skin (``skin_threshold`` above 1: grey images have no chromaticity, and a skin
-    label would take pixels from the leg label, see :func:`swarmcap.cues.parts.label_parts`)."""
+    and no skin (``skin = False``: grey images have no chromaticity, and a skin label would
+    take pixels from the leg label, see :func:`swarmcap.cues.parts.label_parts`)."""
     from swarmcap.cues import CueConfig
     from swarmcap.cues.background import ForegroundConfig
 
-    return CueConfig(fg=ForegroundConfig(method="given"), skin_threshold=NO_SKIN_THRESHOLD)
+    return CueConfig(fg=ForegroundConfig(method="given"), skin=False)
 
 
 def fitness_config() -> Any:

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmcap.errors import InputError
-from swarmcap.io.outdir import check_apart, writing
+from swarmcap.io.outdir import writing
 from swarmcap.io.runfiles import TomlTable
 from swarmcap.threads import numba_threads
 from swarmcap.track.config import RunConfig, TrackerConfig
@@ -89,8 +89,7 @@ def track(capture: TrackCapture, config: RunConfig | TrackerConfig, out_dir: Pat
     else:
         run = RunConfig.of(config, cue_config, fitness_config)
     out = Path(out_dir)
-    check_apart(out, [capture.root])
-    with writing(out), numba_threads(run.tracker.threads):
+    with writing(out, inputs=[capture.root]), numba_threads(run.tracker.threads):
         if plates is None:  # footage without a clean plate: segmented, or tracked in passes
             from swarmcap.track import passes
 

@@ -155,6 +155,16 @@ def open_pass(capture: TrackCapture, run: RunConfig, out: Path, *,
                    kind="run folder")
     if not state.from_checkpoint:  # resumable from here on: a checkpoint of no frame yet
         state.save()  # (the stature search and the floor come first, the setup, a kill -9)
+    elif state.resumed and run.cues.fg.method in ("mog2", "knn"):
+        import warnings
+
+        from swarmcap.cues import CueWarning
+
+        warnings.warn(CueWarning(
+            f"--resume with the {run.cues.fg.method} baseline: OpenCV keeps its background "
+            "model inside and cannot save it, so it starts again from the frames after the "
+            "checkpoint and the resumed frames may differ from an uninterrupted run's (the "
+            "plate, median and segmenter methods resume exactly)"), stacklevel=2)
     return PassSetup(capture, run, out, span.start, span.stop, initial_pose, state, t_start)
 
 
