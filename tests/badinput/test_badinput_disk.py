@@ -85,14 +85,14 @@ def test_synth_disk_full_during(tmp_path: Path) -> None:
     """The test file fits, the capture (about 3.4 MB) does not: no half-made capture stays."""
     rc, _, err, after = run_on_tmpfs(tmp_path, "size=1m", [*SYNTH, "--frames", "20", "--out",
                                                            "{disk}/cap"])
-    _check(rc, err, "no space left")
+    _check(rc, err, "no space left", str(tmp_path / "disk"))  # the file that did not fit
     assert after == []
 
 
 def test_cues_disk_full_during(tmp_path: Path, tiny_capture: Path) -> None:
     rc, _, err, after = run_on_tmpfs(tmp_path, "size=128k", [
         "cues", str(tiny_capture), "--no-progress", "--out", "{disk}/cues"])
-    _check(rc, err, "no space left")
+    _check(rc, err, "no space left", str(tmp_path / "disk"))
     assert after == []
 
 

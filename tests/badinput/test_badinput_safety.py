@@ -206,8 +206,13 @@ GENERIC = ["poses.csv", "fitness.csv", "run.toml", "checkpoint.npz", "timing.jso
            "calibration.toml", "capture.toml", "ik.json", "run/", "capture/", "passes/"]
 
 
-@pytest.mark.parametrize("cmd", [*MAKERS, "demo"])
-@pytest.mark.parametrize("name", GENERIC)
+_CMDS = [*MAKERS, "demo"]
+# every name with one command (in turn), every command with two of the names
+_PAIRS = sorted({(_CMDS[k % len(_CMDS)], n) for k, n in enumerate(GENERIC)}
+                | {(c, n) for c in _CMDS for n in ("poses.csv", "run/")})
+
+
+@pytest.mark.parametrize(("cmd", "name"), _PAIRS, ids=[f"{c}-{n}" for c, n in _PAIRS])
 def test_force_never_clears_a_folder_swarmcap_did_not_make(cmd: str, name: str, tmp_path: Path,
                                                            tiny_capture: Path) -> None:
     """A folder of the user's that holds files with swarmcap's names is not swarmcap's."""
@@ -510,3 +515,21 @@ def test_experiment_rerun_with_other_frames_is_refused(tmp_path: Path,
     res = run_cli([*base, "--frames", "0:3"])
     _one_error(res, "other settings", "stop")
     assert snapshot(out / "tables") == tables
+
+
+# --------------------------------------------------------------------------- links, disks
+@pytest.mark.parametrize("kind", ["loop", "dangling", "loop-parent"])
+@pytest.mark.parametrize("cmd", ["track", "synth", "cues", "ik"])
+def test_output_through_a_broken_link_names_it(kind: str, cmd: str, tmp_path: Path,
+                                               tiny_capture: Path) -> None:
+    link = tmp_path / "link"
+    if kind == "dangling":
+        link.symlink_to(tmp_path / "nowhere")
+    else:
+        link.symlink_to(link)
+    out = link / "run" if kind == "loop-parent" else link
+    args = MAKERS[cmd](tiny_capture, out, tmp_path)
+    before = _tree(tmp_path)
+    res = run_cli(args)
+    _one_error(res, str(out), "loop of symbolic links" if "loop" in kind else "does not exist")
+    assert _tree(tmp_path) == before

@@ -170,11 +170,13 @@ def run_batch(session: Path, out: Path, config: RunConfig, scheduler: Any = "loc
     (``--calibration``) is the file every trial uses, as ``swarmcap track --calibration``."""
     from swarmcap.batch.schedule import run_tasks
     from swarmcap.io.outdir import check_apart, writing
+    from swarmcap.paths import inside
 
     check_apart(out, [session])
     trials = find_trials(session, calibration)
     calib = None if calibration is None else str(Path(calibration).resolve())
-    tasks = [BatchTask(str(t.resolve()), t.name, str((out / t.name).resolve()), config, calib)
+    tasks = [BatchTask(str(t.resolve()), t.name,
+                       str(inside(out, t.name, what="trial").resolve()), config, calib)
              for t in trials]
     check_rerun(tasks)
     with writing(out):

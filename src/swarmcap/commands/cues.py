@@ -19,6 +19,7 @@ import typer
 
 from swarmcap.errors import InputError
 from swarmcap.io.frames import parse_range, resolve_range
+from swarmcap.paths import inside
 
 
 def preview(image: np.ndarray, fg: np.ndarray, parts: np.ndarray,
@@ -118,7 +119,7 @@ def cues_command(
                     parts = cues.parts[c, :h, :w]
                     dist = cues.edge_dist[c, :h, :w]
                     skin = cues.skin[c, :h, :w] if cues.skin is not None else fg & False
-                    base = stage / name
+                    base = inside(stage, name, what="camera")
                     _png(base / "foreground" / f"{i:06d}.png", fg.astype(np.uint8) * 255)
                     _png(base / "skin" / f"{i:06d}.png", skin.astype(np.uint8) * 255)
                     _png(base / "parts" / f"{i:06d}.png", parts)

@@ -65,7 +65,10 @@ def run_folder(out: Path, name: str, method: str, particles: int, iterations: in
     """``out/runs/<capture>/<method>-<P>x<I>[-c<F>][-t<N>]/seed<k>`` (``-c<F>``: F % of the
     iterations coarse; ``-t<N>``: timing runs)."""
     tag = coarse_tag(coarse_fraction) + ("" if threads == main_threads else f"-t{threads}")
-    return out / "runs" / name / f"{method}-{particles}x{iterations}{tag}" / f"seed{seed}"
+    from swarmcap.paths import inside
+
+    return inside(out / "runs", name, what="capture") / f"{method}-{particles}x{iterations}{tag}" \
+        / f"seed{seed}"
 
 
 def grid(captures: Sequence[Path], out: Path, *, seeds: int, particles: Sequence[int],

@@ -14,6 +14,7 @@ from swarmcap.body import BodyShape, cuboid_corners
 from swarmcap.body.shape import CUBOID_EDGES
 from swarmcap.body.skeleton import SEGMENTS
 from swarmcap.camera import Rig
+from swarmcap.paths import inside
 
 # BGR colours: left side cyan-ish, right side yellow-ish, trunk magenta (PARSEC/paper style)
 _COLOURS = {
@@ -128,7 +129,8 @@ def write_overlays(capture: Any, frames: Sequence[int], poses: NDArray[np.float6
     out = Path(out_dir)
     rig, shape = capture.rig, capture.shape
     truth = capture.truth_poses() if hasattr(capture, "truth_poses") else None
-    writers = ([VideoWriter(out / f"{cam.name}.mp4", float(capture.info.fps), cam.size)
+    writers = ([VideoWriter(inside(out, f"{cam.name}.mp4", what="camera"),
+                            float(capture.info.fps), cam.size)
                 for cam in rig] if videos else [])
     written: list[Path] = []
     try:

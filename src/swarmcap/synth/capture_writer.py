@@ -42,6 +42,7 @@ from swarmcap.io.capture import (
 )
 from swarmcap.io.images import VideoWriter, encode_png, frame_name, write_png
 from swarmcap.io.poses import poses_csv_text
+from swarmcap.paths import inside
 from swarmcap.synth.motion_record import EXTRA_DOFS, Motion
 
 if TYPE_CHECKING:  # the renderer pulls in numba kernels: imported where it is used
@@ -250,13 +251,15 @@ def write_capture(
     write_toml(rig, root / CALIBRATION_TOML)
     for cam, plate in zip(rig, _plates(backgrounds, cfg.blur_sigma, cfg.noise_sigma, rng_plate),
                           strict=True):
-        write_png(root / "background" / f"{cam.name}.png", plate, png_level)
+        write_png(inside(root / "background", f"{cam.name}.png", what="camera"), plate,
+                  png_level)
 
     sheet_frames = sorted({int(round(v)) for v in np.linspace(0, T - 1, min(4, T))})
     tiles: dict[tuple[int, int], U8] = {}
     vis = np.zeros((T, len(rig)), dtype=bool)
     markers = np.empty((T, len(MARKER_NAMES), 3))
-    writers = ([VideoWriter(root / "videos" / f"{c.name}.mp4", motion.fps, c.size) for c in rig]
+    writers = ([VideoWriter(inside(root / "videos", f"{c.name}.mp4", what="camera"),
+                            motion.fps, c.size) for c in rig]
                if video else [])
     pending: list[Future[None]] = []
 

@@ -22,6 +22,7 @@ from swarmcap.body.markers import JOINT_NAMES, MARKER_NAMES
 from swarmcap.io.calibration import atomic_write_bytes
 from swarmcap.io.poses import format_cell
 from swarmcap.io.runfiles import TomlTable, TomlValue
+from swarmcap.paths import inside
 
 if TYPE_CHECKING:
     from swarmcap.fitness.config import FrameCuesLike
@@ -203,7 +204,7 @@ class RunWriter:
 
             for c, name in enumerate(rig.names):
                 w, h = (int(v) for v in cues.sizes[c])
-                write_png(self.out / "masks" / name / f"{t:06d}.png",
+                write_png(inside(self.out / "masks", name, f"{t:06d}.png", what="camera"),
                           np.ascontiguousarray(cues.fg[c, :h, :w]).astype(np.uint8) * 255)
         every = self.tracker.overlay_every
         if not every or (t - self.start) % every:
