@@ -533,3 +533,21 @@ def test_output_through_a_broken_link_names_it(kind: str, cmd: str, tmp_path: Pa
     res = run_cli(args)
     _one_error(res, str(out), "loop of symbolic links" if "loop" in kind else "does not exist")
     assert _tree(tmp_path) == before
+
+
+def test_demo_replaces_its_own_folder_only(tmp_path: Path) -> None:
+    """The README's first command, at reduced size: it runs, ``--force`` replaces it (the run
+    inside it has its own manifest; evaluate and report wrote there), a user's file in it
+    stops ``--force``."""
+    out = tmp_path / "demo"
+    args = ["demo", "--frames", "4", "--size", "192x108", "--particles", "20", "--iterations",
+            "2", "--out", str(out)]
+    first = run_cli(args)
+    assert first.rc == 0, first.text
+    assert (out / "run" / "report.html").is_file() and "report:" in first.out
+    again = run_cli([*args, "--force"])
+    assert again.rc == 0, again.text
+    made = _user_file(out, "run/mine.txt")
+    before = snapshot(out)
+    _one_error(run_cli([*args, "--force"]), made.relative_to(out).as_posix())
+    assert snapshot(out) == before

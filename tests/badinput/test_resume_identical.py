@@ -297,3 +297,43 @@ def test_run_state_saves_the_end_of_the_last_finished_frame(tmp_path: Path) -> N
     ck.save()
     again = load_checkpoint(tmp_path / CHECKPOINT)
     assert json.dumps(again.rng.bit_generator.state) == after0 and again.frames == [0]
+
+
+@pytest.fixture(scope="module")
+def stature_case(tmp_path_factory: pytest.TempPathFactory) -> Case:
+    """A capture of unknown stature (no height in capture.toml): the stature search tracks
+    the first frames at several heights in RUN/body/<height>/ before the run itself."""
+    root = tmp_path_factory.mktemp("stature")
+    cap = root / "capture"
+    _synth(cap, FRAMES)
+    toml = cap / "capture.toml"
+    toml.write_text("".join(ln for ln in toml.read_text().splitlines(keepends=True)
+                            if not ln.startswith("height = ")))
+    cfg = root / "config.toml"
+    cfg.write_text("[tracker]\ncheckpoint_every = 1\n")
+    args = ["track", str(cap), "--particles", "60", "--iterations", "3", "--no-progress",
+            "--overlay-every", "0", "--seed", "4", "--config", str(cfg)]
+    base = root / "baseline"
+    r = run_cli([*args, "--out", str(base)], timeout=300)
+    assert r.rc == 0, r.text
+    assert (base / "body").is_dir(), "no stature search ran"
+    return Case(cap, args, base, "", 0.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("sig", "candidate", "frames"),
+                         [(signal.SIGINT, 1, 3), (signal.SIGKILL, 3, 5)],
+                         ids=["sigint-candidate1", "kill9-candidate3"])
+def test_resume_in_the_stature_search_is_identical(stature_case: Case, tmp_path: Path,
+                                                   sig: signal.Signals, candidate: int,
+                                                   frames: int) -> None:
+    """Interrupted while the ``candidate``-th stature is tracked (after ``frames`` of its
+    frames): the resumed run picks the same stature and gives the same poses."""
+    heights = sorted(p.name for p in (stature_case.baseline / "body").iterdir())
+    sub = heights[candidate]
+    case = Case(stature_case.capture, stature_case.args, stature_case.baseline,
+                f"body/{sub}/checkpoint.npz", 0.0)
+    _interrupt_and_resume(case, tmp_path / "run", sig, frames, wait=0.0)
+    assert (tmp_path / "run" / "run.toml").read_text().split("[body_estimate]")[1].split(
+        "[")[0] == (stature_case.baseline / "run.toml").read_text().split(
+        "[body_estimate]")[1].split("[")[0]
