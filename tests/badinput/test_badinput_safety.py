@@ -551,3 +551,26 @@ def test_demo_replaces_its_own_folder_only(tmp_path: Path) -> None:
     before = snapshot(out)
     _one_error(run_cli([*args, "--force"]), made.relative_to(out).as_posix())
     assert snapshot(out) == before
+
+
+def test_export_checks_every_file_it_writes(tmp_path: Path, tiny_run: Path) -> None:
+    """The default RUN/export/ files are replaced while they are swarmcap's; once the user
+    edits one, only --force replaces it; TRC's two files (``<out>_markers.trc``,
+    ``<out>_joints.trc``) are each checked."""
+    run = tmp_path / "run"
+    shutil.copytree(tiny_run, run)
+    for _ in range(2):
+        r = run_cli(["export", str(run), "--format", "bvh"])
+        assert r.rc == 0, r.text
+    bvh = next((run / "export").glob("*.bvh"))
+    bvh.write_text(bvh.read_text() + "\n# my edit\n")
+    before = _tree(run)
+    _one_error(run_cli(["export", str(run), "--format", "bvh"]), bvh.name, "exists")
+    assert _tree(run) == before
+    assert run_cli(["export", str(run), "--format", "bvh", "--force"]).rc == 0
+    mine = tmp_path / "walk_joints.trc"
+    mine.write_text("the user's own joints")
+    _one_error(run_cli(["export", str(run), "--format", "trc", "--out",
+                        str(tmp_path / "walk.trc")]), "walk_joints.trc", "exists")
+    assert mine.read_text() == "the user's own joints"
+    assert not (tmp_path / "walk_markers.trc").exists()

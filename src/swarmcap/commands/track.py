@@ -66,7 +66,8 @@ def _print_reference(doc: dict[str, Any]) -> None:
 def _run_inputs(run: Path, *more: Path | None) -> list[Path]:
     """The files a command reads from a run folder (and ``more``), which an output must never
     be."""
-    files = [p for p in run.rglob("*") if p.is_file()] if run.is_dir() else []
+    files = ([p for p in run.rglob("*") if p.is_file() and "export" not in
+              p.relative_to(run).parts[:1]] if run.is_dir() else [])  # RUN/export: outputs
     return files + [p for p in more if p is not None and p.is_file()]
 
 
@@ -320,13 +321,14 @@ def register(app: typer.Typer) -> None:
                                    "of the run)."),
     ) -> None:
         """Write a run for other tools: BVH (Y up), TRC, C3D, MOT, JSON or CSV."""
-        from swarmcap.io.exports import check_export_options, export
-        from swarmcap.io.outdir import adding_to, check_new_file
+        from swarmcap.io.exports import check_export_options, export, export_targets
+        from swarmcap.io.outdir import adding_to, check_new_file, owned_file
 
         check_export_options(format, units)
-        if out is not None:
-            check_new_file(out, what="--out", force=force,
-                           inputs=_run_inputs(run, None, None, None))
+        inputs = _run_inputs(run, None, None, None)
+        for target in export_targets(run, format, out):  # never the run's own files
+            check_new_file(target, what="--out" if out is not None else "export", force=force,
+                           inputs=inputs, ours=out is None and owned_file(target))
         with adding_to(run):
             for p in export(run, format, out, units):
                 typer.echo(f"wrote {p}")

@@ -326,6 +326,17 @@ def check_export_options(fmt: str, units: str) -> None:
                          f"written in {_FIXED_UNITS[fmt]} (leave --units out)")
 
 
+def export_targets(run_dir: Path, fmt: str, out: Path | None = None) -> list[Path]:
+    """The files :func:`export` writes for ``fmt`` and ``out`` (checked before it writes)."""
+    target = (Path(out) if out is not None
+              else Path(run_dir) / "export" / f"{load_run(run_dir).name}.{fmt}")
+    stem = target.with_suffix("")
+    return {"mot": [target, target.with_name(target.stem + "_angles.mot")],
+            "trc": [stem.with_name(stem.name + "_markers.trc"),
+                    stem.with_name(stem.name + "_joints.trc")],
+            "c3d": [stem.with_name(stem.name + "_markers.c3d")]}.get(fmt, [target])
+
+
 def export(run_dir: Path, fmt: str, out: Path | None = None, units: str = "m",
            ) -> list[Path]:
     """Write the run in ``fmt`` (one of :data:`FORMATS`); returns the files written.

@@ -38,7 +38,8 @@ from typing import Any
 from swarmcap.errors import InputError
 
 __all__ = ["LOCK_SUFFIX", "MANIFEST", "adding_to", "check_apart", "check_new_file",
-           "check_writable", "clear_ours", "in_the_way", "is_empty_dir", "prepare_folder",
+           "check_writable", "clear_ours", "in_the_way", "is_empty_dir", "owned_file",
+           "prepare_folder",
            "seal_folder", "staged_folder", "writing"]
 
 PROBE_BYTES = 64 * 1024
@@ -295,6 +296,17 @@ def _owned(ms: list[tuple[str, _Manifest]], rel: str, st: os.stat_result,
                                                                     st.st_mtime_ns):
             return True
     return False
+
+
+def owned_file(path: str | os.PathLike[str]) -> bool:
+    """Whether the file at ``path`` is one swarmcap wrote (listed, with its size, by the
+    manifest of its folder or of one above it); False when nothing is there."""
+    p = Path(path)
+    try:
+        st = p.lstat()
+    except OSError:
+        return False
+    return _owned(_manifests(p.parent), p.name, st)
 
 
 def in_the_way(folder: str | os.PathLike[str]) -> list[str]:
