@@ -256,23 +256,47 @@ def _slow_track(tmp: Path, frames: int) -> list[str]:
             "--overlay-every", "0", "--out", str(tmp / "run")]
 
 
-def test_force_after_kill_9_replaces_the_unfinished_run(tmp_path: Path) -> None:
-    """A run killed before it could list its files: what it wrote is still known as its own
-    (new since it claimed the folder, not there before)."""
-    args = _slow_track(tmp_path, 8)
-    out = tmp_path / "run"
+def _killed_run(tmp: Path) -> tuple[list[str], Path]:
+    """``swarmcap track`` killed (SIGKILL) a few frames in: its arguments and run folder."""
+    args = _slow_track(tmp, 8)
+    out = tmp / "run"
     p = subprocess.Popen([swarmcap_command(), *args], stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
-    while not (out / "cache").exists() and time.time() < deadline and p.poll() is None:
+    while not (out / "fitness.csv").exists() and time.time() < deadline and p.poll() is None:
         time.sleep(0.02)
-    time.sleep(0.3)
     p.send_signal(signal.SIGKILL)
     p.wait(timeout=30)
     assert (out / ".swarmcap-files.json").is_file()
+    return args, out
+
+
+def test_force_after_kill_9_replaces_the_unfinished_run(tmp_path: Path) -> None:
+    """A run killed before it could list its files: what it wrote is still known as its own
+    (new since it claimed the folder, not there before, written while it was alive)."""
+    args, out = _killed_run(tmp_path)
     res = run_cli([*args, "--force", "--frames", "0:2"])
     assert res.rc == 0, res.text
     assert (out / "run.toml").is_file()
+
+
+def test_force_after_kill_9_keeps_what_the_user_put_there_later(tmp_path: Path) -> None:
+    """A file the user writes into a killed run's folder a while after the kill (here: its
+    mtime two minutes after the run's last sign of life) is the user's."""
+    from swarmcap.io.outdir import HEARTBEAT_SLACK_S, MANIFEST
+
+    args, out = _killed_run(tmp_path)
+    later = (out / MANIFEST).stat().st_mtime + 2 * HEARTBEAT_SLACK_S
+    for rel in ("notes.txt", "plots/mine.png"):
+        _user_file(out, rel)
+        os.utime(out / rel, (later, later))
+    before = snapshot(out)
+    res = run_cli([*args, "--force"])
+    _one_error(res, "notes.txt", "plots/mine.png")
+    assert snapshot(out) == before
+    res = run_cli([*args, "--resume"])  # and the run itself goes on
+    assert res.rc == 0, res.text
+    assert (out / "notes.txt").read_text() == "the user's own analysis"
 
 
 def test_force_through_a_symlink_keeps_the_link(tmp_path: Path) -> None:

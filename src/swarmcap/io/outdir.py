@@ -37,10 +37,10 @@ from typing import Any
 
 from swarmcap.errors import InputError
 
-__all__ = ["LOCK_SUFFIX", "MANIFEST", "adding_to", "check_apart", "check_new_file",
-           "check_writable", "clear_ours", "in_the_way", "is_empty_dir", "owned_file",
-           "prepare_folder",
-           "seal_folder", "staged_folder", "writing"]
+__all__ = ["HEARTBEAT_SLACK_S", "LOCK_SUFFIX", "MANIFEST", "adding_to", "check_apart",
+           "check_new_file", "check_writable", "clear_ours", "heartbeat", "in_the_way",
+           "is_empty_dir", "owned_file", "prepare_folder", "seal_folder", "staged_folder",
+           "writing"]
 
 PROBE_BYTES = 64 * 1024
 """Size of the test file written by :func:`check_writable` (a disk with less free is full)."""
@@ -201,21 +201,24 @@ class _Manifest:
     foreign: set[str] = field(default_factory=set)
     started_ns: int = 0
     complete: bool = False
+    alive_ns: int = 0  # the manifest file's mtime (0: no bound, its own command is alive)
+
+    def _unlisted_own(self, rel: str, mtime_ns: int) -> bool:
+        """An unlisted entry of a command that did not finish (killed before it could list
+        its files): made after the command claimed the folder, not there before, and no later
+        than :data:`HEARTBEAT_SLACK_S` after the command last showed it was alive
+        (:func:`heartbeat`)."""
+        if self.complete or rel in self.foreign or mtime_ns < self.started_ns:
+            return False
+        return not self.alive_ns or mtime_ns <= self.alive_ns + HEARTBEAT_SLACK_S * 10**9
 
     def owns(self, rel: str, size: int, mtime_ns: int) -> bool:
-        """A file swarmcap wrote: listed with this size, or (a command that did not finish:
-        killed before it could list its files) new since the command began and not there
-        before it."""
-        if self.files.get(rel) == size:
-            return True
-        return (not self.complete and rel not in self.foreign
-                and mtime_ns >= self.started_ns)
+        """A file swarmcap wrote: listed with this size, or an unlisted one of a command that
+        did not finish (:meth:`_unlisted_own`)."""
+        return self.files.get(rel) == size or self._unlisted_own(rel, mtime_ns)
 
     def owns_dir(self, rel: str, mtime_ns: int) -> bool:
-        if rel in self.dirs:
-            return True
-        return (not self.complete and rel not in self.foreign
-                and mtime_ns >= self.started_ns)
+        return rel in self.dirs or self._unlisted_own(rel, mtime_ns)
 
     def to_json(self) -> str:
         return json.dumps({"swarmcap_manifest": 1, "kind": self.kind,
@@ -232,9 +235,28 @@ def _read_manifest(folder: Path) -> _Manifest | None:
         return _Manifest(str(doc["kind"]), {str(k): int(v) for k, v in doc["files"].items()},
                          {str(d) for d in doc.get("dirs", [])},
                          {str(f) for f in doc.get("foreign", [])},
-                         int(doc.get("started_ns", 0)), bool(doc.get("complete", False)))
+                         int(doc.get("started_ns", 0)), bool(doc.get("complete", False)),
+                         p.stat().st_mtime_ns)
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return None
+
+
+HEARTBEAT_SLACK_S = 60
+"""Seconds after a command's last sign of life (:func:`heartbeat`) in which a file it did
+not list may still be its own (written in its last frame before it was killed)."""
+
+
+def heartbeat(folder: str | os.PathLike[str]) -> None:
+    """Show that the command writing ``folder`` is alive (the long loops call it every
+    frame): the mtime of the nearest manifest at or above ``folder`` is set to now.  A file
+    appearing later in the folder of a command that was killed is then not taken for its own.
+    """
+    for level, q in enumerate((Path(folder), *Path(folder).parents)):
+        if level > _UP:
+            return
+        with contextlib.suppress(OSError):
+            os.utime(q / MANIFEST)
+            return
 
 
 def _write_manifest(folder: Path, m: _Manifest) -> None:
@@ -376,6 +398,7 @@ def seal_folder(folder: str | os.PathLike[str], *, complete: bool = True,
     if not root.is_dir():
         return
     m = _read_manifest(root) or _Manifest(kind or "folder")  # a folder it made: all its own
+    m.alive_ns = 0  # its own command, alive: everything new since its claim is its own
     files, dirs = _scan(root)
     m.files = {rel: st.st_size for rel, st in files.items()
                if rel not in m.foreign and m.owns(rel, st.st_size, st.st_mtime_ns)}

@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 from swarmcap.body import LOWER, N_DOF, UPPER
 from swarmcap.errors import Interrupted
 from swarmcap.io.calibration import atomic_write_bytes
+from swarmcap.io.outdir import heartbeat
 from swarmcap.io.runfiles import TomlTable
 from swarmcap.optim import predict_pelvis
 from swarmcap.optim.frame import FrameOptimizer, FrameResult, make_optimizer
@@ -218,6 +219,7 @@ def run_pass(setup: PassSetup, *, progress: bool = True, on_frame: OnFrame | Non
                                 completed=first - s.start)
             for t in range(first, s.stop):
                 images = _one_frame(work, t, reader)
+                heartbeat(s.out)  # alive: files written until now are this run's
                 if live is not None:
                     live.update(t, images, state.poses[-1], s.capture.rig, s.capture.shape)
                 if on_frame is not None:
