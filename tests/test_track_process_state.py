@@ -67,3 +67,20 @@ def test_numba_threads_restores_the_previous_count() -> None:
     except RuntimeError:
         pass
     assert numba.get_num_threads() == before
+
+
+def test_a_swallowed_interrupt_is_raised_between_frames() -> None:
+    """An interrupt noted by the CLI's handler but swallowed on its way (raised inside a ctypes
+    callback while numba compiles) is raised by the next check, once."""
+    import pytest
+
+    from swarmcap import interrupts
+
+    interrupts.clear()
+    interrupts.check()  # nothing noted: nothing raised
+    interrupts.request()
+    assert interrupts.pending()
+    with pytest.raises(KeyboardInterrupt):
+        interrupts.check()
+    assert not interrupts.pending()
+    interrupts.check()

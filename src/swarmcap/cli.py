@@ -23,7 +23,7 @@ from typing import Any
 
 import typer
 
-from swarmcap import __version__, tune_openmp
+from swarmcap import __version__, interrupts, tune_openmp
 from swarmcap.errors import InputError, Interrupted, warning_line
 
 app = typer.Typer(
@@ -155,7 +155,22 @@ class _Terminated(KeyboardInterrupt):
 
 
 def _on_sigterm(signum: int, frame: Any) -> None:
+    interrupts.request()
     raise _Terminated()
+
+
+def _quiet_swallowed_interrupts(unraisable: Any) -> None:
+    """``sys.unraisablehook``: an interrupt that Python could not raise (inside a ctypes
+    callback, while numba compiles) is not printed as "Exception ignored … Traceback"; it is
+    raised between frames (:mod:`swarmcap.interrupts`).  Anything else as Python shows it."""
+    if isinstance(unraisable.exc_value, KeyboardInterrupt) and interrupts.pending():
+        return
+    sys.__unraisablehook__(unraisable)
+
+
+def _on_sigint(signum: int, frame: Any) -> None:
+    interrupts.request()  # kept should the KeyboardInterrupt be swallowed (swarmcap.interrupts)
+    raise KeyboardInterrupt
 
 
 def _interrupted(exc: BaseException | None) -> bool:
@@ -177,11 +192,13 @@ def main(argv: list[str] | None = None) -> int:
     old_show = warnings.showwarning
     warnings.showwarning = _OncePerText(old_show)
     _quiet_libraries()
-    old_term = None
+    sys.unraisablehook = _quiet_swallowed_interrupts
+    old_term = old_int = None
     try:
         old_term = signal.signal(signal.SIGTERM, _on_sigterm)
+        old_int = signal.signal(signal.SIGINT, _on_sigint)
     except ValueError:  # not the main thread (e.g. called from a worker): leave signals alone
-        old_term = None
+        old_term = old_int = None
     try:
         from swarmcap.commands.experiment import spread_multi_values
 
@@ -222,6 +239,9 @@ def main(argv: list[str] | None = None) -> int:
         warnings.showwarning = old_show
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
+        if old_int is not None:
+            signal.signal(signal.SIGINT, old_int)
+        interrupts.clear()
     # typer returns the exit code of a typer.Exit raised inside a command (non-standalone mode);
     # newer typer turns Ctrl-C into Exit(130)
     if isinstance(rv, int) and not isinstance(rv, bool):

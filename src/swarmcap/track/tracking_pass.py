@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmcap import interrupts
 from swarmcap.body import LOWER, N_DOF, UPPER
 from swarmcap.errors import Interrupted
 from swarmcap.io.calibration import atomic_write_bytes
@@ -208,6 +209,7 @@ def run_pass(setup: PassSetup, *, progress: bool = True, on_frame: OnFrame | Non
     s, tr, state = setup, setup.run.tracker, setup.state
     first = state.frames[-1] + 1 if state.resumed else s.start
     work: _Frame | None = None
+
     done = 0
     try:
         work, t_cue_setup, t_init = _prepare(setup)
@@ -218,6 +220,7 @@ def run_pass(setup: PassSetup, *, progress: bool = True, on_frame: OnFrame | Non
             task = bar.add_task(f"{tr.label()} {label}".strip(), total=s.stop - s.start,
                                 completed=first - s.start)
             for t in range(first, s.stop):
+                interrupts.check()  # one swallowed in a numba compilation acts here
                 images = _one_frame(work, t, reader)
                 heartbeat(s.out)  # alive: files written until now are this run's
                 if live is not None:
@@ -229,6 +232,7 @@ def run_pass(setup: PassSetup, *, progress: bool = True, on_frame: OnFrame | Non
                     state.save()
                 bar.update(task, advance=1)
     except KeyboardInterrupt:
+        interrupts.clear()
         # the state as of the end of the last finished frame (RunState.save), not the
         # generator and optimiser as the interrupt found them in the unfinished one
         state.save()
