@@ -28,6 +28,7 @@ import contextlib
 import errno
 import json
 import os
+import shutil
 import socket
 import time
 from collections.abc import Iterable, Iterator
@@ -381,13 +382,19 @@ def clear_ours(folder: str | os.PathLike[str], *, what: str = "--out",
     if not root.is_dir() or is_empty_dir(root):
         return
     _refuse_foreign(root, what, kind, "clear")
+    _empty(root)
+    (root / MANIFEST).unlink(missing_ok=True)
+
+
+def _empty(root: Path) -> None:
+    """Remove every file (and link) under ``root``, then its folders that are left empty
+    (deepest first); ``root`` itself and its manifest stay.  Callers check first."""
     files, dirs = _scan(root)
     for rel in sorted(files, key=lambda r: -r.count("/")):
         (root / rel).unlink()
     for rel in sorted(dirs, key=lambda r: -r.count("/")):
         with contextlib.suppress(OSError):
             (root / rel).rmdir()
-    (root / MANIFEST).unlink(missing_ok=True)
 
 
 def seal_folder(folder: str | os.PathLike[str], *, complete: bool = True,
@@ -442,8 +449,8 @@ def _alive(doc: dict[str, Any]) -> bool:
         return False
     except PermissionError:
         return True
-    start = str(doc.get("start", ""))
-    return not start or not _proc_start(pid) or _proc_start(pid) == start
+    start, now = str(doc.get("start", "")), _proc_start(pid)
+    return not start or not now or now == start
 
 
 def _take_lock(lock: Path, target: Path, what: str) -> None:
@@ -637,12 +644,7 @@ def _clear_part(root: Path, part: Path, what: str, kind: str) -> None:
     if way:
         raise InputError(f"{what} {part}: holds files swarmcap did not write ({_names(way)}); "
                          "refusing to clear it")
-    for rel in sorted(files, key=lambda r: -r.count("/")):
-        (part / rel).unlink()
-    for base, _dirs, _files in sorted(os.walk(part), key=lambda w: -len(w[0])):
-        if Path(base) != part:
-            with contextlib.suppress(OSError):
-                Path(base).rmdir()
+    _empty(part)
 
 
 @contextlib.contextmanager
@@ -672,16 +674,12 @@ def staged_folder(final: str | os.PathLike[str], *, force: bool, what: str = "--
         p.parent.mkdir(parents=True, exist_ok=True)
         stage = p.parent / f".{p.name}.partial-{os.getpid()}"
         if stage.exists():
-            import shutil
-
             shutil.rmtree(stage)
         stage.mkdir()
         try:
             yield stage
             seal_folder(stage, kind=kind)
         except BaseException:
-            import shutil
-
             shutil.rmtree(stage, ignore_errors=True)
             raise
         _swap(stage, p)
@@ -689,8 +687,6 @@ def staged_folder(final: str | os.PathLike[str], *, force: bool, what: str = "--
 
 def _swap(stage: Path, p: Path) -> None:
     """``stage`` renamed to ``p``; the old ``p`` (checked to be all swarmcap's) removed."""
-    import shutil
-
     old = p.parent / f".{p.name}.old-{os.getpid()}"
     try:
         if p.exists():
